@@ -1,0 +1,162 @@
+//! `fdemtm bench`: measures the heat step on a generated unit square of about N triangles, on
+//! however many ranks it runs: explicit and implicit (backward Euler) node updates per second,
+//! time per step, halo time share, bytes exchanged per step, memory per triangle. Measures
+//! only; tests never assert wall time.
+
+use crate::case::load_str;
+use crate::comm::Comm;
+use crate::model::distribute;
+use crate::solver::assemble;
+use crate::thermal::solve::{HeatLedger, SolverSettings, ThetaWork};
+use serde::Serialize;
+use std::path::Path;
+use std::time::Instant;
+
+/// Benchmark figures (global).
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchResult {
+    pub ranks: usize,
+    pub threads_per_rank: usize,
+    pub triangles: u64,
+    pub thermal_nodes: u64,
+    pub setup_s: f64,
+    pub explicit_steps: usize,
+    pub explicit_s_per_step: f64,
+    pub explicit_node_updates_per_s: f64,
+    pub explicit_triangle_steps_per_s: f64,
+    pub explicit_halo_share: f64,
+    pub implicit_steps: usize,
+    pub implicit_s_per_step: f64,
+    pub implicit_cg_iterations_per_step: f64,
+    pub implicit_node_updates_per_s: f64,
+    pub halo_bytes_per_explicit_step: f64,
+    /// Largest resident set of any rank after set-up, per triangle of that rank (bytes).
+    pub rss_bytes_per_triangle: f64,
+}
+
+fn rss_bytes() -> f64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines().find(|l| l.starts_with("VmRSS:")).and_then(|l| {
+                l.split_whitespace()
+                    .nth(1)
+                    .and_then(|v| v.parse::<f64>().ok())
+            })
+        })
+        .map(|kb| kb * 1024.0)
+        .unwrap_or(f64::NAN)
+}
+
+/// Runs the benchmark and prints it on rank 0.
+pub fn run(
+    comm: &Comm,
+    triangles: usize,
+    steps: usize,
+    implicit_steps: usize,
+    json: Option<&Path>,
+) -> Result<BenchResult, String> {
+    // a Delaunay-refined mesh of target size h has about 2.3 / h^2 triangles per unit area
+    let h = (2.3 / triangles as f64).sqrt();
+    let text = format!(
+        r#"name = "bench_heat"
+[mesh]
+generator = "rectangle"
+width = 1.0
+height = 1.0
+element_size = {h:e}
+[[material]]
+density = 2700.0
+specific_heat = 800.0
+conductivity = 3.0
+[thermal]
+scheme = "explicit"
+[[thermal.boundary]]
+name = "left"
+type = "temperature"
+value = 100.0
+[[thermal.boundary]]
+name = "right"
+type = "convection"
+heat_transfer_coefficient = 10.0
+ambient_temperature = 0.0
+[time]
+end = 1.0
+[output]
+fields = false
+"#
+    );
+    let scene = load_str(&text, Path::new("bench.toml")).map_err(|e| e.to_string())?;
+    let t0 = Instant::now();
+    let (sub, _) = distribute(comm, &scene, None)?;
+    let mut p = assemble(comm, &scene, &sub)?;
+    comm.barrier();
+    let setup_s = t0.elapsed().as_secs_f64();
+    let n_tri = sub.n_triangles_global;
+    let n_nodes = sub.n_thermal_nodes_global;
+    let dt = 0.9 * p.stable_time_step(comm);
+    let mut ledger = HeatLedger::default();
+    // warm-up step, then timed steps
+    p.explicit_step(comm, 0.0, dt, &mut ledger);
+    comm.barrier();
+    let halo0 = p.halo.stats;
+    let t1 = Instant::now();
+    for k in 0..steps {
+        p.explicit_step(comm, (k + 1) as f64 * dt, dt, &mut ledger);
+    }
+    comm.barrier();
+    let ex = t1.elapsed().as_secs_f64();
+    let halo_s = comm.max(p.halo.stats.seconds - halo0.seconds);
+    let bytes = comm.sum_u64(p.halo.stats.bytes_sent - halo0.bytes_sent) as f64;
+    let settings = SolverSettings {
+        tolerance: 1e-8,
+        max_iterations: 10_000,
+    };
+    let mut work = ThetaWork::default();
+    let dt_i = 100.0 * dt;
+    let mut iters = 0usize;
+    let t2 = Instant::now();
+    for k in 0..implicit_steps {
+        let r = p.theta_step(
+            comm,
+            k as f64 * dt_i,
+            dt_i,
+            1.0,
+            settings,
+            &mut ledger,
+            &mut work,
+        );
+        iters += r.iterations;
+    }
+    comm.barrier();
+    let im = t2.elapsed().as_secs_f64();
+    let rss = comm.max(rss_bytes() / sub.n_triangles().max(1) as f64);
+    let steps_f = steps.max(1) as f64;
+    let imp_f = implicit_steps.max(1) as f64;
+    let r = BenchResult {
+        ranks: comm.size(),
+        threads_per_rank: rayon::current_num_threads(),
+        triangles: n_tri,
+        thermal_nodes: n_nodes,
+        setup_s,
+        explicit_steps: steps,
+        explicit_s_per_step: ex / steps_f,
+        explicit_node_updates_per_s: n_nodes as f64 * steps_f / ex,
+        explicit_triangle_steps_per_s: n_tri as f64 * steps_f / ex,
+        explicit_halo_share: halo_s / ex,
+        implicit_steps,
+        implicit_s_per_step: im / imp_f,
+        implicit_cg_iterations_per_step: iters as f64 / imp_f,
+        implicit_node_updates_per_s: n_nodes as f64 * imp_f / im,
+        halo_bytes_per_explicit_step: bytes / steps_f,
+        rss_bytes_per_triangle: rss,
+    };
+    if comm.is_root() {
+        println!("{}", serde_json::to_string_pretty(&r).unwrap());
+        if let Some(j) = json {
+            crate::io::write_bytes_atomic(j, serde_json::to_string_pretty(&r).unwrap().as_bytes())
+                .map_err(|e| e.to_string())?;
+        }
+    }
+    Ok(r)
+}

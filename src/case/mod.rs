@@ -1,0 +1,10 @@
+//! Case files: one TOML file describes a scene (mesh, materials, physics, initial and boundary
+//! conditions, time control, output). `load` parses and validates it into a `Scene`; every error
+//! names the file, the line where it can, and the key. SI units throughout (see `UNITS.md`).
+//! No solving and no output here.
+
+mod scene;
+mod schema;
+
+pub use scene::{load, load_str, CaseError, MeshSource, OutputSetup, Scene, Scheme, ThermalSetup};
+pub use schema::VerifySpec;

@@ -1,0 +1,571 @@
+//! Parsing and validation of a case file into a `Scene`, the validated description a run is
+//! built from. Checks that need the mesh (boundary and region names) are in `Scene::bind`.
+
+use super::schema::{CaseFile, MaterialTable, ThermalBoundaryTable, VerifySpec};
+use crate::mesh::generate::Shape;
+use crate::thermal::problem::ThermalMaterial;
+use crate::thermal::{BoundaryCondition, TimeFunction};
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// An error in a case file: the file, the line when known, the key, and what is wrong.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CaseError {
+    pub file: String,
+    pub line: Option<usize>,
+    pub key: String,
+    pub msg: String,
+}
+
+impl fmt::Display for CaseError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match (self.line, self.key.is_empty()) {
+            (Some(l), false) => write!(f, "{}:{}: `{}`: {}", self.file, l, self.key, self.msg),
+            (Some(l), true) => write!(f, "{}:{}: {}", self.file, l, self.msg),
+            (None, false) => write!(f, "{}: `{}`: {}", self.file, self.key, self.msg),
+            (None, true) => write!(f, "{}: {}", self.file, self.msg),
+        }
+    }
+}
+
+impl std::error::Error for CaseError {}
+
+/// Where the mesh comes from.
+#[derive(Clone, Debug, PartialEq)]
+pub enum MeshSource {
+    Generated { shape: Shape, element_size: f64 },
+    Gmsh(PathBuf),
+}
+
+/// Thermal time integration.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Scheme {
+    Explicit,
+    BackwardEuler,
+    CrankNicolson,
+    Steady,
+}
+
+impl Scheme {
+    pub fn parse(s: &str) -> Option<Scheme> {
+        Some(match s {
+            "explicit" => Scheme::Explicit,
+            "backward_euler" => Scheme::BackwardEuler,
+            "crank_nicolson" => Scheme::CrankNicolson,
+            "steady" => Scheme::Steady,
+            _ => return None,
+        })
+    }
+    pub fn name(&self) -> &'static str {
+        match self {
+            Scheme::Explicit => "explicit",
+            Scheme::BackwardEuler => "backward_euler",
+            Scheme::CrankNicolson => "crank_nicolson",
+            Scheme::Steady => "steady",
+        }
+    }
+}
+
+/// The validated thermal set-up.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ThermalSetup {
+    pub scheme: Scheme,
+    pub time_step: Option<f64>,
+    pub safety: f64,
+    pub initial_temperature: f64,
+    pub tolerance: f64,
+    pub max_iterations: usize,
+    pub gap_conductance: f64,
+    /// Conditions by boundary name, in case-file order.
+    pub conditions: Vec<(String, BoundaryCondition)>,
+}
+
+/// Output settings.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OutputSetup {
+    pub directory: PathBuf,
+    pub prefix: String,
+    pub interval: Option<f64>,
+    pub times: Vec<f64>,
+    pub fields: bool,
+}
+
+/// A validated case.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    pub name: String,
+    pub description: String,
+    pub file: PathBuf,
+    pub mesh: MeshSource,
+    pub materials: Vec<MaterialTable>,
+    pub thermal: Option<ThermalSetup>,
+    pub end_time: f64,
+    pub output: OutputSetup,
+    pub verify: Option<VerifySpec>,
+    text: String,
+}
+
+/// Reads and validates a case file.
+pub fn load(path: &Path) -> Result<Scene, CaseError> {
+    let text = std::fs::read_to_string(path).map_err(|e| CaseError {
+        file: path.display().to_string(),
+        line: None,
+        key: String::new(),
+        msg: format!("cannot read the case file: {e}"),
+    })?;
+    load_str(&text, path)
+}
+
+/// Validates case text as if read from `path` (relative paths resolve against its directory).
+pub fn load_str(text: &str, path: &Path) -> Result<Scene, CaseError> {
+    let file = path.display().to_string();
+    let raw: CaseFile = toml::from_str(text).map_err(|e| {
+        let line = e.span().map(|s| text[..s.start].matches('\n').count() + 1);
+        CaseError {
+            file: file.clone(),
+            line,
+            key: String::new(),
+            msg: e.message().trim().replace('\n', " "),
+        }
+    })?;
+    let v = Validator { file: &file, text };
+    let name = raw.name.clone().unwrap_or_else(|| {
+        path.file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| "case".into())
+    });
+    let dir = path.parent().unwrap_or(Path::new("."));
+
+    // physics: only thermal exists yet; the others are reserved
+    for (on, key) in [
+        (raw.physics.mechanics, "mechanics"),
+        (raw.physics.fracture, "fracture"),
+        (raw.physics.contact, "contact"),
+    ] {
+        if on {
+            return Err(v.err(
+                &format!("physics.{key}"),
+                "this physics is not available in this version of fdemtm yet (reserved)",
+            ));
+        }
+    }
+    for (t, key) in [
+        (&raw.mechanics, "mechanics"),
+        (&raw.fracture, "fracture"),
+        (&raw.contact, "contact"),
+    ] {
+        if t.is_some() {
+            return Err(v.err(
+                key,
+                "this table is reserved for a physics not available yet",
+            ));
+        }
+    }
+    if !raw.physics.thermal {
+        return Err(v.err(
+            "physics.thermal",
+            "no physics is switched on: a case must run at least one (thermal)",
+        ));
+    }
+
+    let mesh = v.mesh(&raw, dir)?;
+    if raw.materials.is_empty() {
+        return Err(v.err("material", "at least one [[material]] table is required"));
+    }
+    for (i, m) in raw.materials.iter().enumerate() {
+        v.material(i, m)?;
+    }
+    let th = raw.thermal.as_ref().ok_or_else(|| {
+        v.err(
+            "thermal",
+            "the [thermal] table is required when thermal physics runs",
+        )
+    })?;
+    let scheme = Scheme::parse(&th.scheme).ok_or_else(|| {
+        v.err(
+            "scheme",
+            &format!(
+                "unknown scheme '{}': expected explicit, backward_euler, crank_nicolson or steady",
+                th.scheme
+            ),
+        )
+    })?;
+    v.positive_opt("time_step", th.time_step)?;
+    if !(th.safety > 0.0 && th.safety <= 1.0) {
+        return Err(v.err("safety", "must be in (0, 1]"));
+    }
+    v.positive("tolerance", th.tolerance)?;
+    if let Some(g) = th.gap_conductance {
+        v.non_negative("gap_conductance", g)?;
+    }
+    let mut conditions = Vec::new();
+    for b in &th.boundaries {
+        if conditions.iter().any(|(n, _): &(String, _)| *n == b.name) {
+            return Err(v.err_at_value(
+                "name",
+                &b.name,
+                "this boundary has two thermal conditions",
+            ));
+        }
+        if let Some(c) = v.condition(b, th.initial_temperature)? {
+            conditions.push((b.name.clone(), c));
+        }
+    }
+    let end_time = match (&raw.time, scheme) {
+        (Some(t), _) => {
+            v.positive("end", t.end)?;
+            t.end
+        }
+        (None, Scheme::Steady) => 0.0,
+        (None, _) => {
+            return Err(v.err(
+                "time",
+                "a transient scheme needs a [time] table with `end` (s)",
+            ))
+        }
+    };
+    if scheme == Scheme::Steady && th.time_step.is_some() {
+        return Err(v.err(
+            "time_step",
+            "a steady problem is not marched in time: remove it",
+        ));
+    }
+    let out = &raw.output;
+    v.positive_opt("interval", out.interval)?;
+    let mut times = out.times.clone().unwrap_or_default();
+    for &t in &times {
+        if !(t >= 0.0 && t <= end_time) {
+            return Err(v.err(
+                "times",
+                &format!("output time {t} is outside [0, {end_time}]"),
+            ));
+        }
+    }
+    times.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    let output = OutputSetup {
+        directory: PathBuf::from(out.directory.clone().unwrap_or_else(|| "out".into())),
+        prefix: out.prefix.clone().unwrap_or_else(|| name.clone()),
+        interval: out.interval,
+        times,
+        fields: out.fields.unwrap_or(true),
+    };
+    Ok(Scene {
+        name,
+        description: raw.description.clone().unwrap_or_default(),
+        file: path.to_path_buf(),
+        mesh,
+        materials: raw.materials.clone(),
+        thermal: Some(ThermalSetup {
+            scheme,
+            time_step: th.time_step,
+            safety: th.safety,
+            initial_temperature: th.initial_temperature,
+            tolerance: th.tolerance,
+            max_iterations: th.max_iterations,
+            gap_conductance: th.gap_conductance.unwrap_or(0.0),
+            conditions,
+        }),
+        end_time,
+        output,
+        verify: raw.verify.clone(),
+        text: text.to_string(),
+    })
+}
+
+/// A scene bound to a mesh: per-region thermal materials and initial temperatures, and the
+/// condition on every boundary (by boundary index).
+pub struct BoundScene {
+    pub materials: Vec<ThermalMaterial>,
+    pub initial: Vec<f64>,
+    pub conditions: Vec<Option<BoundaryCondition>>,
+}
+
+impl Scene {
+    fn validator(&self) -> Validator<'_> {
+        Validator {
+            file: self.file.to_str().unwrap_or("case"),
+            text: &self.text,
+        }
+    }
+
+    /// Resolves regions and boundary names against the mesh's names.
+    pub fn bind(
+        &self,
+        region_names: &[String],
+        boundary_names: &[String],
+    ) -> Result<BoundScene, CaseError> {
+        let v = self.validator();
+        let th = self.thermal.as_ref().expect("thermal set-up");
+        for m in &self.materials {
+            if m.region != "*" && !region_names.contains(&m.region) {
+                return Err(v.err_at_value(
+                    "region",
+                    &m.region,
+                    &format!(
+                        "the mesh has no region '{}' (it has: {})",
+                        m.region,
+                        region_names.join(", ")
+                    ),
+                ));
+            }
+        }
+        let mut materials = Vec::new();
+        let mut initial = Vec::new();
+        for r in region_names {
+            let m = self
+                .materials
+                .iter()
+                .find(|m| &m.region == r)
+                .or_else(|| self.materials.iter().find(|m| m.region == "*"))
+                .ok_or_else(|| {
+                    v.err(
+                        "material",
+                        &format!("no material for region '{r}' (add one, or region = \"*\")"),
+                    )
+                })?;
+            materials.push(ThermalMaterial {
+                conductivity: m.conductivity.unwrap_or(0.0),
+                capacity: m.density * m.specific_heat.unwrap_or(0.0),
+                source: m.heat_source,
+            });
+            initial.push(m.initial_temperature.unwrap_or(th.initial_temperature));
+        }
+        let mut conditions = vec![None; boundary_names.len()];
+        for (name, c) in &th.conditions {
+            let b = boundary_names
+                .iter()
+                .position(|n| n == name)
+                .ok_or_else(|| {
+                    v.err_at_value(
+                        "name",
+                        name,
+                        &format!(
+                            "the mesh has no boundary '{}' (it has: {})",
+                            name,
+                            boundary_names.join(", ")
+                        ),
+                    )
+                })?;
+            conditions[b] = Some(*c);
+        }
+        Ok(BoundScene {
+            materials,
+            initial,
+            conditions,
+        })
+    }
+}
+
+struct Validator<'a> {
+    file: &'a str,
+    text: &'a str,
+}
+
+impl Validator<'_> {
+    /// Line of the first `key = ...` in the text (best effort).
+    fn line_of(&self, key: &str) -> Option<usize> {
+        let leaf = key.rsplit('.').next().unwrap_or(key);
+        self.text
+            .lines()
+            .position(|l| {
+                let l = l.trim_start();
+                l.starts_with(leaf) && l[leaf.len()..].trim_start().starts_with('=')
+                    || l.trim() == format!("[{key}]")
+                    || l.trim() == format!("[[{key}]]")
+            })
+            .map(|i| i + 1)
+    }
+    /// Line of `key = "value"`.
+    fn line_of_value(&self, key: &str, value: &str) -> Option<usize> {
+        self.text
+            .lines()
+            .position(|l| {
+                let l = l.trim_start();
+                l.starts_with(key) && l.contains(&format!("\"{value}\""))
+            })
+            .map(|i| i + 1)
+    }
+    fn err(&self, key: &str, msg: &str) -> CaseError {
+        CaseError {
+            file: self.file.to_string(),
+            line: self.line_of(key),
+            key: key.to_string(),
+            msg: msg.to_string(),
+        }
+    }
+    fn err_at_value(&self, key: &str, value: &str, msg: &str) -> CaseError {
+        CaseError {
+            file: self.file.to_string(),
+            line: self.line_of_value(key, value).or_else(|| self.line_of(key)),
+            key: key.to_string(),
+            msg: msg.to_string(),
+        }
+    }
+    fn positive(&self, key: &str, x: f64) -> Result<(), CaseError> {
+        if x > 0.0 && x.is_finite() {
+            Ok(())
+        } else {
+            Err(self.err(key, &format!("must be positive and finite, got {x}")))
+        }
+    }
+    fn non_negative(&self, key: &str, x: f64) -> Result<(), CaseError> {
+        if x >= 0.0 && x.is_finite() {
+            Ok(())
+        } else {
+            Err(self.err(key, &format!("must be zero or positive, got {x}")))
+        }
+    }
+    fn positive_opt(&self, key: &str, x: Option<f64>) -> Result<(), CaseError> {
+        x.map_or(Ok(()), |x| self.positive(key, x))
+    }
+    fn required(&self, key: &str, x: Option<f64>, what: &str) -> Result<f64, CaseError> {
+        let x = x.ok_or_else(|| self.err(key, &format!("missing: required for {what}")))?;
+        self.positive(key, x)?;
+        Ok(x)
+    }
+
+    fn mesh(&self, raw: &CaseFile, dir: &Path) -> Result<MeshSource, CaseError> {
+        let m = &raw.mesh;
+        match (&m.generator, &m.file) {
+            (Some(_), Some(_)) => {
+                Err(self.err("file", "give either `generator` or `file`, not both"))
+            }
+            (None, None) => Err(self.err("mesh", "missing `generator` or `file`")),
+            (None, Some(f)) => {
+                let p = dir.join(f);
+                if !p.is_file() {
+                    return Err(self.err(
+                        "file",
+                        &format!("mesh file '{}' does not exist", p.display()),
+                    ));
+                }
+                Ok(MeshSource::Gmsh(p))
+            }
+            (Some(g), None) => {
+                let what = format!("the {g} generator");
+                let shape = match g.as_str() {
+                    "rectangle" => Shape::Rectangle {
+                        width: self.required("width", m.width, &what)?,
+                        height: self.required("height", m.height, &what)?,
+                    },
+                    "disk" => Shape::Disk {
+                        radius: self.required("radius", m.radius, &what)?,
+                    },
+                    "annulus" => {
+                        let a = self.required("inner_radius", m.inner_radius, &what)?;
+                        let b = self.required("outer_radius", m.outer_radius, &what)?;
+                        if a >= b {
+                            return Err(self.err("inner_radius", "must be below outer_radius"));
+                        }
+                        Shape::Annulus {
+                            inner_radius: a,
+                            outer_radius: b,
+                        }
+                    }
+                    "plate_with_hole" => Shape::PlateWithHole {
+                        width: self.required("width", m.width, &what)?,
+                        height: self.required("height", m.height, &what)?,
+                        radius: self.required("radius", m.radius, &what)?,
+                    },
+                    other => {
+                        return Err(self.err(
+                            "generator",
+                            &format!("unknown generator '{other}': expected rectangle, disk, annulus or plate_with_hole"),
+                        ))
+                    }
+                };
+                let h = self.required("element_size", m.element_size, &what)?;
+                Ok(MeshSource::Generated {
+                    shape,
+                    element_size: h,
+                })
+            }
+        }
+    }
+
+    fn material(&self, i: usize, m: &MaterialTable) -> Result<(), CaseError> {
+        let _ = i;
+        self.positive("density", m.density)?;
+        let k = m.conductivity.ok_or_else(|| {
+            self.err(
+                "conductivity",
+                "missing: required for thermal physics (W/(m K))",
+            )
+        })?;
+        self.positive("conductivity", k)?;
+        let c = m.specific_heat.ok_or_else(|| {
+            self.err(
+                "specific_heat",
+                "missing: required for thermal physics (J/(kg K))",
+            )
+        })?;
+        self.positive("specific_heat", c)?;
+        if !m.heat_source.is_finite() {
+            return Err(self.err("heat_source", "must be finite"));
+        }
+        Ok(())
+    }
+
+    fn condition(
+        &self,
+        b: &ThermalBoundaryTable,
+        initial: f64,
+    ) -> Result<Option<BoundaryCondition>, CaseError> {
+        let value = |what: &str| {
+            b.value.ok_or_else(|| {
+                self.err_at_value(
+                    "name",
+                    &b.name,
+                    &format!("boundary '{}': `value` is required for {what}", b.name),
+                )
+            })
+        };
+        Ok(match b.kind.as_str() {
+            "insulated" => None,
+            "temperature" => {
+                let end = value("a temperature condition")?;
+                let start = b.start_value.unwrap_or(initial);
+                let f = match b.function.as_deref().unwrap_or("constant") {
+                    "constant" => TimeFunction::Constant(end),
+                    "ramp" => {
+                        let d = self.required("ramp_time", b.ramp_time, "a ramp")?;
+                        TimeFunction::Ramp {
+                            start,
+                            end,
+                            duration: d,
+                        }
+                    }
+                    "exponential" => {
+                        let tau = self.required("time_constant", b.time_constant, "an exponential approach")?;
+                        TimeFunction::Exponential { start, end, tau }
+                    }
+                    other => {
+                        return Err(self.err(
+                            "function",
+                            &format!("unknown function '{other}': expected constant, ramp or exponential"),
+                        ))
+                    }
+                };
+                Some(BoundaryCondition::Temperature(f))
+            }
+            "flux" => Some(BoundaryCondition::Flux(value("a flux condition")?)),
+            "convection" => {
+                let h = b.heat_transfer_coefficient.ok_or_else(|| {
+                    self.err("heat_transfer_coefficient", "missing: required for convection")
+                })?;
+                self.non_negative("heat_transfer_coefficient", h)?;
+                let amb = b.ambient_temperature.ok_or_else(|| {
+                    self.err("ambient_temperature", "missing: required for convection")
+                })?;
+                Some(BoundaryCondition::Convection { h, ambient: amb })
+            }
+            other => {
+                return Err(self.err_at_value(
+                    "type",
+                    other,
+                    &format!("unknown boundary type '{other}': expected temperature, flux, convection or insulated"),
+                ))
+            }
+        })
+    }
+}

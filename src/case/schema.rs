@@ -1,0 +1,203 @@
+//! The TOML schema of a case file, as serde types. Unknown keys are errors
+//! (`deny_unknown_fields`); optional keys have documented defaults.
+
+use serde::Deserialize;
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct CaseFile {
+    /// Case name (default: the file stem).
+    pub name: Option<String>,
+    pub description: Option<String>,
+    pub mesh: MeshTable,
+    #[serde(default)]
+    pub physics: PhysicsTable,
+    #[serde(rename = "material", default)]
+    pub materials: Vec<MaterialTable>,
+    pub thermal: Option<ThermalTable>,
+    /// Reserved for the mechanics, fracture and contact issues.
+    pub mechanics: Option<toml::Table>,
+    pub fracture: Option<toml::Table>,
+    pub contact: Option<toml::Table>,
+    pub time: Option<TimeTable>,
+    #[serde(default)]
+    pub output: OutputTable,
+    pub verify: Option<VerifySpec>,
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct MeshTable {
+    /// `rectangle`, `disk`, `annulus`, `plate_with_hole`; or absent when `file` is given.
+    pub generator: Option<String>,
+    /// Gmsh MSH 4.1 file, relative to the case file.
+    pub file: Option<String>,
+    pub width: Option<f64>,
+    pub height: Option<f64>,
+    pub radius: Option<f64>,
+    pub inner_radius: Option<f64>,
+    pub outer_radius: Option<f64>,
+    /// Target element edge length (m); required for generators.
+    pub element_size: Option<f64>,
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct PhysicsTable {
+    #[serde(default = "yes")]
+    pub thermal: bool,
+    #[serde(default)]
+    pub mechanics: bool,
+    #[serde(default)]
+    pub fracture: bool,
+    #[serde(default)]
+    pub contact: bool,
+}
+
+impl Default for PhysicsTable {
+    fn default() -> Self {
+        PhysicsTable {
+            thermal: true,
+            mechanics: false,
+            fracture: false,
+            contact: false,
+        }
+    }
+}
+
+fn yes() -> bool {
+    true
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct MaterialTable {
+    /// Region name the material applies to; `"*"` (default) for every region without its own.
+    #[serde(default = "star")]
+    pub region: String,
+    /// kg/m^3
+    pub density: f64,
+    /// J/(kg K); required when thermal physics runs.
+    pub specific_heat: Option<f64>,
+    /// W/(m K); required when thermal physics runs.
+    pub conductivity: Option<f64>,
+    /// Volumetric heat source, W/m^3 (default 0).
+    #[serde(default)]
+    pub heat_source: f64,
+    /// Initial temperature of the region (K); overrides `thermal.initial_temperature`.
+    pub initial_temperature: Option<f64>,
+    // Mechanical properties, used when mechanics runs (later issues).
+    pub young_modulus: Option<f64>,
+    pub poisson_ratio: Option<f64>,
+    pub thermal_expansion: Option<f64>,
+    pub tensile_strength: Option<f64>,
+    pub cohesion: Option<f64>,
+    pub friction_angle: Option<f64>,
+    pub fracture_energy_mode1: Option<f64>,
+    pub fracture_energy_mode2: Option<f64>,
+    pub normal_penalty: Option<f64>,
+    pub tangential_penalty: Option<f64>,
+}
+
+fn star() -> String {
+    "*".into()
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct ThermalTable {
+    /// `explicit`, `backward_euler`, `crank_nicolson` or `steady`.
+    pub scheme: String,
+    /// Requested step (s); explicit default: the stable step times `safety`.
+    pub time_step: Option<f64>,
+    /// Safety factor on the explicit stable step (default 0.9).
+    #[serde(default = "safety")]
+    pub safety: f64,
+    /// Initial temperature (K), default 0.
+    #[serde(default)]
+    pub initial_temperature: f64,
+    /// CG relative residual tolerance (default 1e-10).
+    #[serde(default = "tolerance")]
+    pub tolerance: f64,
+    /// CG iteration limit (default 10000).
+    #[serde(default = "max_iterations")]
+    pub max_iterations: usize,
+    /// Conductance across broken joints, W/(m^2 K) (used when fracture runs).
+    pub gap_conductance: Option<f64>,
+    #[serde(rename = "boundary", default)]
+    pub boundaries: Vec<ThermalBoundaryTable>,
+}
+
+fn safety() -> f64 {
+    0.9
+}
+fn tolerance() -> f64 {
+    1e-10
+}
+fn max_iterations() -> usize {
+    10000
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct ThermalBoundaryTable {
+    /// Name of a mesh boundary.
+    pub name: String,
+    /// `temperature`, `flux`, `convection` or `insulated`.
+    #[serde(rename = "type")]
+    pub kind: String,
+    /// Temperature (K) or flux into the body (W/m^2).
+    pub value: Option<f64>,
+    /// Temperature time function: `constant` (default), `ramp`, `exponential`.
+    pub function: Option<String>,
+    /// Start value of a ramp or exponential (default: the initial temperature).
+    pub start_value: Option<f64>,
+    /// Duration of a ramp (s).
+    pub ramp_time: Option<f64>,
+    /// Time constant of an exponential approach (s).
+    pub time_constant: Option<f64>,
+    /// Convection coefficient h, W/(m^2 K).
+    pub heat_transfer_coefficient: Option<f64>,
+    /// Convection ambient temperature (K).
+    pub ambient_temperature: Option<f64>,
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct TimeTable {
+    /// End time (s).
+    pub end: f64,
+}
+
+#[derive(Deserialize, Debug, Clone, Default)]
+#[serde(deny_unknown_fields)]
+pub struct OutputTable {
+    /// Output directory, relative to the working directory (default `out`).
+    pub directory: Option<String>,
+    /// File name prefix (default: the case name).
+    pub prefix: Option<String>,
+    /// Time between field outputs (s); default: start and end only.
+    pub interval: Option<f64>,
+    /// Explicit output times (s), in addition to start and end.
+    pub times: Option<Vec<f64>>,
+    /// Write HDF5/XDMF fields (default true).
+    pub fields: Option<bool>,
+}
+
+/// What `fdemtm verify` checks for this case (the analytic solution is chosen by `kind`).
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct VerifySpec {
+    /// `steady_strip`, `steady_annulus`, `transient_strip`.
+    pub kind: String,
+    /// Error tolerance of the main check.
+    pub tolerance: f64,
+    /// Element sizes of a convergence study (coarse to fine).
+    pub convergence_sizes: Option<Vec<f64>>,
+    /// Minimum observed order of convergence.
+    pub min_order: Option<f64>,
+    /// Times at which a transient solution is compared (s).
+    pub times: Option<Vec<f64>>,
+    /// Schemes to run (transient cases), default the case's scheme.
+    pub schemes: Option<Vec<String>>,
+}

@@ -1,0 +1,102 @@
+//! Command-line interface (clap): `run`, `verify`, `mesh`, `partition`, `bench`. Parsing only;
+//! the commands live in `commands.rs`.
+
+use clap::{Args, Parser, Subcommand};
+use std::path::PathBuf;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "fdemtm",
+    version,
+    about = "Coupled thermo-mechanical FDEM for thermal cracking of rock (MPI-parallel).\n\
+             Run under `mpirun -np N fdemtm ...` for N ranks; without mpirun it is one rank."
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+    /// Rayon threads per rank (default: all cores the rank may use).
+    #[arg(long, global = true)]
+    pub threads: Option<usize>,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Run a case file: build the mesh, solve, write HDF5/XDMF fields.
+    Run(RunArgs),
+    /// Run the verification cases and print case, check, value, tolerance, pass.
+    Verify(VerifyArgs),
+    /// Build a case's mesh and report its quality; optionally write it (HDF5/XDMF).
+    Mesh(MeshArgs),
+    /// Partition a case's mesh into N parts and report sizes, cut joints, neighbours.
+    Partition(PartitionArgs),
+    /// Measure the heat step's throughput on a generated mesh.
+    Bench(BenchArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct RunArgs {
+    /// The case file (TOML).
+    pub case: PathBuf,
+    /// Output directory (overrides the case's output.directory).
+    #[arg(long)]
+    pub output_dir: Option<PathBuf>,
+    /// Partition file (one part id per triangle) instead of METIS.
+    #[arg(long)]
+    pub partition: Option<PathBuf>,
+    /// Hide the progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct VerifyArgs {
+    /// Directory of verification cases.
+    #[arg(long, default_value = "cases/verify")]
+    pub cases: PathBuf,
+    /// Also write the rows as a JSON array to this file.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Write PNG plots of computed against analytic profiles into this directory.
+    #[arg(long)]
+    pub plots: Option<PathBuf>,
+    /// Run only the cases whose name contains this.
+    #[arg(long)]
+    pub only: Option<String>,
+}
+
+#[derive(Args, Debug)]
+pub struct MeshArgs {
+    /// The case file (TOML).
+    pub case: PathBuf,
+    /// Write the FDEM mesh to this HDF5 file (with an XDMF beside it).
+    #[arg(long)]
+    pub write: Option<PathBuf>,
+}
+
+#[derive(Args, Debug)]
+pub struct PartitionArgs {
+    /// The case file (TOML).
+    pub case: PathBuf,
+    /// Number of parts (ranks).
+    #[arg(long)]
+    pub ranks: u32,
+    /// Write the partition to this file (one part id per triangle).
+    #[arg(long)]
+    pub write: Option<PathBuf>,
+}
+
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    /// Approximate number of triangles of the benchmark mesh (a unit square).
+    #[arg(long, default_value_t = 1_000_000)]
+    pub triangles: usize,
+    /// Explicit steps to time.
+    #[arg(long, default_value_t = 100)]
+    pub steps: usize,
+    /// Implicit (backward Euler) steps to time.
+    #[arg(long, default_value_t = 5)]
+    pub implicit_steps: usize,
+    /// Write the results as JSON to this file.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+}

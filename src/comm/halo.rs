@@ -1,0 +1,165 @@
+//! Halo exchange lists and the forward/reverse phases. Buffers are allocated once when the
+//! halo is built and reused every step; sends and receives are non-blocking.
+//!
+//! Values are stored `width` per entity (1 for temperature, 2 for positions or forces).
+
+use super::Comm;
+use mpi::request::{scope, WaitGuard};
+use mpi::traits::*;
+use std::time::Instant;
+
+const TAG_FORWARD: i32 = 11;
+const TAG_REVERSE: i32 = 12;
+
+/// What this rank exchanges with one neighbour rank.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Neighbour {
+    pub rank: u32,
+    /// Forward: local indices of owned entities whose values this neighbour holds as ghosts,
+    /// in the order the neighbour expects them (ascending global id).
+    pub forward_send: Vec<u32>,
+    /// Forward: local indices of the ghosts owned by this neighbour, same order as its
+    /// `forward_send`.
+    pub forward_recv: Vec<u32>,
+    /// Reverse: local indices of contributions sent to this neighbour (its owned entities),
+    /// in ascending global id of the contribution.
+    pub reverse_send: Vec<u32>,
+    /// Reverse: where this neighbour's contributions land in the reverse receive buffer.
+    pub reverse_recv_offset: u32,
+    pub reverse_recv_len: u32,
+}
+
+/// Communication counters, for benchmarks.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct HaloStats {
+    pub forward_calls: u64,
+    pub reverse_calls: u64,
+    pub bytes_sent: u64,
+    pub seconds: f64,
+}
+
+/// The halo of a subdomain: neighbour lists plus reusable buffers.
+#[derive(Debug, Default)]
+pub struct Halo {
+    pub neighbours: Vec<Neighbour>,
+    send: Vec<Vec<f64>>,
+    recv: Vec<Vec<f64>>,
+    pub stats: HaloStats,
+}
+
+impl Halo {
+    pub fn new(neighbours: Vec<Neighbour>) -> Halo {
+        let n = neighbours.len();
+        Halo {
+            neighbours,
+            send: vec![Vec::new(); n],
+            recv: vec![Vec::new(); n],
+            stats: HaloStats::default(),
+        }
+    }
+
+    /// Total length of the reverse receive buffer.
+    pub fn reverse_recv_total(&self) -> usize {
+        self.neighbours
+            .iter()
+            .map(|n| (n.reverse_recv_offset + n.reverse_recv_len) as usize)
+            .max()
+            .unwrap_or(0)
+    }
+
+    /// Forward phase: copy owner values onto this rank's ghosts (`values` holds owned then
+    /// ghost entities, `width` values each).
+    pub fn forward(&mut self, comm: &Comm, values: &mut [f64], width: usize) {
+        if self.neighbours.is_empty() {
+            return;
+        }
+        let t0 = Instant::now();
+        for (k, nb) in self.neighbours.iter().enumerate() {
+            let buf = &mut self.send[k];
+            buf.clear();
+            for &i in &nb.forward_send {
+                let i = i as usize * width;
+                buf.extend_from_slice(&values[i..i + width]);
+            }
+            let r = &mut self.recv[k];
+            r.resize(nb.forward_recv.len() * width, 0.0);
+        }
+        self.exchange(comm, TAG_FORWARD);
+        for (k, nb) in self.neighbours.iter().enumerate() {
+            let buf = &self.recv[k];
+            for (j, &i) in nb.forward_recv.iter().enumerate() {
+                let i = i as usize * width;
+                values[i..i + width].copy_from_slice(&buf[j * width..(j + 1) * width]);
+            }
+        }
+        self.stats.forward_calls += 1;
+        self.stats.seconds += t0.elapsed().as_secs_f64();
+    }
+
+    /// Reverse phase: send the contributions this rank computed for entities owned elsewhere
+    /// (`contributions`, `width` per local contribution slot) and receive the neighbours'
+    /// contributions for owned entities into `received` (laid out by `reverse_recv_offset`).
+    pub fn reverse(
+        &mut self,
+        comm: &Comm,
+        contributions: &[f64],
+        received: &mut [f64],
+        width: usize,
+    ) {
+        if self.neighbours.is_empty() {
+            return;
+        }
+        let t0 = Instant::now();
+        for (k, nb) in self.neighbours.iter().enumerate() {
+            let buf = &mut self.send[k];
+            buf.clear();
+            for &i in &nb.reverse_send {
+                let i = i as usize * width;
+                buf.extend_from_slice(&contributions[i..i + width]);
+            }
+            self.recv[k].resize(nb.reverse_recv_len as usize * width, 0.0);
+        }
+        self.exchange(comm, TAG_REVERSE);
+        for (k, nb) in self.neighbours.iter().enumerate() {
+            let o = nb.reverse_recv_offset as usize * width;
+            let buf = &self.recv[k];
+            received[o..o + buf.len()].copy_from_slice(buf);
+        }
+        self.stats.reverse_calls += 1;
+        self.stats.seconds += t0.elapsed().as_secs_f64();
+    }
+
+    /// Non-blocking exchange of the prepared send buffers with every neighbour.
+    fn exchange(&mut self, comm: &Comm, tag: i32) {
+        let world = comm
+            .mpi()
+            .expect("a halo with neighbours needs an MPI communicator");
+        let sent: usize = self.send.iter().map(|b| b.len()).sum();
+        self.stats.bytes_sent += (sent * std::mem::size_of::<f64>()) as u64;
+        let neighbours = &self.neighbours;
+        let send = &self.send;
+        let recv = &mut self.recv;
+        scope(|sc| {
+            let mut guards = Vec::with_capacity(2 * neighbours.len());
+            for (nb, buf) in neighbours.iter().zip(recv.iter_mut()) {
+                let p = world.process_at_rank(nb.rank as i32);
+                guards.push(WaitGuard::from(p.immediate_receive_into_with_tag(
+                    sc,
+                    &mut buf[..],
+                    tag,
+                )));
+            }
+            let mut sends = Vec::with_capacity(neighbours.len());
+            for (nb, buf) in neighbours.iter().zip(send.iter()) {
+                let p = world.process_at_rank(nb.rank as i32);
+                sends.push(WaitGuard::from(p.immediate_send_with_tag(
+                    sc,
+                    &buf[..],
+                    tag,
+                )));
+            }
+            drop(guards);
+            drop(sends);
+        });
+    }
+}

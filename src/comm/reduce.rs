@@ -1,0 +1,127 @@
+//! The rank's communicator and global reductions (sums, minima, maxima). Sums of floating-point
+//! values across ranks are used only where the result need not be bitwise rank-count
+//! independent (CG dot products, norms, energy totals); fields never depend on them.
+
+use mpi::collective::SystemOperation;
+use mpi::datatype::PartitionMut;
+use mpi::topology::{Communicator, SimpleCommunicator};
+use mpi::traits::*;
+
+/// The communicator of a run. `Serial` runs without MPI (unit tests, library use); `Mpi` is a
+/// real communicator, possibly of size 1.
+pub enum Comm {
+    Serial,
+    Mpi(SimpleCommunicator),
+}
+
+impl Comm {
+    pub fn rank(&self) -> usize {
+        match self {
+            Comm::Serial => 0,
+            Comm::Mpi(c) => c.rank() as usize,
+        }
+    }
+    pub fn size(&self) -> usize {
+        match self {
+            Comm::Serial => 1,
+            Comm::Mpi(c) => c.size() as usize,
+        }
+    }
+    pub fn is_root(&self) -> bool {
+        self.rank() == 0
+    }
+    /// The MPI communicator, if any.
+    pub fn mpi(&self) -> Option<&SimpleCommunicator> {
+        match self {
+            Comm::Serial => None,
+            Comm::Mpi(c) => Some(c),
+        }
+    }
+    fn reduce_f64(&self, x: f64, op: SystemOperation) -> f64 {
+        match self {
+            Comm::Serial => x,
+            Comm::Mpi(c) => {
+                let mut out = 0.0f64;
+                c.all_reduce_into(&x, &mut out, op);
+                out
+            }
+        }
+    }
+    pub fn sum(&self, x: f64) -> f64 {
+        self.reduce_f64(x, SystemOperation::sum())
+    }
+    /// Element-wise global sum of a small vector (energy totals, several dot products at once).
+    pub fn sum_slice(&self, x: &mut [f64]) {
+        if let Comm::Mpi(c) = self {
+            let local = x.to_vec();
+            c.all_reduce_into(&local[..], x, SystemOperation::sum());
+        }
+    }
+    pub fn min(&self, x: f64) -> f64 {
+        self.reduce_f64(x, SystemOperation::min())
+    }
+    pub fn max(&self, x: f64) -> f64 {
+        self.reduce_f64(x, SystemOperation::max())
+    }
+    pub fn sum_u64(&self, x: u64) -> u64 {
+        match self {
+            Comm::Serial => x,
+            Comm::Mpi(c) => {
+                let mut out = 0u64;
+                c.all_reduce_into(&x, &mut out, SystemOperation::sum());
+                out
+            }
+        }
+    }
+    pub fn max_u64(&self, x: u64) -> u64 {
+        match self {
+            Comm::Serial => x,
+            Comm::Mpi(c) => {
+                let mut out = 0u64;
+                c.all_reduce_into(&x, &mut out, SystemOperation::max());
+                out
+            }
+        }
+    }
+    /// True on every rank when any rank passes true (used to fail collectively).
+    pub fn any(&self, flag: bool) -> bool {
+        self.max_u64(flag as u64) != 0
+    }
+    /// Gathers every rank's values onto rank 0 in rank order (None on other ranks). For small
+    /// data only (verification plots, reports), never for fields in the time loop.
+    pub fn gather_to_root(&self, local: &[f64]) -> Option<Vec<f64>> {
+        match self {
+            Comm::Serial => Some(local.to_vec()),
+            Comm::Mpi(c) => {
+                let root = c.process_at_rank(0);
+                let n = local.len() as i32;
+                if c.rank() == 0 {
+                    let mut counts = vec![0i32; c.size() as usize];
+                    root.gather_into_root(&n, &mut counts[..]);
+                    let displs: Vec<i32> = counts
+                        .iter()
+                        .scan(0, |acc, &x| {
+                            let d = *acc;
+                            *acc += x;
+                            Some(d)
+                        })
+                        .collect();
+                    let total: i32 = counts.iter().sum();
+                    let mut all = vec![0.0f64; total as usize];
+                    let mut part = PartitionMut::new(&mut all[..], &counts[..], &displs[..]);
+                    root.gather_varcount_into_root(local, &mut part);
+                    Some(all)
+                } else {
+                    root.gather_into(&n);
+                    root.gather_varcount_into(local);
+                    None
+                }
+            }
+        }
+    }
+    pub fn barrier(&self) {
+        if let Comm::Mpi(c) = self {
+            c.barrier();
+        }
+    }
+}

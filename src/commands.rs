@@ -1,0 +1,255 @@
+//! The commands of the binary: each reads its inputs, calls the library, and prints on rank 0.
+
+use crate::cli::{Command, MeshArgs, PartitionArgs, RunArgs, VerifyArgs};
+use fdemtm::case;
+use fdemtm::comm::Comm;
+use fdemtm::io::{write_bytes_atomic, FieldWriter};
+use fdemtm::model::{build_mesh, distribute, partition};
+use fdemtm::solver::{run_thermal, Overrides};
+use fdemtm::verify::{self, report, VerifyOptions};
+use std::path::Path;
+
+pub fn dispatch(comm: &Comm, cmd: &Command) -> Result<(), String> {
+    match cmd {
+        Command::Run(a) => run(comm, a),
+        Command::Verify(a) => verify_cmd(comm, a),
+        Command::Mesh(a) => mesh(comm, a),
+        Command::Partition(a) => partition_cmd(comm, a),
+        Command::Bench(a) => fdemtm::bench::run(
+            comm,
+            a.triangles,
+            a.steps,
+            a.implicit_steps,
+            a.json.as_deref(),
+        )
+        .map(|_| ()),
+    }
+}
+
+fn say(comm: &Comm, s: impl AsRef<str>) {
+    if comm.is_root() {
+        println!("{}", s.as_ref());
+    }
+}
+
+fn run(comm: &Comm, a: &RunArgs) -> Result<(), String> {
+    let mut scene = case::load(&a.case).map_err(|e| e.to_string())?;
+    if let Some(d) = &a.output_dir {
+        scene.output.directory = d.clone();
+    }
+    let (sub, info) = distribute(comm, &scene, a.partition.as_deref())?;
+    if let Some(i) = &info {
+        say(
+            comm,
+            format!(
+                "case {}: {} triangles, {} joints, {} vertices; min angle {:.1} deg, edges {:.3e}..{:.3e} m; {} rank(s), {} thread(s) each",
+                scene.name,
+                i.n_triangles,
+                i.n_joints,
+                i.n_vertices,
+                i.quality.min_angle_deg,
+                i.quality.h_min,
+                i.quality.h_max,
+                comm.size(),
+                rayon::current_num_threads()
+            ),
+        );
+    }
+    let world = comm.mpi().ok_or("run needs MPI")?;
+    let dir = &scene.output.directory;
+    if comm.is_root() {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| format!("{}: cannot create the output directory: {e}", dir.display()))?;
+    }
+    comm.barrier();
+    let h5 = dir.join(format!("{}.h5", scene.output.prefix));
+    let mut writer = if scene.output.fields {
+        Some(
+            FieldWriter::create(
+                world,
+                &h5,
+                sub.n_triangles_global,
+                &sub.tri_gid,
+                &sub.node_xy,
+                &sub.tri_region,
+            )
+            .map_err(|e| e.to_string())?,
+        )
+    } else {
+        None
+    };
+    let rank_field = vec![comm.rank() as f64; sub.n_triangles()];
+    let progress = !a.quiet;
+    let (summary, _) = run_thermal(
+        comm,
+        &scene,
+        &sub,
+        &Overrides::default(),
+        &[],
+        progress,
+        &mut |t, p| {
+            if let Some(w) = writer.as_mut() {
+                let temps = p.corner_temperatures();
+                w.write_step(t, &[("temperature", &temps)], &[("rank", &rank_field)], &[])
+                    .map_err(|e| e.to_string())?;
+            }
+            Ok(())
+        },
+    )?;
+    let written = match writer {
+        Some(w) => Some(w.finish().map_err(|e| e.to_string())?),
+        None => None,
+    };
+    say(
+        comm,
+        format!(
+            "{} scheme: {} steps to t = {:.6e} s (dt = {:.4e} s{}), {} CG iterations\n\
+             wall {:.3} s, {:.3e} s per step; halo {:.3} s, {} bytes\n\
+             heat: stored change {:.6e} J, in {:.6e} J, relative imbalance {:.2e}",
+            summary.scheme,
+            summary.steps,
+            summary.end_time,
+            summary.time_step,
+            summary
+                .stable_limit
+                .map(|l| format!(", stable limit {l:.4e} s"))
+                .unwrap_or_default(),
+            summary.cg_iterations,
+            summary.wall_s,
+            summary.time_per_step(),
+            summary.halo_seconds,
+            summary.halo_bytes,
+            summary.stored_heat_change,
+            summary.heat_in,
+            summary.heat_imbalance
+        ),
+    );
+    if let Some(p) = written {
+        say(
+            comm,
+            format!(
+                "fields: {} ({} outputs), {}",
+                p.display(),
+                summary.outputs,
+                p.with_extension("xdmf").display()
+            ),
+        );
+    }
+    Ok(())
+}
+
+fn verify_cmd(comm: &Comm, a: &VerifyArgs) -> Result<(), String> {
+    let opts = VerifyOptions {
+        plots: a.plots.clone(),
+        only: a.only.clone(),
+    };
+    let rows = verify::run_all(comm, &a.cases, &opts)?;
+    if rows.is_empty() {
+        return Err(format!("{}: no verification case ran", a.cases.display()));
+    }
+    say(comm, report::table(&rows));
+    if let (Some(j), true) = (&a.json, comm.is_root()) {
+        write_bytes_atomic(j, report::json(&rows).as_bytes()).map_err(|e| e.to_string())?;
+    }
+    let failed = rows.iter().filter(|r| !r.pass).count();
+    if failed > 0 {
+        return Err(format!("{failed} verification check(s) failed"));
+    }
+    Ok(())
+}
+
+fn mesh(comm: &Comm, a: &MeshArgs) -> Result<(), String> {
+    let scene = case::load(&a.case).map_err(|e| e.to_string())?;
+    if comm.size() > 1 {
+        return Err("`fdemtm mesh` runs on one rank".into());
+    }
+    let g = build_mesh(&scene)?;
+    let q = &g.quality;
+    say(
+        comm,
+        format!(
+            "mesh of {}: {} vertices, {} triangles\n  min angle {:.2} deg, max angle {:.2} deg\n  edge length {:.4e} .. {:.4e} m (mean {:.4e})\n  area {:.4e} .. {:.4e} m^2\nFDEM mesh: {} nodes, {} joints, {} boundary edges\n  boundaries: {}\n  regions: {}",
+            scene.name,
+            q.n_vertices,
+            q.n_triangles,
+            q.min_angle_deg,
+            q.max_angle_deg,
+            q.h_min,
+            q.h_max,
+            q.h_mean,
+            q.area_min,
+            q.area_max,
+            g.fdem.n_nodes(),
+            g.fdem.joints.len(),
+            g.fdem.boundary_edges.len(),
+            boundary_summary(&g.fdem),
+            g.fdem.region_names.join(", ")
+        ),
+    );
+    if let Some(path) = &a.write {
+        let world = comm.mpi().ok_or("mesh --write needs MPI")?;
+        let n = g.fdem.n_triangles();
+        let ids: Vec<u64> = (0..n as u64).collect();
+        let xy: Vec<[f64; 2]> = g
+            .fdem
+            .node_x
+            .iter()
+            .zip(&g.fdem.node_y)
+            .map(|(&x, &y)| [x, y])
+            .collect();
+        let mut w = FieldWriter::create(world, path, n as u64, &ids, &xy, &g.fdem.triangle_region)
+            .map_err(|e| e.to_string())?;
+        let region: Vec<f64> = g.fdem.triangle_region.iter().map(|&r| r as f64).collect();
+        w.write_step(0.0, &[], &[("region", &region)], &[])
+            .map_err(|e| e.to_string())?;
+        let p = w.finish().map_err(|e| e.to_string())?;
+        say(comm, format!("wrote {}", p.display()));
+    }
+    Ok(())
+}
+
+fn boundary_summary(f: &fdemtm::mesh::FdemMesh) -> String {
+    f.boundary_names
+        .iter()
+        .enumerate()
+        .map(|(b, n)| {
+            let c = f
+                .boundary_edges
+                .iter()
+                .filter(|e| e.boundary as usize == b)
+                .count();
+            format!("{n} ({c} edges)")
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+fn partition_cmd(comm: &Comm, a: &PartitionArgs) -> Result<(), String> {
+    let scene = case::load(&a.case).map_err(|e| e.to_string())?;
+    if !comm.is_root() {
+        return Ok(());
+    }
+    let g = build_mesh(&scene)?;
+    let part = partition(&g.fdem, a.ranks)?;
+    let pairs: Vec<[u32; 2]> = g.fdem.joints.iter().map(|j| j.tri).collect();
+    let rep = fdemtm_partition::PartitionReport::new(&part, a.ranks, &pairs, None)
+        .map_err(|e| e.to_string())?;
+    println!(
+        "partition of {} into {} parts (METIS k-way, seed {}):\n{rep}",
+        scene.name,
+        a.ranks,
+        fdemtm_partition::METIS_SEED
+    );
+    if let Some(p) = &a.write {
+        write_partition(p, &part, a.ranks)?;
+        println!("wrote {}", p.display());
+    }
+    Ok(())
+}
+
+fn write_partition(p: &Path, part: &[u32], n: u32) -> Result<(), String> {
+    let text = fdemtm_partition::format_partition(part, n);
+    write_bytes_atomic(p, text.as_bytes())
+        .map(|_| ())
+        .map_err(|e| e.to_string())
+}

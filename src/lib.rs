@@ -1,0 +1,16 @@
+//! fdemtm: the coupled thermo-mechanical combined finite-discrete element method (FDEM-TM) for
+//! thermal cracking of rock. Layers (each uses only those below it):
+//! `cli`/`verify` -> `solver` -> `thermal`, `io` -> `case`, `comm` -> `mesh`, `mechanics`.
+
+pub mod bench;
+pub mod case;
+pub mod comm;
+pub mod io;
+pub mod mechanics;
+pub mod mesh;
+pub mod model;
+pub mod solver;
+pub mod subdomain;
+pub mod thermal;
+pub mod verify;
+pub mod wire;

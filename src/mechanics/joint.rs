@@ -1,0 +1,918 @@
+//! Four-node joint elements with the Munjiza / Y-code cohesive law as Yan uses it (reference
+//! sheet, section 1).
+//!
+//! Topology: a joint bonds edge `ea` of triangle `a` and edge `eb` of triangle `b` (edge `e` runs
+//! from corner `e` to corner `(e + 1) % 3`). Its nodes are
+//! `[3a + ea, 3a + (ea + 1) % 3, 3b + (eb + 1) % 3, 3b + eb]`: nodes 0-1 are face A (on `a`),
+//! nodes 2-3 face B, node 2 starting on node 0 and node 3 on node 1 (both triangles have the
+//! same orientation, so they run the shared edge in opposite directions). This is the order of
+//! `mesh::fdem::Joint::nodes`.
+//!
+//! Kinematics: the tangent `e_t` is the direction of the current face A edge (node 0 to node 1),
+//! the normal `e_n` its outward normal with respect to triangle `a` (the orientation of `a` is
+//! taken from the initial coordinates, so clockwise meshes work too). The gap of the two faces
+//! at the ends is `d0 = x2 - x0`, `d1 = x3 - x1`; along the edge it is interpolated linearly,
+//! `d(xi) = (1 - xi) d0 + xi d1`, and split into opening `o = d . e_n` and slip `s = d . e_t`.
+//!
+//! Integration: 2-point Gauss along the current face A length `L` (points
+//! `xi = (1 -+ 1/sqrt 3) / 2`, weights `L / 2`). Face A receives `+int N_i (sigma e_n + tau e_t)`,
+//! face B the opposite, so the joint forces sum to zero. Gauss is exact for the linear
+//! (penalty) part of the law.
+//!
+//! Law at a point (opening `o`, slip `s`, element size `h` = the joint's INITIAL edge length):
+//! - normal stress, tension positive: `o < 0`: `sigma = p_n o / h`; `o >= 0`:
+//!   `sigma = f_t g(o / o_t) f(D)` with the hardening parabola `g(u) = 2u - u^2` for `u < 1`,
+//!   `g = 1` beyond, `o_t = 2 h f_t / p_n`;
+//! - shear stress: `tau = sign(s) f_s g(|s| / s_p) f(D)`, `f_s = c + sigma_n tan(phi)`
+//!   (`sigma_n = max(0, -sigma)`, positive in compression), `s_p = 2 h f_s / p_t`;
+//! - damage `D_I = clamp((o - o_t) / (o_r - o_t))`, `o_r = o_t + G_I / (0.38631 f_t)`,
+//!   `D_II = clamp((|s| - s_p) / (s_r - s_p))`, `s_r = s_p + G_II / (0.38631 f_s)`,
+//!   `D = max(D_hist, min(1, sqrt(D_I^2 + D_II^2)))` with the softening curve
+//!   `f(D) = [1 - (a+b-1)/(a+b) exp(D (a + c b)/((a+b)(1-a-b)))] [a (1-D) + b (1-D)^c]`,
+//!   `a = 0.63, b = 1.8, c = 6`.
+//!
+//! On monotonic loading this is exactly the sheet's law (parabola to the peak, `f_t f(D)`
+//! beyond; same in shear), continuous in `(o, s)` everywhere (also across `o_t`, `s_p`, `o_r`).
+//! Irreversibility: the joint stores the largest damage reached, `D_hist`. Unloading then
+//! follows the damaged curve `f_t g(o / o_t) f(D_hist)` (a flat top down to `o_t`, then the
+//! parabola scaled by `f(D_hist)` to zero): the remaining strength never recovers, and
+//! reloading meets the softening curve again where it left it. Compression is never damaged.
+//! When `D` reaches 1 at a Gauss point the joint is broken for good: it carries no force any
+//! more (friction of broken faces is the contact's job) and a `BreakEvent` is recorded.
+//! One damage value per joint: each Gauss point uses `max(D_hist, its own D)`, and the new
+//! `D_hist` is the largest of them.
+//!
+//! Kernels: `joint_forces` adds forces to the node arrays directly; `joint_contributions` writes
+//! each joint's 8 force components into its own slot (parallel-friendly, state per joint only),
+//! and `assemble_joint_forces` adds them serially in joint order (reproducible sums). Neither
+//! allocates, except that recording a breakage pushes onto the caller's event vector.
+
+use super::cst::{Coords, Forces};
+use super::material::{Assignment, JointMaterial, SOFTENING_AREA};
+
+/// Softening parameters of Munjiza's curve.
+pub const SOFT_A: f64 = 0.63;
+pub const SOFT_B: f64 = 1.8;
+pub const SOFT_C: f64 = 6.0;
+
+/// Munjiza's softening curve `f(D)` for `D` in [0, 1] (clamped outside): `f(0) = 1`,
+/// `f(1) = 0`, `int_0^1 f = 0.38631`.
+#[inline]
+pub fn softening(d: f64) -> f64 {
+    let d = d.clamp(0.0, 1.0);
+    let (a, b, c) = (SOFT_A, SOFT_B, SOFT_C);
+    let ab = a + b;
+    let z = 1.0 - (ab - 1.0) / ab * (d * (a + c * b) / (ab * (1.0 - ab))).exp();
+    z * (a * (1.0 - d) + b * (1.0 - d).powf(c))
+}
+
+/// Hardening parabola `2u - u^2`, saturating at 1 for `u >= 1`.
+#[inline]
+fn hardening(u: f64) -> f64 {
+    if u >= 1.0 {
+        1.0
+    } else {
+        u * (2.0 - u)
+    }
+}
+
+/// The four node ids of the joint on edge `edge[0]` of triangle `tri[0]` and edge `edge[1]` of
+/// triangle `tri[1]`.
+#[inline]
+pub fn joint_nodes(tri: [u32; 2], edge: [u8; 2]) -> [u32; 4] {
+    let (ta, ea) = (tri[0], edge[0] as u32);
+    let (tb, eb) = (tri[1], edge[1] as u32);
+    [
+        3 * ta + ea,
+        3 * ta + (ea + 1) % 3,
+        3 * tb + (eb + 1) % 3,
+        3 * tb + eb,
+    ]
+}
+
+/// Per-joint constants from the initial coordinates.
+#[derive(Clone, Debug, Default)]
+pub struct JointGeometry {
+    /// Node ids as in `joint_nodes` (node 2 starts on node 0, node 3 on node 1).
+    pub nodes: Vec<[u32; 4]>,
+    /// Element size `h` of the law: the initial edge length (m).
+    pub h: Vec<f64>,
+    /// +1 when triangle `a` is counter-clockwise (outward normal to the right of node 0 -> 1),
+    /// -1 when clockwise.
+    pub orient: Vec<f64>,
+}
+
+impl JointGeometry {
+    /// Builds the joints from `(tri, edge)` pairs. Fails when an index is out of range, a
+    /// triangle is bonded to itself, the edge is degenerate, or the faces do not coincide
+    /// initially (within `1e-6 h`).
+    pub fn new<I>(joints: I, x0: &[f64], y0: &[f64]) -> Result<Self, String>
+    where
+        I: IntoIterator<Item = ([u32; 2], [u8; 2])>,
+    {
+        if x0.len() != y0.len() || x0.len() % 3 != 0 {
+            return Err("joint geometry: x0 and y0 must have equal lengths, multiples of 3".into());
+        }
+        let nt = x0.len() / 3;
+        let mut g = JointGeometry::default();
+        for (j, (tri, edge)) in joints.into_iter().enumerate() {
+            if tri[0] as usize >= nt || tri[1] as usize >= nt || edge[0] > 2 || edge[1] > 2 {
+                return Err(format!(
+                    "joint {j}: triangles {tri:?} / edges {edge:?} out of range ({nt} triangles)"
+                ));
+            }
+            if tri[0] == tri[1] {
+                return Err(format!("joint {j}: bonds triangle {} to itself", tri[0]));
+            }
+            let n = joint_nodes(tri, edge).map(|v| v as usize);
+            let (tx, ty) = (x0[n[1]] - x0[n[0]], y0[n[1]] - y0[n[0]]);
+            let h = tx.hypot(ty);
+            if !(h > 0.0 && h.is_finite()) {
+                return Err(format!("joint {j}: zero-length edge"));
+            }
+            let gap = (x0[n[2]] - x0[n[0]])
+                .hypot(y0[n[2]] - y0[n[0]])
+                .max((x0[n[3]] - x0[n[1]]).hypot(y0[n[3]] - y0[n[1]]));
+            if gap > 1e-6 * h {
+                return Err(format!(
+                    "joint {j}: faces do not coincide initially (gap {gap:e} m, edge {h:e} m)"
+                ));
+            }
+            // Orientation of triangle a from its third corner.
+            let ta = 3 * tri[0] as usize;
+            let third = ta + (edge[0] as usize + 2) % 3;
+            let cross = tx * (y0[third] - y0[n[0]]) - ty * (x0[third] - x0[n[0]]);
+            g.nodes.push(n.map(|v| v as u32));
+            g.h.push(h);
+            g.orient.push(if cross >= 0.0 { 1.0 } else { -1.0 });
+        }
+        Ok(g)
+    }
+
+    /// Number of joints.
+    pub fn len(&self) -> usize {
+        self.h.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.h.is_empty()
+    }
+}
+
+/// Mutable state per joint.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct JointState {
+    /// Largest damage reached, in [0, 1].
+    pub damage: Vec<f64>,
+    /// Broken for good (no force any more).
+    pub broken: Vec<bool>,
+}
+
+impl JointState {
+    /// `n` intact, undamaged joints.
+    pub fn new(n: usize) -> Self {
+        JointState {
+            damage: vec![0.0; n],
+            broken: vec![false; n],
+        }
+    }
+}
+
+/// Failure mode of a breakage, from the damage components at the Gauss point that broke.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BreakMode {
+    /// Opening only (`D_II = 0`).
+    Tensile,
+    /// Slip only (`D_I = 0`).
+    Shear,
+    /// Both components contributed.
+    Mixed,
+}
+
+/// One joint breakage: the crack event list.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BreakEvent {
+    pub joint: usize,
+    pub time: f64,
+    /// Midpoint of the joint's four nodes at breakage (m).
+    pub x: f64,
+    pub y: f64,
+    pub mode: BreakMode,
+    /// Damage components at the breaking point (for a finer classification).
+    pub d_mode1: f64,
+    pub d_mode2: f64,
+}
+
+/// Tractions and damage at one point of a joint.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PointLaw {
+    /// Normal stress, tension positive (Pa).
+    pub sigma: f64,
+    /// Shear stress, along `e_t`, same sign as the slip (Pa).
+    pub tau: f64,
+    /// Mode-I, mode-II and combined current damage (before taking `D_hist` into account).
+    pub d_mode1: f64,
+    pub d_mode2: f64,
+    pub d_current: f64,
+}
+
+/// The joint law at one point: opening `o`, slip `s`, element size `h`, stored damage
+/// `d_hist`. No breakage logic: a caller treats `max(d_current, d_hist) >= 1` as broken.
+#[inline]
+pub fn point_law(m: &JointMaterial, h: f64, o: f64, s: f64, d_hist: f64) -> PointLaw {
+    let ft = m.tensile_strength;
+    let ot = m.peak_opening(h);
+    let or = m.residual_opening(h);
+    let d1 = ((o - ot) / (or - ot)).clamp(0.0, 1.0);
+    let comp = if o < 0.0 {
+        m.normal_penalty * o / h
+    } else {
+        0.0
+    };
+    let fs = m.shear_strength(-comp);
+    let sp = m.peak_slip(h, fs);
+    let sr = m.residual_slip(h, fs);
+    let sa = s.abs();
+    let d2 = ((sa - sp) / (sr - sp)).clamp(0.0, 1.0);
+    let dc = (d1 * d1 + d2 * d2).sqrt().min(1.0);
+    let soft = softening(dc.max(d_hist));
+    let sigma = if o < 0.0 {
+        comp
+    } else {
+        ft * hardening(o / ot) * soft
+    };
+    let tau = fs * hardening(sa / sp) * soft * s.signum();
+    PointLaw {
+        sigma,
+        tau: if s == 0.0 { 0.0 } else { tau },
+        d_mode1: d1,
+        d_mode2: d2,
+        d_current: dc,
+    }
+}
+
+/// Gauss abscissae on [0, 1] and the common weight (times L).
+const GAUSS_XI: [f64; 2] = [0.211_324_865_405_187_1, 0.788_675_134_594_812_9];
+
+/// Result of one joint evaluation.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct JointResponse {
+    /// Forces on the four nodes, `[fx0, fy0, fx1, fy1, fx2, fy2, fx3, fy3]` in node order.
+    pub force: [f64; 8],
+    /// New stored damage.
+    pub damage: f64,
+    /// The joint broke in this evaluation (forces are then zero).
+    pub broke: Option<(BreakMode, f64, f64)>,
+    /// Opening and slip at the two ends (nodes 0/2 and 1/3).
+    pub opening: [f64; 2],
+    pub slip: [f64; 2],
+}
+
+/// Evaluates one intact joint: `h`, `orient` from `JointGeometry`, stored damage `d_hist`,
+/// current positions of its four nodes `p[k] = [x, y]`.
+#[inline]
+pub fn joint_response(
+    m: &JointMaterial,
+    h: f64,
+    orient: f64,
+    d_hist: f64,
+    p: [[f64; 2]; 4],
+) -> JointResponse {
+    let (tx, ty) = (p[1][0] - p[0][0], p[1][1] - p[0][1]);
+    let len = tx.hypot(ty);
+    let mut r = JointResponse {
+        damage: d_hist,
+        ..Default::default()
+    };
+    if len <= 0.0 {
+        // Face A collapsed to a point: no direction, no force this step.
+        return r;
+    }
+    let et = [tx / len, ty / len];
+    let en = [orient * et[1], -orient * et[0]];
+    let d0 = [p[2][0] - p[0][0], p[2][1] - p[0][1]];
+    let d1 = [p[3][0] - p[1][0], p[3][1] - p[1][1]];
+    r.opening = [d0[0] * en[0] + d0[1] * en[1], d1[0] * en[0] + d1[1] * en[1]];
+    r.slip = [d0[0] * et[0] + d0[1] * et[1], d1[0] * et[0] + d1[1] * et[1]];
+    let w = 0.5 * len;
+    let mut d_new = d_hist;
+    let mut worst = (0.0, 0.0, 0.0);
+    let (mut fa0, mut fa1) = ([0.0; 2], [0.0; 2]);
+    for xi in GAUSS_XI {
+        let o = (1.0 - xi) * r.opening[0] + xi * r.opening[1];
+        let s = (1.0 - xi) * r.slip[0] + xi * r.slip[1];
+        let q = point_law(m, h, o, s, d_hist);
+        if q.d_current > worst.0 {
+            worst = (q.d_current, q.d_mode1, q.d_mode2);
+        }
+        d_new = d_new.max(q.d_current);
+        let tr = [
+            q.sigma * en[0] + q.tau * et[0],
+            q.sigma * en[1] + q.tau * et[1],
+        ];
+        for k in 0..2 {
+            fa0[k] += w * (1.0 - xi) * tr[k];
+            fa1[k] += w * xi * tr[k];
+        }
+    }
+    r.damage = d_new;
+    if d_new >= 1.0 {
+        let (_, m1, m2) = worst;
+        let mode = if m2 == 0.0 {
+            BreakMode::Tensile
+        } else if m1 == 0.0 {
+            BreakMode::Shear
+        } else {
+            BreakMode::Mixed
+        };
+        r.damage = 1.0;
+        r.broke = Some((mode, m1, m2));
+        return r;
+    }
+    r.force = [
+        fa0[0], fa0[1], fa1[0], fa1[1], -fa0[0], -fa0[1], -fa1[0], -fa1[1],
+    ];
+    r
+}
+
+#[inline]
+fn node_positions(pos: Coords<'_>, n: &[u32; 4]) -> [[f64; 2]; 4] {
+    n.map(|i| [pos.x[i as usize], pos.y[i as usize]])
+}
+
+fn check_lengths(
+    geom: &JointGeometry,
+    mats: Assignment<'_, JointMaterial>,
+    pos: Coords<'_>,
+    state: &JointState,
+) {
+    let n = geom.len();
+    mats.check_len(n, "joint kernel");
+    assert!(
+        state.damage.len() == n && state.broken.len() == n,
+        "joint kernel: state must have {n} entries"
+    );
+    assert_eq!(
+        pos.x.len(),
+        pos.y.len(),
+        "joint kernel: x and y lengths differ"
+    );
+}
+
+/// Evaluates joint `j`, updates its state and records a breakage; returns its forces (zero
+/// when broken).
+#[inline]
+fn step_joint(
+    j: usize,
+    geom: &JointGeometry,
+    mats: Assignment<'_, JointMaterial>,
+    pos: Coords<'_>,
+    state: &mut JointState,
+    time: f64,
+    events: &mut Vec<BreakEvent>,
+) -> [f64; 8] {
+    if state.broken[j] {
+        return [0.0; 8];
+    }
+    let p = node_positions(pos, &geom.nodes[j]);
+    let r = joint_response(mats.get(j), geom.h[j], geom.orient[j], state.damage[j], p);
+    state.damage[j] = r.damage;
+    if let Some((mode, d1, d2)) = r.broke {
+        state.broken[j] = true;
+        events.push(BreakEvent {
+            joint: j,
+            time,
+            x: 0.25 * (p[0][0] + p[1][0] + p[2][0] + p[3][0]),
+            y: 0.25 * (p[0][1] + p[1][1] + p[2][1] + p[3][1]),
+            mode,
+            d_mode1: d1,
+            d_mode2: d2,
+        });
+    }
+    r.force
+}
+
+/// Adds the forces of all intact joints to the node force arrays, updates the damage state and
+/// appends a `BreakEvent` (at `time`) for every joint that breaks now.
+pub fn joint_forces(
+    geom: &JointGeometry,
+    mats: Assignment<'_, JointMaterial>,
+    pos: Coords<'_>,
+    state: &mut JointState,
+    time: f64,
+    forces: Forces<'_>,
+    events: &mut Vec<BreakEvent>,
+) {
+    check_lengths(geom, mats, pos, state);
+    assert!(forces.fx.len() == pos.x.len() && forces.fy.len() == pos.x.len());
+    for j in 0..geom.len() {
+        let f = step_joint(j, geom, mats, pos, state, time, events);
+        for (k, &n) in geom.nodes[j].iter().enumerate() {
+            forces.fx[n as usize] += f[2 * k];
+            forces.fy[n as usize] += f[2 * k + 1];
+        }
+    }
+}
+
+/// Like `joint_forces`, but writes each joint's node forces into `contrib[j]` (node order of
+/// `JointGeometry::nodes`, zero for broken joints) instead of the node arrays.
+pub fn joint_contributions(
+    geom: &JointGeometry,
+    mats: Assignment<'_, JointMaterial>,
+    pos: Coords<'_>,
+    state: &mut JointState,
+    time: f64,
+    contrib: &mut [[f64; 8]],
+    events: &mut Vec<BreakEvent>,
+) {
+    check_lengths(geom, mats, pos, state);
+    assert_eq!(
+        contrib.len(),
+        geom.len(),
+        "joint_contributions: one slot per joint"
+    );
+    for (j, c) in contrib.iter_mut().enumerate() {
+        *c = step_joint(j, geom, mats, pos, state, time, events);
+    }
+}
+
+/// Adds per-joint contributions to the node force arrays in joint order (a fixed order: the
+/// sums do not depend on how the contributions were computed).
+pub fn assemble_joint_forces(geom: &JointGeometry, contrib: &[[f64; 8]], forces: Forces<'_>) {
+    assert_eq!(
+        contrib.len(),
+        geom.len(),
+        "assemble_joint_forces: one slot per joint"
+    );
+    for (n, f) in geom.nodes.iter().zip(contrib) {
+        for k in 0..4 {
+            forces.fx[n[k] as usize] += f[2 * k];
+            forces.fy[n[k] as usize] += f[2 * k + 1];
+        }
+    }
+}
+
+/// Recoverable energy per unit length of a joint point at frozen damage `d_hist`: the
+/// integral of the unloading tractions from zero, `int_0^o sigma do + int_0^|s| tau ds`
+/// (shear strength taken at the current normal stress). Zero for broken joints.
+pub fn point_energy(m: &JointMaterial, h: f64, o: f64, s: f64, d_hist: f64) -> f64 {
+    let soft = softening(d_hist);
+    let ot = m.peak_opening(h);
+    let normal = if o < 0.0 {
+        0.5 * m.normal_penalty * o * o / h
+    } else {
+        m.tensile_strength * soft * parabola_integral(o, ot)
+    };
+    let comp = if o < 0.0 {
+        -m.normal_penalty * o / h
+    } else {
+        0.0
+    };
+    let fs = m.shear_strength(comp);
+    let sp = m.peak_slip(h, fs);
+    normal + fs * soft * parabola_integral(s.abs(), sp)
+}
+
+/// `int_0^x g(u / p) du` of the saturating parabola.
+fn parabola_integral(x: f64, p: f64) -> f64 {
+    if x <= p {
+        let u = x / p;
+        p * (u * u - u * u * u / 3.0)
+    } else {
+        p * 2.0 / 3.0 + (x - p)
+    }
+}
+
+/// Recoverable (elastic) energy of every joint at its stored damage, by the same Gauss rule as
+/// the forces; writes it into `energy` (zero for broken joints) and returns the sum.
+pub fn joint_energies(
+    geom: &JointGeometry,
+    mats: Assignment<'_, JointMaterial>,
+    pos: Coords<'_>,
+    state: &JointState,
+    energy: &mut [f64],
+) -> f64 {
+    check_lengths(geom, mats, pos, state);
+    assert_eq!(
+        energy.len(),
+        geom.len(),
+        "joint_energies: one slot per joint"
+    );
+    let mut sum = 0.0;
+    for (j, e) in energy.iter_mut().enumerate() {
+        *e = 0.0;
+        if state.broken[j] {
+            continue;
+        }
+        let p = node_positions(pos, &geom.nodes[j]);
+        let (tx, ty) = (p[1][0] - p[0][0], p[1][1] - p[0][1]);
+        let len = tx.hypot(ty);
+        if len <= 0.0 {
+            continue;
+        }
+        let et = [tx / len, ty / len];
+        let o_ = geom.orient[j];
+        let en = [o_ * et[1], -o_ * et[0]];
+        let d0 = [p[2][0] - p[0][0], p[2][1] - p[0][1]];
+        let d1 = [p[3][0] - p[1][0], p[3][1] - p[1][1]];
+        for xi in GAUSS_XI {
+            let d = [
+                (1.0 - xi) * d0[0] + xi * d1[0],
+                (1.0 - xi) * d0[1] + xi * d1[1],
+            ];
+            let o = d[0] * en[0] + d[1] * en[1];
+            let s = d[0] * et[0] + d[1] * et[1];
+            *e += 0.5 * len * point_energy(mats.get(j), geom.h[j], o, s, state.damage[j]);
+        }
+        sum += *e;
+    }
+    sum
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn mat() -> JointMaterial {
+        JointMaterial {
+            normal_penalty: 500e9,
+            tangential_penalty: 500e9,
+            tensile_strength: 10e6,
+            cohesion: 30e6,
+            friction_angle: 30f64.to_radians(),
+            gf_mode1: 30.0,
+            gf_mode2: 150.0,
+        }
+    }
+
+    const H: f64 = 0.01;
+
+    /// Two counter-clockwise triangles sharing the edge (0,0)-(H,0) rotated by `angle`:
+    /// triangle 0 above (edge 0 = shared edge), triangle 1 below (edge 2 = shared edge, corner 2
+    /// at (H,0) runs to corner 0 at (0,0)).
+    fn pair(angle: f64) -> (Vec<f64>, Vec<f64>, JointGeometry) {
+        let pts = [
+            (0.0, 0.0),
+            (H, 0.0),
+            (0.3 * H, 0.8 * H),
+            (0.0, 0.0),
+            (0.6 * H, -0.9 * H),
+            (H, 0.0),
+        ];
+        let (s, c) = angle.sin_cos();
+        let x: Vec<f64> = pts.iter().map(|p| c * p.0 - s * p.1).collect();
+        let y: Vec<f64> = pts.iter().map(|p| s * p.0 + c * p.1).collect();
+        let g = JointGeometry::new([([0, 1], [0, 2])], &x, &y).unwrap();
+        (x, y, g)
+    }
+
+    fn simpson(f: impl Fn(f64) -> f64, a: f64, b: f64, n: usize) -> f64 {
+        let h = (b - a) / n as f64;
+        let mut s = f(a) + f(b);
+        for i in 1..n {
+            s += f(a + i as f64 * h) * if i % 2 == 1 { 4.0 } else { 2.0 };
+        }
+        s * h / 3.0
+    }
+
+    #[test]
+    fn softening_curve() {
+        assert!((softening(0.0) - 1.0).abs() < 1e-15);
+        assert!(softening(1.0).abs() < 1e-15);
+        let area = simpson(softening, 0.0, 1.0, 20000);
+        assert!((area - SOFTENING_AREA).abs() < 5e-6, "area {area}");
+        // Monotone decreasing.
+        let mut prev = 1.0;
+        for i in 1..=1000 {
+            let v = softening(i as f64 / 1000.0);
+            assert!(v <= prev);
+            prev = v;
+        }
+    }
+
+    #[test]
+    fn law_is_continuous_at_the_branch_points() {
+        let m = mat();
+        let ot = m.peak_opening(H);
+        let or = m.residual_opening(H);
+        let ft = m.tensile_strength;
+        let e = 1e-9;
+        let l = |o: f64| point_law(&m, H, o, 0.0, 0.0).sigma;
+        // o = 0: compression penalty meets the parabola, with the same slope p_n / h.
+        assert!(l(-e * ot).abs() < 1e-6 * ft && l(e * ot).abs() < 1e-6 * ft);
+        let k = (l(1e-6 * ot) - l(-1e-6 * ot)) / (2e-6 * ot);
+        assert!((k - m.normal_penalty / H).abs() < 1e-5 * k);
+        assert!((l(-ot) + m.normal_penalty * ot / H).abs() < 1e-6 * ft);
+        // Peak.
+        assert!((l(ot * (1.0 - e)) - ft).abs() < 1e-6 * ft);
+        assert!((l(ot * (1.0 + e)) - ft).abs() < 1e-6 * ft);
+        assert!((l(0.5 * ot) - 0.75 * ft).abs() < 1e-9 * ft);
+        // Residual.
+        assert!(l(or * (1.0 - e)) < 1e-6 * ft && l(or * (1.0 + e)) == 0.0);
+        // Shear: peak c at s_p, continuous, sign follows the slip.
+        let sp = m.peak_slip(H, m.cohesion);
+        let sr = m.residual_slip(H, m.cohesion);
+        let t = |s: f64| point_law(&m, H, 0.0, s, 0.0).tau;
+        assert!((t(sp * (1.0 - e)) - m.cohesion).abs() < 1e-6 * m.cohesion);
+        assert!((t(sp * (1.0 + e)) - m.cohesion).abs() < 1e-6 * m.cohesion);
+        assert!((t(-sp) + m.cohesion).abs() < 1e-6 * m.cohesion);
+        assert!(t(sr * (1.0 - e)).abs() < 1e-6 * m.cohesion);
+        // Friction raises the shear strength under compression.
+        let o = -ot;
+        let q = point_law(&m, H, o, 1e3 * sp, 0.0);
+        let fs = m.cohesion + m.normal_penalty * ot / H * m.friction_angle.tan();
+        let sp_c = m.peak_slip(H, fs);
+        let q2 = point_law(&m, H, o, sp_c, 0.0);
+        assert!((q2.tau - fs).abs() < 1e-6 * fs);
+        assert_eq!(q.d_current, 1.0);
+        // Mixed mode: D = sqrt(D_I^2 + D_II^2).
+        let q = point_law(&m, H, ot + 0.3 * (or - ot), sp + 0.4 * (sr - sp), 0.0);
+        assert!((q.d_current - 0.5).abs() < 1e-9);
+        assert!((q.sigma - ft * softening(0.5)).abs() < 1e-6 * ft);
+        assert!((q.tau - m.cohesion * softening(0.5)).abs() < 1e-6 * m.cohesion);
+    }
+
+    /// Pulls face B (nodes 2, 3) rigidly by `dir * u` for `u = 0 .. umax` in `n` steps through the
+    /// kernel and returns (work before `u_peak`, work after, events).
+    fn pull(
+        dir: [f64; 2],
+        umax: f64,
+        u_peak: f64,
+        n: usize,
+        angle: f64,
+    ) -> (f64, f64, Vec<BreakEvent>) {
+        let m = mat();
+        let (x0, y0, g) = pair(angle);
+        let (s, c) = angle.sin_cos();
+        let d = [c * dir[0] - s * dir[1], s * dir[0] + c * dir[1]];
+        let mut st = JointState::new(1);
+        let mut ev = Vec::new();
+        let (mut w_pre, mut w_post) = (0.0, 0.0);
+        let mut prev_f = 0.0;
+        let mut prev_u = 0.0;
+        for i in 0..=n {
+            let u = umax * i as f64 / n as f64;
+            let (mut x, mut y) = (x0.clone(), y0.clone());
+            for k in 3..6 {
+                x[k] += d[0] * u;
+                y[k] += d[1] * u;
+            }
+            let (mut fx, mut fy) = (vec![0.0; 6], vec![0.0; 6]);
+            joint_forces(
+                &g,
+                Assignment::uniform(&m),
+                Coords { x: &x, y: &y },
+                &mut st,
+                i as f64,
+                Forces {
+                    fx: &mut fx,
+                    fy: &mut fy,
+                },
+                &mut ev,
+            );
+            // Force the joint exerts on face B along the pull; the puller works against it.
+            let fb = (fx[3] + fx[5]) * d[0] + (fy[3] + fy[5]) * d[1];
+            let sum: f64 = fx.iter().sum::<f64>().abs() + fy.iter().sum::<f64>().abs();
+            assert!(sum < 1e-9 * (1.0 + fb.abs()));
+            if i > 0 {
+                let dw = -0.5 * (fb + prev_f) * (u - prev_u);
+                if u <= u_peak {
+                    w_pre += dw;
+                } else {
+                    w_post += dw;
+                }
+            }
+            prev_f = fb;
+            prev_u = u;
+        }
+        (w_pre, w_post, ev)
+    }
+
+    #[test]
+    fn mode1_separation_work_equals_gf() {
+        let m = mat();
+        let ot = m.peak_opening(H);
+        let or = m.residual_opening(H);
+        for angle in [0.0, 0.7] {
+            // Peak exactly on a step boundary: 100 steps to o_t, then fine steps to 1.05 o_r.
+            let n = 200_000;
+            let umax = 1.05 * or;
+            let n_peak = (ot / umax * n as f64).round();
+            let umax = ot * n as f64 / n_peak;
+            let (pre, post, ev) = pull([0.0, -1.0], umax, ot * (1.0 + 1e-12), n, angle);
+            let gl = m.gf_mode1 * H;
+            assert!(
+                (post - gl).abs() < 0.01 * gl,
+                "post-peak work {post} vs {gl}"
+            );
+            let pre_exact = 2.0 / 3.0 * m.tensile_strength * ot * H;
+            assert!(
+                (pre - pre_exact).abs() < 0.01 * pre_exact,
+                "{pre} vs {pre_exact}"
+            );
+            assert_eq!(ev.len(), 1);
+            assert_eq!(ev[0].mode, BreakMode::Tensile);
+            let (s, c) = (angle as f64).sin_cos();
+            let u_b = ev[0].time / n as f64 * umax;
+            assert!(u_b >= or * (1.0 - 1e-6) && u_b <= or * 1.001);
+            // Midpoint: (H/2, -u/2) rotated.
+            let (mx, my) = (0.5 * H, -0.5 * u_b);
+            assert!((ev[0].x - (c * mx - s * my)).abs() < 1e-12);
+            assert!((ev[0].y - (s * mx + c * my)).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn mode2_sliding_work_equals_gf() {
+        let m = mat();
+        let c = m.cohesion;
+        let sp = m.peak_slip(H, c);
+        let sr = m.residual_slip(H, c);
+        let n = 200_000;
+        let n_peak = (sp / (1.05 * sr) * n as f64).round();
+        let umax = sp * n as f64 / n_peak;
+        let (pre, post, ev) = pull([1.0, 0.0], umax, sp * (1.0 + 1e-12), n, 0.3);
+        let gl = m.gf_mode2 * H;
+        assert!(
+            (post - gl).abs() < 0.01 * gl,
+            "post-peak work {post} vs {gl}"
+        );
+        assert!((pre - 2.0 / 3.0 * c * sp * H).abs() < 0.01 * pre);
+        assert_eq!(ev.len(), 1);
+        assert_eq!(ev[0].mode, BreakMode::Shear);
+    }
+
+    #[test]
+    fn damage_is_irreversible() {
+        let m = mat();
+        let ot = m.peak_opening(H);
+        let or = m.residual_opening(H);
+        let (x0, y0, g) = pair(0.0);
+        let mut st = JointState::new(1);
+        let mut ev = Vec::new();
+        let at = |o: f64, st: &mut JointState, ev: &mut Vec<BreakEvent>| {
+            let mut y = y0.clone();
+            for v in &mut y[3..6] {
+                *v -= o;
+            }
+            let (mut fx, mut fy) = (vec![0.0; 6], vec![0.0; 6]);
+            joint_forces(
+                &g,
+                Assignment::uniform(&m),
+                Coords { x: &x0, y: &y },
+                st,
+                0.0,
+                Forces {
+                    fx: &mut fx,
+                    fy: &mut fy,
+                },
+                ev,
+            );
+            // Normal force pulling face B back (+y).
+            fy[3] + fy[5]
+        };
+        let o_half = ot + 0.5 * (or - ot);
+        let f_half = at(o_half, &mut st, &mut ev);
+        assert!((st.damage[0] - 0.5).abs() < 1e-9);
+        let ft_l = m.tensile_strength * H;
+        assert!((f_half - ft_l * softening(0.5)).abs() < 1e-6 * ft_l);
+        // Unload to half the peak opening: the parabola scaled by f(0.5).
+        let f_low = at(0.5 * ot, &mut st, &mut ev);
+        assert!((f_low - 0.75 * ft_l * softening(0.5)).abs() < 1e-6 * ft_l);
+        assert!((st.damage[0] - 0.5).abs() < 1e-9);
+        // Compression is undamaged.
+        let f_c = at(-0.5 * ot, &mut st, &mut ev);
+        assert!((f_c + 0.5 * ot * m.normal_penalty).abs() < 1e-6 * ft_l);
+        // Reload beyond: softening resumes.
+        at(ot + 0.8 * (or - ot), &mut st, &mut ev);
+        assert!((st.damage[0] - 0.8).abs() < 1e-9);
+        assert!(ev.is_empty());
+        at(or * 1.01, &mut st, &mut ev);
+        assert!(st.broken[0] && ev.len() == 1);
+        // Broken: no force, even in compression (contact's job).
+        assert_eq!(at(-0.5 * ot, &mut st, &mut ev), 0.0);
+    }
+
+    #[test]
+    fn contributions_match_direct_assembly_and_orientation() {
+        let m = mat();
+        // Joint 0: the counter-clockwise pair. Joint 1: its mirror image (y -> -y, both
+        // triangles clockwise), shifted by 3H in x: triangle 2 below, triangle 3 above.
+        let (mut x, mut y, _) = pair(0.0);
+        let (xm, ym): (Vec<f64>, Vec<f64>) = (
+            x.iter().map(|v| v + 3.0 * H).collect(),
+            y.iter().map(|v| -v).collect(),
+        );
+        x.extend(xm);
+        y.extend(ym);
+        let g = JointGeometry::new([([0, 1], [0, 2]), ([2, 3], [0, 2])], &x, &y).unwrap();
+        assert_eq!(g.orient, vec![1.0, -1.0]);
+        // Open both: triangle 1 down, triangle 3 up, with some slip.
+        let ot = m.peak_opening(H);
+        let (mut xc, mut yc) = (x.clone(), y.clone());
+        for k in 3..6 {
+            yc[k] -= 0.3 * ot;
+            xc[k] += 0.1 * ot;
+        }
+        for k in 9..12 {
+            yc[k] += 0.3 * ot;
+            xc[k] += 0.1 * ot;
+        }
+        let (mut fx, mut fy) = (vec![0.0; 12], vec![0.0; 12]);
+        let mut s1 = JointState::new(2);
+        let mut ev = Vec::new();
+        let pos = Coords { x: &xc, y: &yc };
+        joint_forces(
+            &g,
+            Assignment::uniform(&m),
+            pos,
+            &mut s1,
+            0.0,
+            Forces {
+                fx: &mut fx,
+                fy: &mut fy,
+            },
+            &mut ev,
+        );
+        let mut c = vec![[0.0; 8]; 2];
+        let mut s2 = JointState::new(2);
+        joint_contributions(
+            &g,
+            Assignment::uniform(&m),
+            pos,
+            &mut s2,
+            0.0,
+            &mut c,
+            &mut ev,
+        );
+        let (mut gx, mut gy) = (vec![0.0; 12], vec![0.0; 12]);
+        assemble_joint_forces(
+            &g,
+            &c,
+            Forces {
+                fx: &mut gx,
+                fy: &mut gy,
+            },
+        );
+        assert_eq!(fx, gx);
+        assert_eq!(fy, gy);
+        assert_eq!(s1, s2);
+        // Both joints are open by 0.3 o_t: the mirror image has the mirrored forces.
+        for (jj, sign) in [(0usize, 1.0), (1, -1.0)] {
+            let r = joint_response(
+                &m,
+                g.h[jj],
+                g.orient[jj],
+                0.0,
+                node_positions(pos, &g.nodes[jj]),
+            );
+            assert!((r.opening[0] - 0.3 * ot).abs() < 1e-9 * ot, "{r:?}");
+            assert!((r.slip[0] - 0.1 * ot).abs() < 1e-9 * ot, "{r:?}");
+            let fb = r.force[5] + r.force[7];
+            let want = m.tensile_strength * (0.6 - 0.09) * H;
+            assert!((fb - sign * want).abs() < 1e-6 * want, "{fb} vs {want}");
+        }
+        let dx: f64 = (0..6).map(|k| gx[k] - gx[k + 6]).map(f64::abs).sum();
+        let dy: f64 = (0..6).map(|k| gy[k] + gy[k + 6]).map(f64::abs).sum();
+        assert!(dx + dy < 1e-9 * m.tensile_strength * H);
+    }
+
+    #[test]
+    fn joint_energy_matches_work_before_damage() {
+        // Linear part: compression by o gives p_n o^2 / (2h) L; pre-peak 2/3 f_t o_t L at o_t.
+        let m = mat();
+        let (x0, y0, g) = pair(0.2);
+        let ot = m.peak_opening(H);
+        let (s, c) = 0.2f64.sin_cos();
+        let st = JointState::new(1);
+        for (o, want) in [
+            (-ot, 0.5 * m.normal_penalty * ot * ot / H * H),
+            (ot, 2.0 / 3.0 * m.tensile_strength * ot * H),
+        ] {
+            let (mut x, mut y) = (x0.clone(), y0.clone());
+            for k in 3..6 {
+                x[k] += s * o;
+                y[k] -= c * o;
+            }
+            let mut e = [0.0];
+            let tot = joint_energies(
+                &g,
+                Assignment::uniform(&m),
+                Coords { x: &x, y: &y },
+                &st,
+                &mut e,
+            );
+            assert!((tot - want).abs() < 1e-9 * want, "{tot} vs {want}");
+        }
+    }
+
+    #[test]
+    fn geometry_checks() {
+        let (x, y, _) = pair(0.0);
+        assert!(JointGeometry::new([([0, 0], [0, 0])], &x, &y).is_err());
+        assert!(JointGeometry::new([([0, 1], [0, 3])], &x, &y).is_err());
+        let e = JointGeometry::new([([0, 1], [0, 0])], &x, &y).unwrap_err();
+        assert!(e.contains("coincide"), "{e}");
+        assert_eq!(joint_nodes([0, 1], [0, 2]), [0, 1, 3, 5]);
+    }
+}

@@ -1,0 +1,148 @@
+//! Building the run's model: rank 0 makes the mesh (generator or Gmsh), checks it, splits it
+//! into the FDEM mesh, binds the thermal nodes, partitions the triangles with METIS and builds
+//! every rank's subdomain, which it sends to that rank. After this no rank holds global arrays.
+//!
+//! Limit of this design: rank 0 must hold the whole mesh and its partition while it builds the
+//! subdomains (about 0.5 kB per triangle: some 10^7 triangles on a 24 GiB node). Larger runs
+//! need parallel mesh reading and ParMETIS-style parallel partitioning, with each rank
+//! building its own subdomain from its part; the subdomain format would not change.
+
+use crate::case::{MeshSource, Scene};
+use crate::comm::Comm;
+use crate::mesh::quality::{check, QualityReport};
+use crate::mesh::{generate, gmsh, FdemMesh, Mesh};
+use crate::subdomain::{build_subdomain, CornerGroups, Subdomain};
+use crate::thermal::binding::bind_nodes;
+use mpi::traits::*;
+use std::path::Path;
+
+const TAG_SUBDOMAIN: i32 = 21;
+
+/// The global mesh of a case, as rank 0 builds it.
+pub struct GlobalMesh {
+    pub mesh: Mesh,
+    pub quality: QualityReport,
+    pub fdem: FdemMesh,
+}
+
+/// Builds and checks the mesh of a scene (serial; rank 0 only).
+pub fn build_mesh(scene: &Scene) -> Result<GlobalMesh, String> {
+    let mesh = match &scene.mesh {
+        MeshSource::Generated {
+            shape,
+            element_size,
+        } => generate::generate(shape, *element_size)
+            .map_err(|e| format!("{}: mesh: {e}", scene.file.display()))?,
+        MeshSource::Gmsh(p) => gmsh::read_msh(p).map_err(|e| e.to_string())?,
+    };
+    let quality = check(&mesh).map_err(|e| format!("{}: mesh: {e}", mesh_name(scene)))?;
+    let fdem =
+        FdemMesh::from_mesh(&mesh).map_err(|e| format!("{}: mesh: {e}", mesh_name(scene)))?;
+    Ok(GlobalMesh {
+        mesh,
+        quality,
+        fdem,
+    })
+}
+
+fn mesh_name(scene: &Scene) -> String {
+    match &scene.mesh {
+        MeshSource::Gmsh(p) => p.display().to_string(),
+        MeshSource::Generated { .. } => scene.file.display().to_string(),
+    }
+}
+
+/// Partitions the FDEM mesh into `n_parts` (METIS k-way over triangles adjacent through joints).
+pub fn partition(fdem: &FdemMesh, n_parts: u32) -> Result<Vec<u32>, String> {
+    let pairs: Vec<[u32; 2]> = fdem.joints.iter().map(|j| j.tri).collect();
+    fdemtm_partition::partition_kway(fdem.n_triangles(), &pairs, n_parts, None)
+        .map_err(|e| format!("partition: {e}"))
+}
+
+/// Reads a partition file and checks that it matches the mesh.
+pub fn read_partition(path: &Path, fdem: &FdemMesh, n_parts: u32) -> Result<Vec<u32>, String> {
+    let part = fdemtm_partition::read_partition_file(path, fdem.n_triangles(), n_parts)
+        .map_err(|e| e.to_string())?;
+    Ok(part)
+}
+
+/// Corner groups of the initial node binding (every joint intact).
+pub fn initial_groups(fdem: &FdemMesh) -> CornerGroups {
+    let intact = vec![true; fdem.joints.len()];
+    CornerGroups::new(bind_nodes(fdem.n_nodes(), &fdem.joints, &intact))
+}
+
+/// What rank 0 knows after building the model (for reports).
+pub struct ModelInfo {
+    pub quality: QualityReport,
+    pub n_triangles: usize,
+    pub n_joints: usize,
+    pub n_vertices: usize,
+}
+
+/// Builds the model on rank 0 and hands every rank its subdomain. On failure every rank
+/// returns an error; rank 0's holds the message, the others' say rank 0 failed.
+pub fn distribute(
+    comm: &Comm,
+    scene: &Scene,
+    partition_file: Option<&Path>,
+) -> Result<(Subdomain, Option<ModelInfo>), String> {
+    let n_ranks = comm.size() as u32;
+    let rank = comm.rank() as u32;
+    if rank == 0 {
+        let built = (|| {
+            let g = build_mesh(scene)?;
+            if (n_ranks as usize) > g.fdem.n_triangles() {
+                return Err(format!(
+                    "more ranks ({n_ranks}) than triangles ({}): use fewer ranks or a finer mesh",
+                    g.fdem.n_triangles()
+                ));
+            }
+            let part = match partition_file {
+                Some(p) => read_partition(p, &g.fdem, n_ranks)?,
+                None => partition(&g.fdem, n_ranks)?,
+            };
+            Ok((g, part))
+        })();
+        let failed = built.is_err();
+        broadcast_status(comm, failed);
+        let (g, part) = built?;
+        let groups = initial_groups(&g.fdem);
+        if let Some(world) = comm.mpi() {
+            for r in 1..n_ranks {
+                let s = build_subdomain(&g.fdem, &part, n_ranks, r, &groups);
+                let bytes = s.encode();
+                world
+                    .process_at_rank(r as i32)
+                    .send_with_tag(&bytes[..], TAG_SUBDOMAIN);
+            }
+        }
+        let own = build_subdomain(&g.fdem, &part, n_ranks, 0, &groups);
+        let info = ModelInfo {
+            quality: g.quality.clone(),
+            n_triangles: g.fdem.n_triangles(),
+            n_joints: g.fdem.joints.len(),
+            n_vertices: g.mesh.n_vertices(),
+        };
+        Ok((own, Some(info)))
+    } else {
+        if broadcast_status(comm, false) {
+            return Err("rank 0 failed to build the model".into());
+        }
+        let world = comm.mpi().expect("more than one rank implies MPI");
+        let (bytes, _) = world
+            .process_at_rank(0)
+            .receive_vec_with_tag::<u8>(TAG_SUBDOMAIN);
+        let s = Subdomain::decode(&bytes).map_err(|e| format!("rank {rank}: subdomain: {e}"))?;
+        Ok((s, None))
+    }
+}
+
+/// Rank 0 tells every rank whether it failed; returns the flag on every rank.
+fn broadcast_status(comm: &Comm, failed: bool) -> bool {
+    let mut flag = failed as u64;
+    if let Some(world) = comm.mpi() {
+        world.process_at_rank(0).broadcast_into(&mut flag);
+    }
+    flag != 0
+}

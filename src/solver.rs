@@ -1,0 +1,249 @@
+//! The time loop: the only code that knows the order of a step. Now thermal only: assemble the
+//! heat problem of the subdomain, then march it (explicit or theta scheme) or solve it steady,
+//! handing the state to an observer at every output time. Mechanics and contact will slot into
+//! the same loop (heat, thermal load, mechanical relaxation, fracture bookkeeping, output).
+
+use crate::case::{Scene, Scheme, ThermalSetup};
+use crate::comm::Comm;
+use crate::subdomain::Subdomain;
+use crate::thermal::problem::ThermalProblem;
+use crate::thermal::solve::{HeatLedger, SolverSettings, ThetaWork};
+use std::time::Instant;
+
+/// What a run reports at its end.
+#[derive(Clone, Debug, Default)]
+pub struct RunSummary {
+    pub scheme: String,
+    pub steps: u64,
+    pub end_time: f64,
+    /// Step used (s); 0 for a steady solve.
+    pub time_step: f64,
+    /// Explicit stable limit (s), when computed.
+    pub stable_limit: Option<f64>,
+    pub cg_iterations: u64,
+    pub wall_s: f64,
+    pub outputs: usize,
+    pub stored_heat_change: f64,
+    pub heat_in: f64,
+    /// Relative heat imbalance (transient: stored vs in; steady: net flow vs total flow).
+    pub heat_imbalance: f64,
+    pub halo_bytes: u64,
+    pub halo_seconds: f64,
+}
+
+impl RunSummary {
+    pub fn time_per_step(&self) -> f64 {
+        if self.steps > 0 {
+            self.wall_s / self.steps as f64
+        } else {
+            self.wall_s
+        }
+    }
+}
+
+/// Overrides of a scene's thermal settings (verification studies).
+#[derive(Clone, Debug, Default)]
+pub struct Overrides {
+    pub scheme: Option<Scheme>,
+    pub time_step: Option<f64>,
+    /// Ignore the case's `time_step` (explicit: use the automatic stable step).
+    pub automatic_step: bool,
+}
+
+/// Called at every output time with the current state.
+pub type Observer<'a> = dyn FnMut(f64, &ThermalProblem) -> Result<(), String> + 'a;
+
+/// Builds the thermal problem of a subdomain from a scene (collective).
+pub fn assemble(comm: &Comm, scene: &Scene, sub: &Subdomain) -> Result<ThermalProblem, String> {
+    let bound = scene
+        .bind(&sub.region_names, &sub.boundary_names)
+        .map_err(|e| e.to_string())?;
+    let mut p = ThermalProblem::new(sub, &bound.materials, &bound.conditions, &bound.initial);
+    p.finish_setup(comm, 0.0);
+    Ok(p)
+}
+
+/// Output times of a run: start, every interval, the requested times, extra (verification)
+/// times and the end, sorted and de-duplicated.
+pub fn output_times(scene: &Scene, extra: &[f64]) -> Vec<f64> {
+    let end = scene.end_time;
+    let mut t = vec![0.0, end];
+    if let Some(dt) = scene.output.interval {
+        let n = (end / dt).floor() as usize;
+        t.extend((1..=n).map(|k| k as f64 * dt));
+    }
+    t.extend_from_slice(&scene.output.times);
+    t.extend(extra.iter().copied().filter(|&x| x <= end));
+    t.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    t.dedup_by(|a, b| (*a - *b).abs() <= 1e-12 * end.max(1e-300));
+    t
+}
+
+/// Runs the thermal part of a scene on this rank's subdomain (collective).
+pub fn run_thermal(
+    comm: &Comm,
+    scene: &Scene,
+    sub: &Subdomain,
+    overrides: &Overrides,
+    extra_times: &[f64],
+    progress: bool,
+    observer: &mut Observer,
+) -> Result<(RunSummary, ThermalProblem), String> {
+    let th: &ThermalSetup = scene
+        .thermal
+        .as_ref()
+        .ok_or("the case has no thermal set-up")?;
+    let scheme = overrides.scheme.unwrap_or(th.scheme);
+    let settings = SolverSettings {
+        tolerance: th.tolerance,
+        max_iterations: th.max_iterations,
+    };
+    let mut p = assemble(comm, scene, sub)?;
+    let start = Instant::now();
+    let mut summary = RunSummary {
+        scheme: scheme.name().into(),
+        ..Default::default()
+    };
+    if scheme == Scheme::Steady {
+        let res = p.steady_solve(comm, 0.0, settings)?;
+        if !res.converged {
+            return Err(format!(
+                "steady solve did not converge: relative residual {:.3e} after {} iterations \
+                 (tolerance {:.1e}); raise thermal.max_iterations or the tolerance",
+                res.relative_residual, res.iterations, settings.tolerance
+            ));
+        }
+        summary.cg_iterations = res.iterations as u64;
+        observer(0.0, &p)?;
+        summary.outputs = 1;
+        let (net, total) = p.steady_balance(comm);
+        summary.heat_in = total;
+        summary.heat_imbalance = if total > 0.0 { net.abs() / total } else { 0.0 };
+        summary.wall_s = start.elapsed().as_secs_f64();
+        finish_stats(&mut summary, &p, comm);
+        return Ok((summary, p));
+    }
+
+    let dt = match scheme {
+        Scheme::Explicit => {
+            let limit = p.stable_time_step(comm);
+            summary.stable_limit = Some(limit);
+            let case_step = if overrides.automatic_step {
+                None
+            } else {
+                th.time_step
+            };
+            match overrides.time_step.or(case_step) {
+                Some(dt) if dt > limit => {
+                    return Err(format!(
+                        "{}: thermal.time_step = {dt:e} s is above the explicit stable limit \
+                         {limit:.6e} s of this mesh: use at most that, a smaller step, or an \
+                         implicit scheme",
+                        scene.file.display()
+                    ))
+                }
+                Some(dt) => dt,
+                None => th.safety * limit,
+            }
+        }
+        _ => overrides.time_step.or(th.time_step).ok_or_else(|| {
+            format!(
+                "{}: thermal.time_step is required for the {} scheme",
+                scene.file.display(),
+                scheme.name()
+            )
+        })?,
+    };
+    summary.time_step = dt;
+    let theta = match scheme {
+        Scheme::BackwardEuler => 1.0,
+        Scheme::CrankNicolson => 0.5,
+        _ => 0.0,
+    };
+    let times = output_times(scene, extra_times);
+    let end = scene.end_time;
+    let n_est = (end / dt).ceil() as u64;
+    let bar = progress_bar(comm, progress, n_est);
+    let mut ledger = HeatLedger {
+        stored_start: p.stored_heat(comm),
+        ..Default::default()
+    };
+    let mut work = ThetaWork::default();
+    let mut time = 0.0;
+    let mut next = 0;
+    while next < times.len() && times[next] <= 0.0 {
+        observer(times[next], &p)?;
+        summary.outputs += 1;
+        next += 1;
+    }
+    while next < times.len() {
+        let target = times[next];
+        let step = if target - time < dt * (1.0 + 1e-9) {
+            target - time
+        } else {
+            dt
+        };
+        if scheme == Scheme::Explicit {
+            p.explicit_step(comm, time, step, &mut ledger);
+        } else {
+            let res = p.theta_step(comm, time, step, theta, settings, &mut ledger, &mut work);
+            summary.cg_iterations += res.iterations as u64;
+            if !res.converged {
+                return Err(format!(
+                    "CG did not converge at t = {time:e} s: relative residual {:.3e} after {} \
+                     iterations (tolerance {:.1e})",
+                    res.relative_residual, res.iterations, settings.tolerance
+                ));
+            }
+        }
+        time = if step == target - time {
+            target
+        } else {
+            time + step
+        };
+        summary.steps += 1;
+        if let Some(b) = &bar {
+            b.inc(1);
+        }
+        if time >= target {
+            let bad = comm.any(p.temperature[..p.n_owned].iter().any(|t| !t.is_finite()));
+            if bad {
+                return Err(format!(
+                    "the temperature became NaN or infinite by t = {time:e} s"
+                ));
+            }
+            observer(time, &p)?;
+            summary.outputs += 1;
+            next += 1;
+        }
+    }
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    summary.wall_s = start.elapsed().as_secs_f64();
+    summary.end_time = time;
+    let stored = p.stored_heat(comm);
+    summary.stored_heat_change = stored - ledger.stored_start;
+    summary.heat_in = ledger.boundary_in + ledger.fixed_in;
+    summary.heat_imbalance = ledger.imbalance(stored);
+    finish_stats(&mut summary, &p, comm);
+    Ok((summary, p))
+}
+
+fn finish_stats(summary: &mut RunSummary, p: &ThermalProblem, comm: &Comm) {
+    summary.halo_bytes = comm.sum_u64(p.halo.stats.bytes_sent);
+    summary.halo_seconds = comm.max(p.halo.stats.seconds);
+}
+
+fn progress_bar(comm: &Comm, wanted: bool, n: u64) -> Option<indicatif::ProgressBar> {
+    use std::io::IsTerminal;
+    if !wanted || !comm.is_root() || !std::io::stderr().is_terminal() || n < 100 {
+        return None;
+    }
+    let b = indicatif::ProgressBar::new(n);
+    b.set_style(
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} steps  {elapsed} < {eta}")
+            .unwrap(),
+    );
+    Some(b)
+}

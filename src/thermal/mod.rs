@@ -1,0 +1,17 @@
+//! Heat conduction on the FDEM mesh: temperatures at thermal nodes (coincident FDEM nodes bound
+//! by intact joints share one), lumped capacity, the linear-triangle conduction operator, boundary
+//! conditions, and the explicit, theta (backward Euler / Crank-Nicolson) and steady solvers.
+//!
+//! Kernels here are plain functions over slices; the solvers reach other ranks only through
+//! `comm::Halo` (forward temperatures, reverse corner contributions) and `comm::Comm`
+//! reductions.
+
+pub mod bc;
+pub mod binding;
+pub mod cg;
+pub mod kernels;
+pub mod problem;
+pub mod solve;
+
+pub use bc::{BoundaryCondition, TimeFunction};
+pub use problem::ThermalProblem;

@@ -1,0 +1,257 @@
+//! The thermal problem of one subdomain: per-triangle conduction matrices, lumped capacities,
+//! boundary terms, fixed-temperature nodes, the temperature state and the reusable buffers of a
+//! step. Built from a `Subdomain`, thermal materials per region and conditions per boundary.
+
+use super::bc::{BoundaryCondition, TimeFunction};
+use super::kernels::{conduction_matrix, corner_heat_rates, gather_slots};
+use crate::comm::{Comm, Halo};
+use crate::subdomain::Subdomain;
+
+/// Thermal properties of a region. SI: W/(m K), J/(m^3 K), W/m^3.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ThermalMaterial {
+    pub conductivity: f64,
+    /// Volumetric heat capacity `rho c`.
+    pub capacity: f64,
+    pub source: f64,
+}
+
+/// The assembled thermal problem of a subdomain and its state.
+pub struct ThermalProblem {
+    pub n_triangles: usize,
+    pub n_owned: usize,
+    pub corner_tnode: Vec<u32>,
+    pub tnode_gid: Vec<u64>,
+    pub slot_ptr: Vec<u32>,
+    pub slot_src: Vec<u32>,
+    /// Conduction matrices, one per owned triangle.
+    pub ke: Vec<[f64; 6]>,
+    /// Lumped convection coefficient per corner, `h L / 2` (W/K).
+    pub hl: Vec<f64>,
+    /// Lumped heat input per corner: flux, convection ambient and source (W).
+    pub q: Vec<f64>,
+    /// Lumped capacity per owned thermal node (J/K).
+    pub capacity: Vec<f64>,
+    /// Assembled diagonal of `K + H` per owned thermal node.
+    pub diag_k: Vec<f64>,
+    /// Owned fixed-temperature nodes and their prescribed values.
+    pub fixed: Vec<(u32, TimeFunction)>,
+    pub is_fixed: Vec<bool>,
+    /// Temperatures of local thermal nodes (owned, then ghosts).
+    pub temperature: Vec<f64>,
+    pub halo: Halo,
+    // reusable buffers
+    pub(crate) corner_buf: Vec<f64>,
+    pub(crate) recv_buf: Vec<f64>,
+    pub(crate) node_buf: Vec<f64>,
+}
+
+impl ThermalProblem {
+    /// Assembles the problem. `conditions[b]` is the condition on boundary `b` (None:
+    /// insulated); where a node lies on several fixed-temperature boundaries, the lowest
+    /// boundary index wins. `initial[r]` is the initial temperature of region `r`; a thermal
+    /// node takes that of the region of its lowest-id corner.
+    pub fn new(
+        sub: &Subdomain,
+        materials: &[ThermalMaterial],
+        conditions: &[Option<BoundaryCondition>],
+        initial: &[f64],
+    ) -> ThermalProblem {
+        let n = sub.n_triangles();
+        let mut ke = Vec::with_capacity(n);
+        let mut q = vec![0.0; 3 * n];
+        let mut hl = vec![0.0; 3 * n];
+        let mut cap_corner = vec![0.0; 3 * n];
+        for t in 0..n {
+            let m = &materials[sub.tri_region[t] as usize];
+            let p = [
+                sub.node_xy[3 * t],
+                sub.node_xy[3 * t + 1],
+                sub.node_xy[3 * t + 2],
+            ];
+            let (k, area) = conduction_matrix(&p, m.conductivity);
+            ke.push(k);
+            for c in 0..3 {
+                cap_corner[3 * t + c] = m.capacity * area / 3.0;
+                q[3 * t + c] = m.source * area / 3.0;
+            }
+        }
+        for e in &sub.boundary_edges {
+            let t = e.tri as usize;
+            let (a, b) = (e.edge as usize, (e.edge as usize + 1) % 3);
+            let (pa, pb) = (sub.node_xy[3 * t + a], sub.node_xy[3 * t + b]);
+            let half = 0.5 * ((pb[0] - pa[0]).powi(2) + (pb[1] - pa[1]).powi(2)).sqrt();
+            match conditions[e.boundary as usize] {
+                Some(BoundaryCondition::Flux(f)) => {
+                    q[3 * t + a] += f * half;
+                    q[3 * t + b] += f * half;
+                }
+                Some(BoundaryCondition::Convection { h, ambient }) => {
+                    for c in [a, b] {
+                        hl[3 * t + c] += h * half;
+                        q[3 * t + c] += h * ambient * half;
+                    }
+                }
+                _ => {}
+            }
+        }
+        let n_owned = sub.n_owned_tnodes;
+        let nt = sub.n_tnodes();
+        let mut halo = Halo::new(sub.neighbours.clone());
+        let mut recv_buf = vec![0.0; halo.reverse_recv_total()];
+        // capacities and diagonals are summed onto nodes in `finish_setup` (they need the
+        // neighbours' corners)
+        let mut diag_corner = vec![0.0; 3 * n];
+        for t in 0..n {
+            for c in 0..3 {
+                diag_corner[3 * t + c] = ke[t][c] + hl[3 * t + c];
+            }
+        }
+        let mut fixed = Vec::new();
+        let mut is_fixed = vec![false; n_owned];
+        for i in 0..n_owned {
+            let bs = &sub.tnode_boundary
+                [sub.tnode_boundary_ptr[i] as usize..sub.tnode_boundary_ptr[i + 1] as usize];
+            for &b in bs {
+                if let Some(BoundaryCondition::Temperature(f)) = conditions[b as usize] {
+                    fixed.push((i as u32, f));
+                    is_fixed[i] = true;
+                    break;
+                }
+            }
+        }
+        let mut temperature = vec![0.0; nt];
+        let mut p = ThermalProblem {
+            n_triangles: n,
+            n_owned,
+            corner_tnode: sub.corner_tnode.clone(),
+            tnode_gid: sub.tnode_gid.clone(),
+            slot_ptr: sub.slot_ptr.clone(),
+            slot_src: sub.slot_src.clone(),
+            ke,
+            hl,
+            q,
+            capacity: Vec::new(),
+            diag_k: Vec::new(),
+            fixed,
+            is_fixed,
+            temperature: Vec::new(),
+            halo: Halo::default(),
+            corner_buf: vec![0.0; 3 * n],
+            recv_buf: Vec::new(),
+            node_buf: vec![0.0; n_owned],
+        };
+        // initial temperature of owned nodes from the region of their lowest corner
+        for (i, t) in temperature.iter_mut().enumerate().take(n_owned) {
+            let src = p.slot_src[p.slot_ptr[i] as usize];
+            // the lowest corner of an owned node is always local (ownership rule)
+            let tri = (src / 3) as usize;
+            *t = initial[sub.tri_region[tri] as usize];
+        }
+        std::mem::swap(&mut p.halo, &mut halo);
+        std::mem::swap(&mut p.recv_buf, &mut recv_buf);
+        p.temperature = temperature;
+        p.capacity = cap_corner;
+        p.diag_k = diag_corner;
+        p
+    }
+
+    /// Finishes set-up collectively: sums capacities and diagonals onto owned nodes (a reverse
+    /// each) and sends initial temperatures to ghosts. Must be called once on every rank.
+    pub fn finish_setup(&mut self, comm: &Comm, t0: f64) {
+        let cap_corner = std::mem::take(&mut self.capacity);
+        let diag_corner = std::mem::take(&mut self.diag_k);
+        self.capacity = self.gather(comm, &cap_corner);
+        self.diag_k = self.gather(comm, &diag_corner);
+        for (i, f) in &self.fixed {
+            self.temperature[*i as usize] = f.at(t0);
+        }
+        self.halo.forward(comm, &mut self.temperature, 1);
+    }
+
+    /// Reverse-sums per-corner values onto owned nodes in slot order.
+    fn gather(&mut self, comm: &Comm, corner_values: &[f64]) -> Vec<f64> {
+        let mut out = vec![0.0; self.n_owned];
+        self.halo
+            .reverse(comm, corner_values, &mut self.recv_buf, 1);
+        gather_slots(
+            &self.slot_ptr,
+            &self.slot_src,
+            corner_values,
+            &self.recv_buf,
+            &mut out,
+        );
+        out
+    }
+
+    /// Net heat rate `R = q - (K + H) T` at every owned node into `node_buf`; returns the
+    /// global heat input rate from boundaries and sources, `sum (q - hl T)` over corners.
+    pub fn heat_rates(&mut self, comm: &Comm) -> f64 {
+        corner_heat_rates(
+            &self.ke,
+            &self.corner_tnode,
+            &self.hl,
+            &self.q,
+            &self.temperature,
+            &mut self.corner_buf,
+        );
+        self.halo
+            .reverse(comm, &self.corner_buf, &mut self.recv_buf, 1);
+        gather_slots(
+            &self.slot_ptr,
+            &self.slot_src,
+            &self.corner_buf,
+            &self.recv_buf,
+            &mut self.node_buf,
+        );
+        let local: f64 = (0..3 * self.n_triangles)
+            .map(|c| self.q[c] - self.hl[c] * self.temperature[self.corner_tnode[c] as usize])
+            .sum();
+        comm.sum(local)
+    }
+
+    /// Stored heat `sum C_i T_i` over owned nodes, global (J, relative to T = 0).
+    pub fn stored_heat(&self, comm: &Comm) -> f64 {
+        let local: f64 = self
+            .capacity
+            .iter()
+            .zip(&self.temperature)
+            .map(|(c, t)| c * t)
+            .sum();
+        comm.sum(local)
+    }
+
+    /// Temperatures at the corners of owned triangles (3 per triangle), for output.
+    pub fn corner_temperatures(&self) -> Vec<f64> {
+        self.corner_tnode
+            .iter()
+            .map(|&i| self.temperature[i as usize])
+            .collect()
+    }
+
+    /// Largest explicit time step (forward Euler), from the Gershgorin bound
+    /// `dt_i = 2 C_i / sum_j |K_ij + H_ij|`, global minimum. Without the safety factor.
+    pub fn stable_time_step(&mut self, comm: &Comm) -> f64 {
+        let mut g = vec![0.0; 3 * self.n_triangles];
+        for t in 0..self.n_triangles {
+            let k = &self.ke[t];
+            let rows = [
+                k[0].abs() + k[3].abs() + k[5].abs(),
+                k[3].abs() + k[1].abs() + k[4].abs(),
+                k[5].abs() + k[4].abs() + k[2].abs(),
+            ];
+            for c in 0..3 {
+                g[3 * t + c] = rows[c] + self.hl[3 * t + c];
+            }
+        }
+        let row = self.gather(comm, &g);
+        let local = row
+            .iter()
+            .zip(&self.capacity)
+            .zip(&self.is_fixed)
+            .filter(|(_, &f)| !f)
+            .map(|((r, c), _)| if *r > 0.0 { 2.0 * c / r } else { f64::INFINITY })
+            .fold(f64::INFINITY, f64::min);
+        comm.min(local)
+    }
+}

@@ -1,0 +1,69 @@
+//! Verification: runs the case files of `cases/verify/` (each with a `[verify]` table naming the
+//! analytic solution and tolerances), compares the fields with the analytic solutions and
+//! reports rows of (case, check, measured value, tolerance, pass). Works on any rank count:
+//! errors are reduced across ranks.
+
+pub mod analytic;
+pub mod report;
+pub mod thermal_cases;
+
+pub use report::{Check, Row};
+
+use crate::case::{self, Scene};
+use crate::comm::Comm;
+use std::path::{Path, PathBuf};
+
+/// Options of a verification run.
+#[derive(Clone, Debug, Default)]
+pub struct VerifyOptions {
+    /// Directory of PNG plots (None: no plots).
+    pub plots: Option<PathBuf>,
+    /// Run only cases whose name contains this.
+    pub only: Option<String>,
+}
+
+/// The verification case files of a directory, sorted by name.
+pub fn case_files(dir: &Path) -> Result<Vec<PathBuf>, String> {
+    let rd = std::fs::read_dir(dir)
+        .map_err(|e| format!("{}: cannot read the verification cases: {e}", dir.display()))?;
+    let mut v: Vec<PathBuf> = rd
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    v.sort();
+    Ok(v)
+}
+
+/// Runs every case of `dir` and returns the rows (on every rank).
+pub fn run_all(comm: &Comm, dir: &Path, opts: &VerifyOptions) -> Result<Vec<Row>, String> {
+    let mut rows = Vec::new();
+    for f in case_files(dir)? {
+        let scene = case::load(&f).map_err(|e| e.to_string())?;
+        if let Some(o) = &opts.only {
+            if !scene.name.contains(o.as_str()) {
+                continue;
+            }
+        }
+        rows.extend(run_case(comm, &scene, opts)?);
+    }
+    Ok(rows)
+}
+
+/// Runs one verification case.
+pub fn run_case(comm: &Comm, scene: &Scene, opts: &VerifyOptions) -> Result<Vec<Row>, String> {
+    let spec = scene.verify.as_ref().ok_or_else(|| {
+        format!(
+            "{}: no [verify] table: not a verification case",
+            scene.file.display()
+        )
+    })?;
+    match spec.kind.as_str() {
+        "steady_strip" => thermal_cases::steady_strip(comm, scene, spec, opts),
+        "steady_annulus" => thermal_cases::steady_annulus(comm, scene, spec, opts),
+        "transient_strip" => thermal_cases::transient_strip(comm, scene, spec, opts),
+        other => Err(format!(
+            "{}: verify.kind = '{other}' is unknown (steady_strip, steady_annulus, transient_strip)",
+            scene.file.display()
+        )),
+    }
+}
