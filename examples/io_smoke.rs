@@ -6,9 +6,12 @@
 //!
 //! ```text
 //! io_smoke <out.h5> [--squares M] [--steps K] [--owner mixed|cyclic|blocks|skip-last]
-//!          [--plot] [--time]
+//!          [--plot] [--time] [--fail-step K]
 //! mpirun -np 2 target/debug/examples/io_smoke out/np2.h5
 //! ```
+//!
+//! `--fail-step K`: at step K the last rank passes a node field one value short; every rank
+//! must then fail (no hang) and neither the final files nor the temporary file may remain.
 //!
 //! Exit status 1 on any error or when a dataset write was not performed collectively.
 
@@ -28,6 +31,8 @@ struct Args {
     owner: String,
     plot: bool,
     time: bool,
+    /// Step at which the last rank passes a truncated field (error-path test).
+    fail_step: Option<usize>,
 }
 
 fn parse() -> Result<Args, String> {
@@ -39,6 +44,7 @@ fn parse() -> Result<Args, String> {
         owner: "mixed".into(),
         plot: false,
         time: false,
+        fail_step: None,
     };
     let mut out = None;
     while let Some(arg) = it.next() {
@@ -47,13 +53,16 @@ fn parse() -> Result<Args, String> {
             "--squares" => a.squares = val("--squares")?.parse().map_err(|e| format!("{e}"))?,
             "--steps" => a.steps = val("--steps")?.parse().map_err(|e| format!("{e}"))?,
             "--owner" => a.owner = val("--owner")?,
+            "--fail-step" => {
+                a.fail_step = Some(val("--fail-step")?.parse().map_err(|e| format!("{e}"))?)
+            }
             "--plot" => a.plot = true,
             "--time" => a.time = true,
             s if !s.starts_with("--") && out.is_none() => out = Some(PathBuf::from(s)),
             s => return Err(format!("unknown argument {s}")),
         }
     }
-    a.out = out.ok_or("usage: io_smoke <out.h5> [--squares M] [--steps K] [--owner mixed|cyclic|blocks|skip-last] [--plot] [--time]")?;
+    a.out = out.ok_or("usage: io_smoke <out.h5> [--squares M] [--steps K] [--owner mixed|cyclic|blocks|skip-last] [--plot] [--time] [--fail-step K]")?;
     Ok(a)
 }
 
@@ -71,7 +80,7 @@ fn owner(mode: &str, t: u64, n_tri: u64, size: u64) -> Result<u64, String> {
 /// The 3 vertices of triangle `t` of the strip (unit squares).
 fn vertices(t: u64) -> [[f64; 2]; 3] {
     let i = (t / 2) as f64;
-    if t % 2 == 0 {
+    if t.is_multiple_of(2) {
         [[i, 0.0], [i + 1.0, 0.0], [i + 1.0, 1.0]]
     } else {
         [[i, 0.0], [i + 1.0, 1.0], [i, 1.0]]
@@ -106,7 +115,10 @@ fn run(comm: &SimpleCommunicator, a: &Args) -> Result<(), String> {
     let mut t_steps = Vec::new();
     for k in 0..a.steps {
         let time = 0.5 * k as f64;
-        let temp: Vec<f64> = nodes.iter().map(|p| p[0] + time).collect();
+        let mut temp: Vec<f64> = nodes.iter().map(|p| p[0] + time).collect();
+        if a.fail_step == Some(k) && rank as u64 == size - 1 {
+            temp.pop();
+        }
         let disp: Vec<[f64; 2]> = nodes.iter().map(|p| [time * p[0], -time * p[1]]).collect();
         let damage: Vec<f64> = owned
             .iter()
@@ -228,6 +240,9 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("io_smoke: rank {}: {e}", world.rank());
+            // Output errors are collective (every rank fails together), so this barrier is
+            // safe; it keeps mpirun from killing rank 0 before it removed the temporary file.
+            world.barrier();
             ExitCode::FAILURE
         }
     };

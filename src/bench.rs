@@ -56,8 +56,9 @@ pub fn run(
     implicit_steps: usize,
     json: Option<&Path>,
 ) -> Result<BenchResult, String> {
-    // a Delaunay-refined mesh of target size h has about 2.3 / h^2 triangles per unit area
-    let h = (2.3 / triangles as f64).sqrt();
+    // a Delaunay-refined mesh of target size h has about 3.7 / h^2 triangles per unit area
+    // (1.6 per equilateral triangle of side h)
+    let h = (3.7 / triangles as f64).sqrt();
     let text = format!(
         r#"name = "bench_heat"
 [mesh]

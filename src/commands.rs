@@ -78,7 +78,6 @@ fn run(comm: &Comm, a: &RunArgs) -> Result<(), String> {
     } else {
         None
     };
-    let rank_field = vec![comm.rank() as f64; sub.n_triangles()];
     let progress = !a.quiet;
     let (summary, _) = run_thermal(
         comm,
@@ -90,7 +89,7 @@ fn run(comm: &Comm, a: &RunArgs) -> Result<(), String> {
         &mut |t, p| {
             if let Some(w) = writer.as_mut() {
                 let temps = p.corner_temperatures();
-                w.write_step(t, &[("temperature", &temps)], &[("rank", &rank_field)], &[])
+                w.write_step(t, &[("temperature", &temps)], &[], &[])
                     .map_err(|e| e.to_string())?;
             }
             Ok(())
@@ -128,10 +127,10 @@ fn run(comm: &Comm, a: &RunArgs) -> Result<(), String> {
         say(
             comm,
             format!(
-                "fields: {} ({} outputs), {}",
+                "fields: {} ({} outputs; open it in ParaView), data in {}",
                 p.display(),
                 summary.outputs,
-                p.with_extension("xdmf").display()
+                p.with_extension("h5").display()
             ),
         );
     }

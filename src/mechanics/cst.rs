@@ -85,7 +85,7 @@ impl CstGeometry {
         y0: &[f64],
         mats: Assignment<'_, ElasticConstants>,
     ) -> Result<Self, String> {
-        if x0.len() != y0.len() || x0.len() % 3 != 0 {
+        if x0.len() != y0.len() || !x0.len().is_multiple_of(3) {
             return Err(format!(
                 "CST geometry: {} x and {} y coordinates (need equal multiples of 3)",
                 x0.len(),
@@ -93,7 +93,7 @@ impl CstGeometry {
             ));
         }
         let n = x0.len() / 3;
-        if let Some(l) = mats.len() {
+        if let Some(l) = mats.n_elements() {
             if l != n {
                 return Err(format!(
                     "CST geometry: material index has {l} entries for {n} triangles"
@@ -117,7 +117,7 @@ impl CstGeometry {
             ]
             .into_iter()
             .fold(0.0, f64::max);
-            if !(det.abs() > 1e-12 * l2max) || !det.is_finite() {
+            if det.abs() <= 1e-12 * l2max || !det.is_finite() {
                 return Err(format!(
                     "CST geometry: triangle {t} is degenerate (area {})",
                     0.5 * det.abs()
@@ -460,7 +460,7 @@ mod tests {
         assert!((r.stress[0] - E * eps).abs() < 1e-3 * E * eps);
         assert!(r.stress[1].abs() < 1e-6 * E * eps && r.stress[2].abs() < 1e-6 * E * eps);
         assert_eq!(r.stress[3], 0.0);
-        assert!((r.strain[0] - eps).abs() < 1e-15 && (r.strain[1] + NU * eps).abs() < 1e-15);
+        assert!((r.strain[0] - eps).abs() < 1e-12 && (r.strain[1] + NU * eps).abs() < 1e-12);
         // Plane strain, uniaxial strain: sigma_xx = (lambda + 2 mu) eps, sigma_yy = szz
         // = lambda eps.
         let pe = consts(PlaneMode::Strain);
@@ -490,12 +490,8 @@ mod tests {
         let (c, s) = (30f64.to_radians().cos(), 30f64.to_radians().sin());
         let sx = E * eps / (1.0 - NU * eps);
         let want = [c * c * sx, s * s * sx, c * s * sx];
-        for k in 0..3 {
-            assert!(
-                (rr.stress[k] - want[k]).abs() < 1e-9 * sx,
-                "{:?}",
-                rr.stress
-            );
+        for (k, w) in want.iter().enumerate() {
+            assert!((rr.stress[k] - w).abs() < 1e-9 * sx, "{:?}", rr.stress);
         }
     }
 

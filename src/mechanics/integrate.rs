@@ -109,10 +109,10 @@ pub fn critical_damping(h: f64, density: f64, young: f64) -> f64 {
 
 /// `dt = safety h / sqrt(max(modulus, penalty) / rho)`.
 ///
-/// With `safety = 1` this is about the critical step of a triangle (measured in the tests: a
-/// two-triangle joint pair with `p = 10 E` is stable up to ~1.5 times this value with `h` the
-/// smallest altitude), so `safety` of 0.1-0.5 leaves room for worse-shaped triangles and
-/// contact; Y-code practice is smaller still.
+/// With `safety = 1` this is close to the stability limit `2 / omega_max` itself: measured on a
+/// two-triangle pair (equilateral, bonded by one joint, `h` = smallest altitude) the limit is
+/// 0.86-0.88 times the `safety = 1` value, i.e. `safety = 1` is NOT stable. Use
+/// `safety` <= 0.5 (room for worse-shaped triangles, contact and the damping term).
 pub fn time_step(h: f64, modulus: f64, penalty: f64, density: f64, safety: f64) -> f64 {
     safety * h / (modulus.max(penalty) / density).sqrt()
 }
@@ -249,6 +249,7 @@ mod tests {
         let (d1, _) = spring_run(0.02, 20.0, 0.0);
         let (d2, _) = spring_run(0.01, 20.0, 0.0);
         let (d3, _) = spring_run(0.005, 20.0, 0.0);
+        eprintln!("max relative energy error at dt = 0.02, 0.01, 0.005: {d1:e} {d2:e} {d3:e}");
         assert!(d1 < 1e-2, "drift {d1}");
         let (r1, r2) = (d1 / d2, d2 / d3);
         assert!(
@@ -261,6 +262,7 @@ mod tests {
     fn damped_run_loses_energy() {
         let mu = 0.2 * critical_damping(1.0, 1.0, 1.0);
         let (_, last) = spring_run(0.01, 40.0, mu);
+        eprintln!("damped (0.2 mu_c): energy left after t = 40: {last:e}");
         assert!(last < 0.05, "energy left {last}");
         let (_, undamped) = spring_run(0.01, 40.0, 0.0);
         assert!((undamped - 1.0).abs() < 1e-3);
@@ -306,85 +308,89 @@ mod tests {
         let y0 = vec![0.0, 0.0, 0.866 * h, 0.0, -0.866 * h, 0.0];
         let g = CstGeometry::new(&x0, &y0, Assignment::uniform(&mat)).unwrap();
         let jg = JointGeometry::new([([0, 1], [0, 2])], &x0, &y0).unwrap();
-        let jm = JointMaterial {
-            normal_penalty: 10.0 * 50e9,
-            tangential_penalty: 10.0 * 50e9,
-            tensile_strength: 10e6,
-            cohesion: 30e6,
-            friction_angle: 0.5,
-            gf_mode1: 30.0,
-            gf_mode2: 150.0,
-        };
-        let mut mass = vec![0.0; 6];
-        g.node_masses(&mut mass);
-        let force = |x: &[f64], y: &[f64]| {
-            let (mut fx, mut fy) = (vec![0.0; 6], vec![0.0; 6]);
-            triangle_forces(
-                &g,
-                Assignment::uniform(&mat),
-                Coords { x, y },
-                None,
-                Forces {
-                    fx: &mut fx,
-                    fy: &mut fy,
-                },
-                None,
-            );
-            let mut st = JointState::new(1);
-            joint_forces(
-                &jg,
-                Assignment::uniform(&jm),
-                Coords { x, y },
-                &mut st,
-                0.0,
-                Forces {
-                    fx: &mut fx,
-                    fy: &mut fy,
-                },
-                &mut Vec::new(),
-            );
-            let mut f = fx;
-            f.extend(fy);
-            f
-        };
-        // Stiffness K = -df/du by central differences (perturbation well inside the linear
-        // range of the joint).
-        let eps = 1e-3 * jm.peak_opening(h);
-        let mut k = DMatrix::<f64>::zeros(12, 12);
-        for c in 0..12 {
-            let (mut xp, mut yp, mut xm, mut ym) = (x0.clone(), y0.clone(), x0.clone(), y0.clone());
-            if c < 6 {
-                xp[c] += eps;
-                xm[c] -= eps;
-            } else {
-                yp[c - 6] += eps;
-                ym[c - 6] -= eps;
+        for pe in [10.0, 100.0] {
+            let jm = JointMaterial {
+                normal_penalty: pe * 50e9,
+                tangential_penalty: pe * 50e9,
+                tensile_strength: 10e6,
+                cohesion: 30e6,
+                friction_angle: 0.5,
+                gf_mode1: 30.0,
+                gf_mode2: 150.0,
+            };
+            let mut mass = vec![0.0; 6];
+            g.node_masses(&mut mass);
+            let force = |x: &[f64], y: &[f64]| {
+                let (mut fx, mut fy) = (vec![0.0; 6], vec![0.0; 6]);
+                triangle_forces(
+                    &g,
+                    Assignment::uniform(&mat),
+                    Coords { x, y },
+                    None,
+                    Forces {
+                        fx: &mut fx,
+                        fy: &mut fy,
+                    },
+                    None,
+                );
+                let mut st = JointState::new(1);
+                joint_forces(
+                    &jg,
+                    Assignment::uniform(&jm),
+                    Coords { x, y },
+                    &mut st,
+                    0.0,
+                    Forces {
+                        fx: &mut fx,
+                        fy: &mut fy,
+                    },
+                    &mut Vec::new(),
+                );
+                let mut f = fx;
+                f.extend(fy);
+                f
+            };
+            // Stiffness K = -df/du by central differences (perturbation well inside the linear
+            // range of the joint).
+            let eps = 1e-3 * jm.peak_opening(h);
+            let mut k = DMatrix::<f64>::zeros(12, 12);
+            for c in 0..12 {
+                let (mut xp, mut yp, mut xm, mut ym) =
+                    (x0.clone(), y0.clone(), x0.clone(), y0.clone());
+                if c < 6 {
+                    xp[c] += eps;
+                    xm[c] -= eps;
+                } else {
+                    yp[c - 6] += eps;
+                    ym[c - 6] -= eps;
+                }
+                let (fp, fm) = (force(&xp, &yp), force(&xm, &ym));
+                for r in 0..12 {
+                    k[(r, c)] = -(fp[r] - fm[r]) / (2.0 * eps);
+                }
             }
-            let (fp, fm) = (force(&xp, &yp), force(&xm, &ym));
-            for r in 0..12 {
-                k[(r, c)] = -(fp[r] - fm[r]) / (2.0 * eps);
-            }
+            let minv: Vec<f64> = (0..12).map(|i| 1.0 / mass[i % 6].sqrt()).collect();
+            let a = DMatrix::from_fn(12, 12, |r, c| {
+                0.5 * (k[(r, c)] + k[(c, r)]) * minv[r] * minv[c]
+            });
+            let omega_max = a
+                .symmetric_eigen()
+                .eigenvalues
+                .iter()
+                .fold(0.0f64, |m, &v| m.max(v))
+                .sqrt();
+            let dt_crit = 2.0 / omega_max;
+            let est = stable_time_step(&g, Assignment::uniform(&mat), max_penalty(&[jm]), 1.0);
+            let ratio = dt_crit / est;
+            eprintln!(
+                "p = {pe} E: dt_crit = {dt_crit:e}, estimate(safety 1) = {est:e}, ratio {ratio}"
+            );
+            // The estimate is of the right size, and safety 0.5 is stable with margin.
+            assert!((0.6..1.5).contains(&ratio), "ratio {ratio}");
+            assert!(0.5 * est < 0.8 * dt_crit);
+            // Penalty stiffening matters: without it the estimate would be unstable.
+            let no_p = stable_time_step(&g, Assignment::uniform(&mat), 0.0, 1.0);
+            assert!(no_p > dt_crit);
         }
-        let minv: Vec<f64> = (0..12).map(|i| 1.0 / mass[i % 6].sqrt()).collect();
-        let a = DMatrix::from_fn(12, 12, |r, c| {
-            0.5 * (k[(r, c)] + k[(c, r)]) * minv[r] * minv[c]
-        });
-        let omega_max = a
-            .symmetric_eigen()
-            .eigenvalues
-            .iter()
-            .fold(0.0f64, |m, &v| m.max(v))
-            .sqrt();
-        let dt_crit = 2.0 / omega_max;
-        let est = stable_time_step(&g, Assignment::uniform(&mat), max_penalty(&[jm]), 1.0);
-        let ratio = dt_crit / est;
-        assert!(ratio > 1.0, "estimate {est:e} above the limit {dt_crit:e}");
-        assert!(
-            ratio < 3.0,
-            "estimate {est:e} far below the limit {dt_crit:e} ({ratio})"
-        );
-        // Penalty stiffening matters: without it the estimate would be unstable.
-        let no_p = stable_time_step(&g, Assignment::uniform(&mat), 0.0, 1.0);
-        assert!(no_p > dt_crit);
     }
 }

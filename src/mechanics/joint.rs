@@ -48,7 +48,7 @@
 //! allocates, except that recording a breakage pushes onto the caller's event vector.
 
 use super::cst::{Coords, Forces};
-use super::material::{Assignment, JointMaterial, SOFTENING_AREA};
+use super::material::{Assignment, JointMaterial};
 
 /// Softening parameters of Munjiza's curve.
 pub const SOFT_A: f64 = 0.63;
@@ -59,7 +59,10 @@ pub const SOFT_C: f64 = 6.0;
 /// `f(1) = 0`, `int_0^1 f = 0.38631`.
 #[inline]
 pub fn softening(d: f64) -> f64 {
-    let d = d.clamp(0.0, 1.0);
+    if d <= 0.0 {
+        return 1.0;
+    }
+    let d = d.min(1.0);
     let (a, b, c) = (SOFT_A, SOFT_B, SOFT_C);
     let ab = a + b;
     let z = 1.0 - (ab - 1.0) / ab * (d * (a + c * b) / (ab * (1.0 - ab))).exp();
@@ -110,7 +113,7 @@ impl JointGeometry {
     where
         I: IntoIterator<Item = ([u32; 2], [u8; 2])>,
     {
-        if x0.len() != y0.len() || x0.len() % 3 != 0 {
+        if x0.len() != y0.len() || !x0.len().is_multiple_of(3) {
             return Err("joint geometry: x0 and y0 must have equal lengths, multiples of 3".into());
         }
         let nt = x0.len() / 3;
@@ -532,6 +535,7 @@ pub fn joint_energies(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::mechanics::material::SOFTENING_AREA;
 
     fn mat() -> JointMaterial {
         JointMaterial {
@@ -580,6 +584,7 @@ mod tests {
         assert!((softening(0.0) - 1.0).abs() < 1e-15);
         assert!(softening(1.0).abs() < 1e-15);
         let area = simpson(softening, 0.0, 1.0, 20000);
+        eprintln!("int_0^1 f(D) dD = {area}");
         assert!((area - SOFTENING_AREA).abs() < 5e-6, "area {area}");
         // Monotone decreasing.
         let mut prev = 1.0;
@@ -701,6 +706,10 @@ mod tests {
             let umax = ot * n as f64 / n_peak;
             let (pre, post, ev) = pull([0.0, -1.0], umax, ot * (1.0 + 1e-12), n, angle);
             let gl = m.gf_mode1 * H;
+            eprintln!(
+                "mode I, angle {angle}: post-peak work / (G_I L) = {}",
+                post / gl
+            );
             assert!(
                 (post - gl).abs() < 0.01 * gl,
                 "post-peak work {post} vs {gl}"
@@ -712,7 +721,7 @@ mod tests {
             );
             assert_eq!(ev.len(), 1);
             assert_eq!(ev[0].mode, BreakMode::Tensile);
-            let (s, c) = (angle as f64).sin_cos();
+            let (s, c) = angle.sin_cos();
             let u_b = ev[0].time / n as f64 * umax;
             assert!(u_b >= or * (1.0 - 1e-6) && u_b <= or * 1.001);
             // Midpoint: (H/2, -u/2) rotated.
@@ -733,6 +742,7 @@ mod tests {
         let umax = sp * n as f64 / n_peak;
         let (pre, post, ev) = pull([1.0, 0.0], umax, sp * (1.0 + 1e-12), n, 0.3);
         let gl = m.gf_mode2 * H;
+        eprintln!("mode II: post-peak work / (G_II L) = {}", post / gl);
         assert!(
             (post - gl).abs() < 0.01 * gl,
             "post-peak work {post} vs {gl}"

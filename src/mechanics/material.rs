@@ -203,7 +203,11 @@ impl JointMaterial {
     /// Shear strength `f_s = c + sigma_n tan(phi)`, `sigma_n` the normal stress positive in
     /// compression (negative values count as zero: no friction in tension).
     pub fn shear_strength(&self, sigma_n: f64) -> f64 {
-        self.cohesion + sigma_n.max(0.0) * self.friction_angle.tan()
+        if sigma_n > 0.0 {
+            self.cohesion + sigma_n * self.friction_angle.tan()
+        } else {
+            self.cohesion
+        }
     }
 
     /// Peak slip `s_p = 2 h f_s / p_t`.
@@ -258,7 +262,7 @@ impl<'a, M> Assignment<'a, M> {
     }
 
     /// Number of elements covered (`None` when uniform: any number).
-    pub fn len(&self) -> Option<usize> {
+    pub fn n_elements(&self) -> Option<usize> {
         self.index.map(|i| i.len())
     }
 
@@ -278,7 +282,7 @@ impl<'a, M> Assignment<'a, M> {
 
     /// Panics unless the assignment covers `n` elements.
     pub(crate) fn check_len(&self, n: usize, what: &str) {
-        if let Some(l) = self.len() {
+        if let Some(l) = self.n_elements() {
             assert_eq!(
                 l, n,
                 "{what}: material index has {l} entries for {n} elements"

@@ -6,6 +6,9 @@
 pub trait Operator {
     /// Number of owned entries.
     fn len(&self) -> usize;
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
     /// `y = A x` on owned entries.
     fn apply(&mut self, x: &[f64], y: &mut [f64]);
     /// Global dot product of two owned vectors.

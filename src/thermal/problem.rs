@@ -109,15 +109,16 @@ impl ThermalProblem {
         }
         let mut fixed = Vec::new();
         let mut is_fixed = vec![false; n_owned];
-        for i in 0..n_owned {
+        for (i, flag) in is_fixed.iter_mut().enumerate() {
             let bs = &sub.tnode_boundary
                 [sub.tnode_boundary_ptr[i] as usize..sub.tnode_boundary_ptr[i + 1] as usize];
-            for &b in bs {
-                if let Some(BoundaryCondition::Temperature(f)) = conditions[b as usize] {
-                    fixed.push((i as u32, f));
-                    is_fixed[i] = true;
-                    break;
-                }
+            let first_fixed = bs.iter().find_map(|&b| match conditions[b as usize] {
+                Some(BoundaryCondition::Temperature(f)) => Some(f),
+                _ => None,
+            });
+            if let Some(f) = first_fixed {
+                fixed.push((i as u32, f));
+                *flag = true;
             }
         }
         let mut temperature = vec![0.0; nt];

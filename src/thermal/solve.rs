@@ -62,6 +62,7 @@ impl ThermalProblem {
     }
 
     /// One theta-scheme step from `time` to `time + dt`. Returns the CG outcome.
+    #[allow(clippy::too_many_arguments)]
     pub fn theta_step(
         &mut self,
         comm: &Comm,
@@ -125,8 +126,8 @@ impl ThermalProblem {
                 &mut work.cg,
             )
         };
-        for i in 0..n {
-            self.temperature[i] = y[i] + work.gfix[i];
+        for ((t, y), g) in self.temperature.iter_mut().zip(&y).zip(&work.gfix) {
+            *t = y + g;
         }
         self.halo.forward(comm, &mut self.temperature, 1);
         // ledger: theta-weighted input and reactions at fixed nodes

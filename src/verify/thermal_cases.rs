@@ -90,13 +90,19 @@ fn diffusivity(scene: &Scene) -> f64 {
     m.conductivity.unwrap_or(0.0) / (m.density * m.specific_heat.unwrap_or(1.0))
 }
 
+/// Called with (time, subdomain, corner temperatures) at every output time.
+type CornerObserver<'a> = dyn FnMut(f64, &Subdomain, &[f64]) -> Result<(), String> + 'a;
+
+/// Errors at the check times, the mesh size, and the run summary.
+type TransientErrors = (Vec<(f64, f64)>, f64, RunSummary);
+
 /// Runs a scene and calls `at(time, sub, corner temperatures)` at every output time.
 fn run_and_observe(
     comm: &Comm,
     scene: &Scene,
     overrides: &Overrides,
     times: &[f64],
-    at: &mut dyn FnMut(f64, &Subdomain, &[f64]) -> Result<(), String>,
+    at: &mut CornerObserver,
 ) -> Result<(Subdomain, RunSummary), String> {
     let (sub, _) = distribute(comm, scene, None)?;
     let (summary, _) = run_thermal(comm, scene, &sub, overrides, times, false, &mut |t, p| {
@@ -345,7 +351,7 @@ pub fn transient_strip(
     let solve = |s: &Scene,
                  scheme: Scheme,
                  pts: Option<&mut Vec<f64>>|
-     -> Result<(Vec<(f64, f64)>, f64, RunSummary), String> {
+     -> Result<TransientErrors, String> {
         let mut out = Vec::new();
         let mut h = 0.0;
         let mut last = Vec::new();

@@ -1,0 +1,8 @@
+# Sourced by the scripts: OpenMPI settings so that runs work as root (containers, CI) and with
+# more ranks than cores (the 2- and 3-rank tests on a 2-core machine).
+export OMPI_ALLOW_RUN_AS_ROOT=1
+export OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
+export OMPI_MCA_rmaps_base_oversubscribe=1
+# quiet OpenMPI's warnings about missing high-speed networks on laptops and CI
+export OMPI_MCA_btl="self,vader,tcp"
+export OMPI_MCA_btl_vader_single_copy_mechanism=none

@@ -1,0 +1,129 @@
+//! Helpers of the integration tests: start the `fdemtm` binary alone (a singleton MPI rank)
+//! or under `mpirun -np N`, with OpenMPI's root and oversubscription settings, and write case
+//! files into temporary directories. MPI is never initialised inside the test harness.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+pub const BIN: &str = env!("CARGO_BIN_EXE_fdemtm");
+
+fn with_env(mut c: Command) -> Command {
+    c.env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+        .env("OMPI_MCA_rmaps_base_oversubscribe", "1")
+        .env("OMPI_MCA_btl", "self,vader,tcp")
+        .env("OMPI_MCA_btl_vader_single_copy_mechanism", "none")
+        .env("RAYON_NUM_THREADS", "1");
+    c
+}
+
+/// Runs `fdemtm ARGS` as one process.
+pub fn fdemtm(args: &[&str], cwd: &Path) -> Output {
+    let mut c = with_env(Command::new(BIN));
+    c.args(args).current_dir(cwd);
+    c.output().expect("start fdemtm")
+}
+
+/// Runs `mpirun -np N fdemtm ARGS`.
+pub fn mpirun(n: usize, args: &[&str], cwd: &Path) -> Output {
+    let mut c = with_env(Command::new("mpirun"));
+    c.args([
+        "--oversubscribe",
+        "--bind-to",
+        "none",
+        "-np",
+        &n.to_string(),
+        BIN,
+    ])
+    .args(args)
+    .current_dir(cwd);
+    c.output().expect("start mpirun")
+}
+
+pub fn text(o: &Output) -> String {
+    format!(
+        "status {:?}\n--- stdout\n{}\n--- stderr\n{}",
+        o.status,
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+pub fn tempdir() -> tempfile::TempDir {
+    tempfile::tempdir().expect("temporary directory")
+}
+
+/// Writes `text` to `dir/name` and returns the path.
+pub fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// The repository root (for cases/ and tests/data/).
+pub fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// Files left in a directory tree (to check that a failed run wrote nothing).
+pub fn files_in(dir: &Path) -> Vec<PathBuf> {
+    let mut v = Vec::new();
+    if let Ok(rd) = std::fs::read_dir(dir) {
+        for e in rd.flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                v.extend(files_in(&p));
+            } else {
+                v.push(p);
+            }
+        }
+    }
+    v
+}
+
+/// A small transient strip case (explicit unless `scheme` says otherwise) writing into `out`.
+pub fn strip_case(scheme: &str, extra_thermal: &str, out: &str) -> String {
+    format!(
+        r#"name = "strip"
+[mesh]
+generator = "rectangle"
+width = 0.1
+height = 0.02
+element_size = 0.005
+
+[[material]]
+density = 2700.0
+specific_heat = 800.0
+conductivity = 3.0
+
+[thermal]
+scheme = "{scheme}"
+initial_temperature = 20.0
+{extra_thermal}
+
+[[thermal.boundary]]
+name = "left"
+type = "temperature"
+value = 100.0
+
+[[thermal.boundary]]
+name = "right"
+type = "convection"
+heat_transfer_coefficient = 50.0
+ambient_temperature = 0.0
+
+[[thermal.boundary]]
+name = "top"
+type = "flux"
+value = 200.0
+
+[time]
+end = 200.0
+
+[output]
+directory = "{out}"
+interval = 50.0
+"#
+    )
+}

@@ -1,0 +1,123 @@
+//! Results do not depend on the rank count: the explicit scheme's fields are bitwise identical
+//! on 1, 2 and 3 ranks, implicit ones agree to the solver tolerance, and the verification
+//! cases pass on 2 and 3 ranks. The fields are read back from the HDF5 files with h5py and
+//! meshio (scripts/check_output.py), real readers.
+
+mod common;
+use common::*;
+use std::path::Path;
+use std::process::Command;
+
+/// Runs the strip case on `n` ranks into `dir/out_n`, returns the XDMF path and triangles.
+fn run_on(n: usize, dir: &Path, scheme: &str, extra: &str) -> (std::path::PathBuf, usize) {
+    let out = format!("out_{n}");
+    let case = write(
+        dir,
+        &format!("case_{n}.toml"),
+        &strip_case(scheme, extra, &out),
+    );
+    let o = mpirun(n, &["run", case.to_str().unwrap(), "--quiet"], dir);
+    assert!(o.status.success(), "{}", text(&o));
+    let s = String::from_utf8_lossy(&o.stdout);
+    let tri: usize = s
+        .split_whitespace()
+        .zip(s.split_whitespace().skip(1))
+        .find(|(_, w)| *w == "triangles,")
+        .map(|(n, _)| n.parse().unwrap())
+        .expect("triangle count in the summary");
+    (dir.join(out).join("strip.xdmf"), tri)
+}
+
+fn check_output(args: &[&str]) -> std::process::Output {
+    Command::new("python3")
+        .arg(root().join("scripts/check_output.py"))
+        .args(args)
+        .output()
+        .expect("python3")
+}
+
+#[test]
+fn explicit_fields_are_bitwise_identical_on_1_2_3_ranks() {
+    let d = tempdir();
+    let (x1, n) = run_on(1, d.path(), "explicit", "");
+    let (x2, _) = run_on(2, d.path(), "explicit", "");
+    let (x3, _) = run_on(3, d.path(), "explicit", "");
+    let (p, c) = ((3 * n).to_string(), n.to_string());
+    let o = check_output(&[
+        x1.to_str().unwrap(),
+        "--points",
+        &p,
+        "--cells",
+        &c,
+        "--steps",
+        "5",
+        "--same-as",
+        x2.to_str().unwrap(),
+        x3.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+}
+
+#[test]
+fn implicit_fields_agree_to_solver_tolerance_on_1_and_2_ranks() {
+    let d = tempdir();
+    let extra = "time_step = 5.0\ntolerance = 1e-12";
+    let (x1, _) = run_on(1, d.path(), "backward_euler", extra);
+    let (x2, _) = run_on(2, d.path(), "backward_euler", extra);
+    let h1 = x1.with_extension("h5");
+    let h2 = x2.with_extension("h5");
+    let script = format!(
+        "import h5py, numpy as np, sys\n\
+         a = h5py.File('{}', 'r'); b = h5py.File('{}', 'r')\n\
+         worst = 0.0\n\
+         for k in a['steps']:\n\
+         \x20   x = a['steps'][k]['temperature'][()]; y = b['steps'][k]['temperature'][()]\n\
+         \x20   worst = max(worst, float(np.max(np.abs(x - y)) / np.max(np.abs(x))))\n\
+         print(worst); sys.exit(0 if 0 < len(a['steps']) and worst < 1e-9 else 1)\n",
+        h1.display(),
+        h2.display()
+    );
+    let o = Command::new("python3")
+        .arg("-c")
+        .arg(script)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+}
+
+fn verify_on(n: usize, only: Option<&str>) {
+    let d = tempdir();
+    let json = d.path().join("verify.json");
+    let cases = root().join("cases/verify");
+    let mut args = vec![
+        "verify",
+        "--cases",
+        cases.to_str().unwrap(),
+        "--json",
+        json.to_str().unwrap(),
+    ];
+    if let Some(o) = only {
+        args.extend(["--only", o]);
+    }
+    let o = mpirun(n, &args, d.path());
+    assert!(o.status.success(), "{}", text(&o));
+    let rows: Vec<serde_json::Value> =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert!(rows.len() >= 4, "{rows:?}");
+    for r in &rows {
+        for k in ["case", "check", "value", "tolerance", "pass", "wall_s"] {
+            assert!(r.get(k).is_some(), "row lacks {k}: {r}");
+        }
+        assert_eq!(r["pass"], serde_json::Value::Bool(true), "{r}");
+    }
+}
+
+#[test]
+fn verification_passes_on_2_ranks() {
+    verify_on(2, None);
+}
+
+#[test]
+fn verification_passes_on_3_ranks() {
+    verify_on(3, None);
+}
