@@ -4,8 +4,9 @@
 //! Values are stored `width` per entity (1 for temperature, 2 for positions or forces).
 
 use super::Comm;
-use mpi::request::{scope, WaitGuard};
-use mpi::traits::*;
+use mpi::ffi;
+use mpi::raw::AsRaw;
+use std::os::raw::{c_int, c_void};
 use std::time::Instant;
 
 const TAG_FORWARD: i32 = 11;
@@ -44,6 +45,7 @@ pub struct Halo {
     pub neighbours: Vec<Neighbour>,
     send: Vec<Vec<f64>>,
     recv: Vec<Vec<f64>>,
+    requests: Vec<ffi::MPI_Request>,
     pub stats: HaloStats,
 }
 
@@ -54,6 +56,7 @@ impl Halo {
             neighbours,
             send: vec![Vec::new(); n],
             recv: vec![Vec::new(); n],
+            requests: Vec::with_capacity(2 * n),
             stats: HaloStats::default(),
         }
     }
@@ -129,37 +132,52 @@ impl Halo {
         self.stats.seconds += t0.elapsed().as_secs_f64();
     }
 
-    /// Non-blocking exchange of the prepared send buffers with every neighbour.
+    /// Non-blocking exchange of the prepared send buffers with every neighbour: all receives
+    /// posted, then all sends, then one wait for all. The request array is kept between calls,
+    /// so the exchange allocates nothing.
     fn exchange(&mut self, comm: &Comm, tag: i32) {
         let world = comm
             .mpi()
             .expect("a halo with neighbours needs an MPI communicator");
         let sent: usize = self.send.iter().map(|b| b.len()).sum();
         self.stats.bytes_sent += (sent * std::mem::size_of::<f64>()) as u64;
-        let neighbours = &self.neighbours;
-        let send = &self.send;
-        let recv = &mut self.recv;
-        scope(|sc| {
-            let mut guards = Vec::with_capacity(2 * neighbours.len());
-            for (nb, buf) in neighbours.iter().zip(recv.iter_mut()) {
-                let p = world.process_at_rank(nb.rank as i32);
-                guards.push(WaitGuard::from(p.immediate_receive_into_with_tag(
-                    sc,
-                    &mut buf[..],
+        let n = self.neighbours.len();
+        // SAFETY: MPI_REQUEST_NULL is a plain handle value.
+        let null = unsafe { ffi::RSMPI_REQUEST_NULL };
+        self.requests.clear();
+        self.requests.resize(2 * n, null);
+        // SAFETY: every buffer outlives the MPI_Waitall below and is not touched until it
+        // returns; counts and types match the buffers (f64 as MPI_DOUBLE).
+        unsafe {
+            for (k, nb) in self.neighbours.iter().enumerate() {
+                let buf = &mut self.recv[k];
+                ffi::MPI_Irecv(
+                    buf.as_mut_ptr() as *mut c_void,
+                    buf.len() as c_int,
+                    ffi::RSMPI_DOUBLE,
+                    nb.rank as c_int,
                     tag,
-                )));
+                    world.as_raw(),
+                    &mut self.requests[k],
+                );
             }
-            let mut sends = Vec::with_capacity(neighbours.len());
-            for (nb, buf) in neighbours.iter().zip(send.iter()) {
-                let p = world.process_at_rank(nb.rank as i32);
-                sends.push(WaitGuard::from(p.immediate_send_with_tag(
-                    sc,
-                    &buf[..],
+            for (k, nb) in self.neighbours.iter().enumerate() {
+                let buf = &self.send[k];
+                ffi::MPI_Isend(
+                    buf.as_ptr() as *const c_void,
+                    buf.len() as c_int,
+                    ffi::RSMPI_DOUBLE,
+                    nb.rank as c_int,
                     tag,
-                )));
+                    world.as_raw(),
+                    &mut self.requests[n + k],
+                );
             }
-            drop(guards);
-            drop(sends);
-        });
+            ffi::MPI_Waitall(
+                (2 * n) as c_int,
+                self.requests.as_mut_ptr(),
+                ffi::RSMPI_STATUSES_IGNORE,
+            );
+        }
     }
 }

@@ -32,6 +32,8 @@ pub struct ThermalProblem {
     pub q: Vec<f64>,
     /// Lumped capacity per owned thermal node (J/K).
     pub capacity: Vec<f64>,
+    /// Lumped heat input `q` summed onto owned thermal nodes (W).
+    pub q_node: Vec<f64>,
     /// Assembled diagonal of `K + H` per owned thermal node.
     pub diag_k: Vec<f64>,
     /// Owned fixed-temperature nodes and their prescribed values.
@@ -133,6 +135,7 @@ impl ThermalProblem {
             hl,
             q,
             capacity: Vec::new(),
+            q_node: Vec::new(),
             diag_k: Vec::new(),
             fixed,
             is_fixed,
@@ -164,6 +167,9 @@ impl ThermalProblem {
         let diag_corner = std::mem::take(&mut self.diag_k);
         self.capacity = self.gather(comm, &cap_corner);
         self.diag_k = self.gather(comm, &diag_corner);
+        let q = std::mem::take(&mut self.q);
+        self.q_node = self.gather(comm, &q);
+        self.q = q;
         for (i, f) in &self.fixed {
             self.temperature[*i as usize] = f.at(t0);
         }

@@ -74,59 +74,56 @@ impl ThermalProblem {
         work: &mut ThetaWork,
     ) -> CgResult {
         let n = self.n_owned;
+        let w = work;
         // R(T^n) at owned nodes and the input rate at T^n
         let input_old = self.heat_rates(comm);
-        work.r_old.clear();
-        work.r_old.extend_from_slice(&self.node_buf);
-        let old: Vec<f64> = self.temperature[..n].to_vec();
+        w.r_old.clear();
+        w.r_old.extend_from_slice(&self.node_buf);
+        w.old.clear();
+        w.old.extend_from_slice(&self.temperature[..n]);
         // right-hand side: C/dt T^n + (1-theta) R(T^n) + theta q, minus A g for fixed values
-        work.gfix.clear();
-        work.gfix.resize(self.temperature.len(), 0.0);
+        w.gfix.clear();
+        w.gfix.resize(self.temperature.len(), 0.0);
         for &(i, f) in &self.fixed {
-            work.gfix[i as usize] = f.at(time + dt);
+            w.gfix[i as usize] = f.at(time + dt);
         }
-        self.halo.forward(comm, &mut work.gfix, 1);
-        let q_nodes = self.sum_corners(comm, Corners::Q);
-        let mut b = vec![0.0; n];
-        let ag = {
-            let mut ag = vec![0.0; n];
-            let mut op = self.operator(comm, theta, 1.0 / dt, false);
-            op.apply_local(&work.gfix, &mut ag);
-            ag
-        };
+        self.halo.forward(comm, &mut w.gfix, 1);
+        w.ag.resize(n, 0.0);
+        self.operator(comm, theta, 1.0 / dt, false, &mut w.x_local)
+            .apply_local(&w.gfix, &mut w.ag);
+        w.b.clear();
+        w.inv_diag.clear();
+        w.y.clear();
         for i in 0..n {
-            b[i] = if self.is_fixed[i] {
-                0.0
+            if self.is_fixed[i] {
+                w.b.push(0.0);
+                w.inv_diag.push(1.0);
+                w.y.push(0.0);
             } else {
-                self.capacity[i] / dt * old[i] + (1.0 - theta) * work.r_old[i] + theta * q_nodes[i]
-                    - ag[i]
-            };
+                w.b.push(
+                    self.capacity[i] / dt * w.old[i]
+                        + (1.0 - theta) * w.r_old[i]
+                        + theta * self.q_node[i]
+                        - w.ag[i],
+                );
+                w.inv_diag
+                    .push(1.0 / (self.capacity[i] / dt + theta * self.diag_k[i]));
+                w.y.push(w.old[i]);
+            }
         }
-        let inv_diag: Vec<f64> = (0..n)
-            .map(|i| {
-                if self.is_fixed[i] {
-                    1.0
-                } else {
-                    1.0 / (self.capacity[i] / dt + theta * self.diag_k[i])
-                }
-            })
-            .collect();
-        let mut y: Vec<f64> = (0..n)
-            .map(|i| if self.is_fixed[i] { 0.0 } else { old[i] })
-            .collect();
         let res = {
-            let mut op = self.operator(comm, theta, 1.0 / dt, true);
+            let mut op = self.operator(comm, theta, 1.0 / dt, true, &mut w.x_local);
             pcg(
                 &mut op,
-                &inv_diag,
-                &b,
-                &mut y,
+                &w.inv_diag,
+                &w.b,
+                &mut w.y,
                 settings.tolerance,
                 settings.max_iterations,
-                &mut work.cg,
+                &mut w.cg,
             )
         };
-        for ((t, y), g) in self.temperature.iter_mut().zip(&y).zip(&work.gfix) {
+        for ((t, y), g) in self.temperature.iter_mut().zip(&w.y).zip(&w.gfix) {
             *t = y + g;
         }
         self.halo.forward(comm, &mut self.temperature, 1);
@@ -135,8 +132,8 @@ impl ThermalProblem {
         let mut fixed_in = 0.0;
         for &(i, _) in &self.fixed {
             let i = i as usize;
-            let r = theta * self.node_buf[i] + (1.0 - theta) * work.r_old[i];
-            fixed_in += self.capacity[i] * (self.temperature[i] - old[i]) - dt * r;
+            let r = theta * self.node_buf[i] + (1.0 - theta) * w.r_old[i];
+            fixed_in += self.capacity[i] * (self.temperature[i] - w.old[i]) - dt * r;
         }
         ledger.boundary_in += dt * (theta * input_new + (1.0 - theta) * input_old);
         ledger.fixed_in += comm.sum(fixed_in);
@@ -166,16 +163,16 @@ impl ThermalProblem {
             gfix[i as usize] = f.at(time);
         }
         self.halo.forward(comm, &mut gfix, 1);
-        let q_nodes = self.sum_corners(comm, Corners::Q);
         let mut ag = vec![0.0; n];
-        self.operator(comm, 1.0, 0.0, false)
+        let mut x_local = Vec::new();
+        self.operator(comm, 1.0, 0.0, false, &mut x_local)
             .apply_local(&gfix, &mut ag);
         let b: Vec<f64> = (0..n)
             .map(|i| {
                 if self.is_fixed[i] {
                     0.0
                 } else {
-                    q_nodes[i] - ag[i]
+                    self.q_node[i] - ag[i]
                 }
             })
             .collect();
@@ -198,7 +195,7 @@ impl ThermalProblem {
             })
             .collect();
         let res = {
-            let mut op = self.operator(comm, 1.0, 0.0, true);
+            let mut op = self.operator(comm, 1.0, 0.0, true, &mut x_local);
             pcg(
                 &mut op,
                 &inv_diag,
@@ -231,50 +228,37 @@ impl ThermalProblem {
         (input + r[0], input.abs() + r[1])
     }
 
-    fn sum_corners(&mut self, comm: &Comm, which: Corners) -> Vec<f64> {
-        let src = match which {
-            Corners::Q => self.q.clone(),
-        };
-        let mut out = vec![0.0; self.n_owned];
-        self.halo.reverse(comm, &src, &mut self.recv_buf, 1);
-        gather_slots(
-            &self.slot_ptr,
-            &self.slot_src,
-            &src,
-            &self.recv_buf,
-            &mut out,
-        );
-        out
-    }
-
     fn operator<'a>(
         &'a mut self,
         comm: &'a Comm,
         theta: f64,
         inv_dt: f64,
         masked: bool,
+        x_local: &'a mut Vec<f64>,
     ) -> ThetaOperator<'a> {
-        let nt = self.temperature.len();
+        x_local.resize(self.temperature.len(), 0.0);
         ThetaOperator {
             p: self,
             comm,
             theta,
             inv_dt,
             masked,
-            x_local: vec![0.0; nt],
+            x_local,
         }
     }
-}
-
-enum Corners {
-    Q,
 }
 
 /// Reusable buffers of the theta scheme.
 #[derive(Default)]
 pub struct ThetaWork {
     r_old: Vec<f64>,
+    old: Vec<f64>,
     gfix: Vec<f64>,
+    ag: Vec<f64>,
+    b: Vec<f64>,
+    inv_diag: Vec<f64>,
+    y: Vec<f64>,
+    x_local: Vec<f64>,
     cg: CgWork,
 }
 
@@ -286,7 +270,7 @@ struct ThetaOperator<'a> {
     theta: f64,
     inv_dt: f64,
     masked: bool,
-    x_local: Vec<f64>,
+    x_local: &'a mut Vec<f64>,
 }
 
 impl ThetaOperator<'_> {
@@ -315,7 +299,7 @@ impl Operator for ThetaOperator<'_> {
     }
     fn apply(&mut self, x: &[f64], y: &mut [f64]) {
         let n = self.p.n_owned;
-        let mut xl = std::mem::take(&mut self.x_local);
+        let mut xl = std::mem::take(self.x_local);
         xl[..n].copy_from_slice(x);
         if self.masked {
             for (i, v) in xl[..n].iter_mut().enumerate() {
@@ -333,7 +317,7 @@ impl Operator for ThetaOperator<'_> {
                 }
             }
         }
-        self.x_local = xl;
+        *self.x_local = xl;
     }
     fn dot(&self, a: &[f64], b: &[f64]) -> f64 {
         let local: f64 = a.iter().zip(b).map(|(a, b)| a * b).sum();
