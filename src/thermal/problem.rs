@@ -194,6 +194,12 @@ impl ThermalProblem {
     /// Net heat rate `R = q - (K + H) T` at every owned node into `node_buf`; returns the
     /// global heat input rate from boundaries and sources, `sum (q - hl T)` over corners.
     pub fn heat_rates(&mut self, comm: &Comm) -> f64 {
+        self.heat_rates_and_scale(comm).0
+    }
+
+    /// As `heat_rates`, also returning `sum |q - hl T|` over corners: the magnitude of the
+    /// boundary and source flows, the scale of a steady balance.
+    pub fn heat_rates_and_scale(&mut self, comm: &Comm) -> (f64, f64) {
         corner_heat_rates(
             &self.ke,
             &self.corner_tnode,
@@ -211,10 +217,14 @@ impl ThermalProblem {
             &self.recv_buf,
             &mut self.node_buf,
         );
-        let local: f64 = (0..3 * self.n_triangles)
-            .map(|c| self.q[c] - self.hl[c] * self.temperature[self.corner_tnode[c] as usize])
-            .sum();
-        comm.sum(local)
+        let mut s = [0.0, 0.0];
+        for c in 0..3 * self.n_triangles {
+            let f = self.q[c] - self.hl[c] * self.temperature[self.corner_tnode[c] as usize];
+            s[0] += f;
+            s[1] += f.abs();
+        }
+        comm.sum_slice(&mut s);
+        (s[0], s[1])
     }
 
     /// Stored heat `sum C_i T_i` over owned nodes, global (J, relative to T = 0).

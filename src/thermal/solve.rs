@@ -217,7 +217,7 @@ impl ThermalProblem {
     /// reactions at fixed nodes (zero at equilibrium), and the sum of the magnitudes of those
     /// flows (W), the scale of the balance.
     pub fn steady_balance(&mut self, comm: &Comm) -> (f64, f64) {
-        let input = self.heat_rates(comm);
+        let (input, scale) = self.heat_rates_and_scale(comm);
         let mut r = [0.0, 0.0];
         for &(i, _) in &self.fixed {
             let reaction = -self.node_buf[i as usize];
@@ -225,7 +225,7 @@ impl ThermalProblem {
             r[1] += reaction.abs();
         }
         comm.sum_slice(&mut r);
-        (input + r[0], input.abs() + r[1])
+        (input + r[0], scale + r[1])
     }
 
     fn operator<'a>(

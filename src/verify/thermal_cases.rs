@@ -168,7 +168,38 @@ fn balance_row(case: &str, summary: &RunSummary, wall: f64) -> Row {
     )
 }
 
-/// Steady strip: linear triangles reproduce the linear profile to round-off.
+/// The steady linear profile `T = a + b x` of a strip of length `l` and conductivity `k`
+/// with a fixed temperature, flux (into the body) or convection at each end.
+fn linear_profile(
+    left: BoundaryCondition,
+    right: BoundaryCondition,
+    l: f64,
+    k: f64,
+) -> Option<(f64, f64)> {
+    // each end gives one row of [ca, cb] . [a, b] = r
+    let row = |c: BoundaryCondition, x: f64, outward: f64| -> Option<[f64; 3]> {
+        Some(match c {
+            BoundaryCondition::Temperature(TimeFunction::Constant(t)) => [1.0, x, t],
+            // heat in = -(-k T') . n = k b n
+            BoundaryCondition::Flux(q) => [0.0, k * outward, q],
+            // k b n = h (T_inf - a - b x)
+            BoundaryCondition::Convection { h, ambient } => [h, k * outward + h * x, h * ambient],
+            _ => return None,
+        })
+    };
+    let (r0, r1) = (row(left, 0.0, -1.0)?, row(right, l, 1.0)?);
+    let det = r0[0] * r1[1] - r0[1] * r1[0];
+    if det.abs() < 1e-300 {
+        return None;
+    }
+    Some((
+        (r0[2] * r1[1] - r0[1] * r1[2]) / det,
+        (r0[0] * r1[2] - r0[2] * r1[0]) / det,
+    ))
+}
+
+/// Steady strip: linear triangles reproduce the linear profile to round-off, whatever the end
+/// conditions (fixed temperature, flux, convection).
 pub fn steady_strip(
     comm: &Comm,
     scene: &Scene,
@@ -188,7 +219,27 @@ pub fn steady_strip(
             ))
         }
     };
-    let (t1, t2) = (fixed_value(scene, "left")?, fixed_value(scene, "right")?);
+    let cond = |name: &str| -> Result<BoundaryCondition, String> {
+        let th = scene.thermal.as_ref().ok_or("no thermal set-up")?;
+        th.conditions
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, c)| *c)
+            .ok_or_else(|| {
+                format!(
+                    "{}: steady_strip needs a condition on '{name}'",
+                    scene.file.display()
+                )
+            })
+    };
+    let k = scene.materials[0].conductivity.unwrap_or(0.0);
+    let (a, b) = linear_profile(cond("left")?, cond("right")?, l, k).ok_or_else(|| {
+        format!(
+            "{}: steady_strip: the end conditions do not determine a profile",
+            scene.file.display()
+        )
+    })?;
+    let (t1, t2) = (a, a + b * l);
     let exact = |x: f64, _y: f64| strip_steady(x, l, t1, t2);
     let mut err = Errors::default();
     let mut pts = Vec::new();
@@ -208,7 +259,7 @@ pub fn steady_strip(
     Ok(vec![
         Row::new(
             &scene.name,
-            "max error / |T2-T1|",
+            "max error / |T(0)-T(L)|",
             err.max_abs / (t2 - t1).abs(),
             spec.tolerance,
             Check::AtMost,
