@@ -6,10 +6,13 @@
 //!
 //! ```text
 //! io_smoke <out.h5> [--squares M] [--steps K] [--owner mixed|cyclic|blocks|skip-last]
-//!          [--plot] [--time] [--fail-step K]
+//!          [--strategy auto|direct|redistribute] [--plot] [--time] [--fail-step K]
+//!          [--broken-partition]
 //! mpirun -np 2 target/debug/examples/io_smoke out/np2.h5
 //! ```
 //!
+//! `--broken-partition`: the last rank claims triangle 0 instead of its own first one (same
+//! total): `create` must fail on every rank.
 //! `--fail-step K`: at step K the last rank passes a node field one value short; every rank
 //! must then fail (no hang) and neither the final files nor the temporary file may remain.
 //!
@@ -19,7 +22,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
-use fdemtm::io::{plot_profiles, FieldWriter, Series};
+use fdemtm::io::{plot_profiles, FieldWriter, Series, WriteStrategy};
 use mpi::collective::SystemOperation;
 use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
@@ -29,10 +32,13 @@ struct Args {
     squares: u64,
     steps: usize,
     owner: String,
+    strategy: WriteStrategy,
     plot: bool,
     time: bool,
     /// Step at which the last rank passes a truncated field (error-path test).
     fail_step: Option<usize>,
+    /// The last rank claims triangle 0 instead of its own first triangle.
+    broken_partition: bool,
 }
 
 fn parse() -> Result<Args, String> {
@@ -42,9 +48,11 @@ fn parse() -> Result<Args, String> {
         squares: 50,
         steps: 3,
         owner: "mixed".into(),
+        strategy: WriteStrategy::Auto,
         plot: false,
         time: false,
         fail_step: None,
+        broken_partition: false,
     };
     let mut out = None;
     while let Some(arg) = it.next() {
@@ -53,16 +61,25 @@ fn parse() -> Result<Args, String> {
             "--squares" => a.squares = val("--squares")?.parse().map_err(|e| format!("{e}"))?,
             "--steps" => a.steps = val("--steps")?.parse().map_err(|e| format!("{e}"))?,
             "--owner" => a.owner = val("--owner")?,
+            "--strategy" => {
+                a.strategy = match val("--strategy")?.as_str() {
+                    "auto" => WriteStrategy::Auto,
+                    "direct" => WriteStrategy::Direct,
+                    "redistribute" => WriteStrategy::Redistribute,
+                    s => return Err(format!("unknown strategy {s}")),
+                }
+            }
             "--fail-step" => {
                 a.fail_step = Some(val("--fail-step")?.parse().map_err(|e| format!("{e}"))?)
             }
+            "--broken-partition" => a.broken_partition = true,
             "--plot" => a.plot = true,
             "--time" => a.time = true,
             s if !s.starts_with("--") && out.is_none() => out = Some(PathBuf::from(s)),
             s => return Err(format!("unknown argument {s}")),
         }
     }
-    a.out = out.ok_or("usage: io_smoke <out.h5> [--squares M] [--steps K] [--owner mixed|cyclic|blocks|skip-last] [--plot] [--time] [--fail-step K]")?;
+    a.out = out.ok_or("usage: io_smoke <out.h5> [--squares M] [--steps K] [--owner mixed|cyclic|blocks|skip-last] [--strategy auto|direct|redistribute] [--plot] [--time] [--fail-step K] [--broken-partition]")?;
     Ok(a)
 }
 
@@ -103,13 +120,19 @@ fn run(comm: &SimpleCommunicator, a: &Args) -> Result<(), String> {
             owned.push(t);
         }
     }
+    if a.broken_partition && size > 1 && rank as u64 == size - 1 && !owned.is_empty() {
+        // Same total count, but triangle 0 twice and this rank's first triangle never.
+        owned.remove(0);
+        owned.insert(0, 0);
+    }
     let nodes: Vec<[f64; 2]> = owned.iter().flat_map(|&t| vertices(t)).collect();
     let region: Vec<u32> = owned.iter().map(|&t| (t % 3) as u32).collect();
 
     comm.barrier();
     let t0 = Instant::now();
-    let mut w = FieldWriter::create(comm, &a.out, n_tri, &owned, &nodes, &region)
+    let mut w = FieldWriter::create_with(comm, &a.out, n_tri, &owned, &nodes, &region, a.strategy)
         .map_err(|e| e.to_string())?;
+    let strategy = w.strategy();
     let t_create = max_time(comm, t0.elapsed().as_secs_f64());
 
     let mut t_steps = Vec::new();
@@ -152,11 +175,12 @@ fn run(comm: &SimpleCommunicator, a: &Args) -> Result<(), String> {
     );
     if rank == 0 {
         println!(
-            "io_smoke: {} ranks, {n_tri} triangles ({} nodes), {} steps, owner={}: wrote {} and {}",
+            "io_smoke: {} ranks, {n_tri} triangles ({} nodes), {} steps, owner={}, {:?}: wrote {} and {}",
             size,
             3 * n_tri,
             a.steps,
             a.owner,
+            strategy,
             a.out.display(),
             xdmf.display()
         );

@@ -1,13 +1,15 @@
 #!/usr/bin/env python3
 """Check an fdemtm field output (XDMF index + HDF5 file) with real readers.
 
-    check_output.py RUN.xdmf --points N3 --cells N --steps K [--same-as OTHER.xdmf ...]
+    check_output.py RUN.xdmf --points N3 --cells N --steps K [--smoke] [--same-as OTHER.xdmf ...]
 
 Checks, exiting 1 on any mismatch (0 when all pass, 2 on usage errors):
   * meshio.xdmf.TimeSeriesReader reads the file: `--points` points (3 per triangle),
     `--cells` triangles, `--steps` time steps; every node attribute has one row per point,
     every cell attribute one row per triangle; times increase and equal the HDF5 /time.
   * the fdemtm layout: triangle t has the private nodes [3t, 3t+1, 3t+2].
+  * with --smoke: the values io_smoke writes (points of the unit-square strip, region t % 3,
+    T = x + t, u = (t x, -t y), damage = t x_centroid at every step).
   * with --same-as: the HDF5 file behind each OTHER.xdmf holds exactly the same datasets,
     attributes, shapes, types and values (e.g. the 1-, 2- and 3-rank runs of one case).
 Needs python3 with meshio, h5py and numpy.
@@ -72,6 +74,36 @@ def check_counts(xdmf, n_points, n_cells, n_steps, errors):
     return times
 
 
+def check_smoke(xdmf, errors):
+    """The analytic content written by examples/io_smoke.rs."""
+    with h5py.File(h5_of(xdmf), "r") as f:
+        n = int(f.attrs["n_triangles"])
+        pts = f["mesh/points"][()]
+        t = np.arange(n)
+        corners = np.where(
+            (t % 2 == 0)[:, None, None],
+            np.array([[0, 0], [1, 0], [1, 1]], float)[None],
+            np.array([[0, 0], [1, 1], [0, 1]], float)[None],
+        )
+        corners[:, :, 0] += (t // 2)[:, None]
+        if not np.array_equal(pts, corners.reshape(-1, 2)):
+            errors.append("smoke: /mesh/points differ from the strip")
+        if not np.array_equal(f["mesh/region"][()], (t % 3).astype(np.uint32)):
+            errors.append("smoke: /mesh/region differs from t % 3")
+        x, y = pts[:, 0], pts[:, 1]
+        for k in f["steps"]:
+            g = f["steps"][k]
+            time = float(g.attrs["time"])
+            want = {
+                "T": x + time,
+                "u": np.stack([time * x, -time * y], 1),
+                "damage": time * x.reshape(-1, 3).sum(1) / 3.0,
+            }
+            for name, w in want.items():
+                if name not in g or not np.allclose(g[name][()], w, rtol=0, atol=1e-12):
+                    errors.append(f"smoke: /steps/{k}/{name} differs from the expected values")
+
+
 def flatten(f):
     """{path: (kind, dtype, shape, value)} for every dataset and attribute of an HDF5 file."""
     out = {}
@@ -112,6 +144,7 @@ def main():
     p.add_argument("--points", type=int, required=True, help="expected points (3 x triangles)")
     p.add_argument("--cells", type=int, required=True, help="expected triangles")
     p.add_argument("--steps", type=int, required=True, help="expected time steps")
+    p.add_argument("--smoke", action="store_true", help="check the io_smoke example's values")
     p.add_argument("--same-as", type=pathlib.Path, nargs="*", default=[],
                    help="other XDMF files whose HDF5 data must be identical")
     args = p.parse_args()
@@ -122,6 +155,11 @@ def main():
     except Exception as e:  # a reader failure is a check failure
         errors.append(f"reading {args.xdmf}: {type(e).__name__}: {e}")
         times = []
+    if args.smoke:
+        try:
+            check_smoke(args.xdmf, errors)
+        except Exception as e:
+            errors.append(f"smoke check: {type(e).__name__}: {e}")
     for other in args.same_as:
         try:
             compare(h5_of(args.xdmf), h5_of(other), errors)

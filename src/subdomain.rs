@@ -56,6 +56,21 @@ pub struct Subdomain {
     pub slot_src: Vec<u32>,
     /// Halo lists for thermal nodes (forward) and corner contributions (reverse).
     pub neighbours: Vec<Neighbour>,
+    /// Mechanics: ghost triangles (one layer across every cut joint), ascending global id;
+    /// local triangle `n_triangles() + k` is ghost `k`.
+    pub ghost_tri_gid: Vec<u64>,
+    /// Initial node coordinates of ghost triangles, 3 each.
+    pub ghost_node_xy: Vec<[f64; 2]>,
+    pub ghost_tri_region: Vec<u32>,
+    /// Joints touching an owned triangle, ascending global joint id: local triangles and edges.
+    pub joint_gid: Vec<u64>,
+    pub joint_tri: Vec<[u32; 2]>,
+    pub joint_edge: Vec<[u8; 2]>,
+    /// For every owned triangle and local edge, the local joint on it (`u32::MAX`: none).
+    pub tri_edge_joint: Vec<[u32; 3]>,
+    /// Halo lists for node positions of ghost triangles (forward only: joints on cut edges
+    /// are computed by both ranks from the same inputs, each keeping its own side's forces).
+    pub mech_neighbours: Vec<Neighbour>,
 }
 
 impl Subdomain {
@@ -303,6 +318,8 @@ pub fn build_subdomain(
         tnode_boundary_ptr.push(tnode_boundary.len() as u32);
     }
 
+    let mech = build_mechanics_lists(fdem, part, rank, &tri_gid, &local_of);
+
     Subdomain {
         rank,
         n_ranks,
@@ -323,6 +340,129 @@ pub fn build_subdomain(
         slot_ptr,
         slot_src,
         neighbours,
+        ghost_tri_gid: mech.ghost_tri_gid,
+        ghost_node_xy: mech.ghost_node_xy,
+        ghost_tri_region: mech.ghost_tri_region,
+        joint_gid: mech.joint_gid,
+        joint_tri: mech.joint_tri,
+        joint_edge: mech.joint_edge,
+        tri_edge_joint: mech.tri_edge_joint,
+        mech_neighbours: mech.mech_neighbours,
+    }
+}
+
+/// The mechanics part of a subdomain.
+struct MechLists {
+    ghost_tri_gid: Vec<u64>,
+    ghost_node_xy: Vec<[f64; 2]>,
+    ghost_tri_region: Vec<u32>,
+    joint_gid: Vec<u64>,
+    joint_tri: Vec<[u32; 2]>,
+    joint_edge: Vec<[u8; 2]>,
+    tri_edge_joint: Vec<[u32; 3]>,
+    mech_neighbours: Vec<Neighbour>,
+}
+
+fn build_mechanics_lists(
+    fdem: &FdemMesh,
+    part: &[u32],
+    rank: u32,
+    tri_gid: &[u64],
+    local_of: &dyn Fn(u64) -> u32,
+) -> MechLists {
+    let n_local = tri_gid.len() as u32;
+    // joints touching owned triangles (the joint list is sorted by (tri[0], edge[0]))
+    let touching: Vec<usize> = (0..fdem.joints.len())
+        .filter(|&j| {
+            let t = fdem.joints[j].tri;
+            part[t[0] as usize] == rank || part[t[1] as usize] == rank
+        })
+        .collect();
+    let mut ghost_tri_gid: Vec<u64> = touching
+        .iter()
+        .flat_map(|&j| fdem.joints[j].tri)
+        .filter(|&t| part[t as usize] != rank)
+        .map(|t| t as u64)
+        .collect();
+    ghost_tri_gid.sort_unstable();
+    ghost_tri_gid.dedup();
+    let ghost_local = |t: u64| -> u32 {
+        n_local + ghost_tri_gid.binary_search(&t).expect("ghost triangle") as u32
+    };
+    let local_tri = |t: u32| -> u32 {
+        if part[t as usize] == rank {
+            local_of(t as u64)
+        } else {
+            ghost_local(t as u64)
+        }
+    };
+    let mut ghost_node_xy = Vec::with_capacity(3 * ghost_tri_gid.len());
+    let mut ghost_tri_region = Vec::with_capacity(ghost_tri_gid.len());
+    for &t in &ghost_tri_gid {
+        for k in 0..3 {
+            let c = 3 * t as usize + k;
+            ghost_node_xy.push([fdem.node_x[c], fdem.node_y[c]]);
+        }
+        ghost_tri_region.push(fdem.triangle_region[t as usize]);
+    }
+    let mut tri_edge_joint = vec![[u32::MAX; 3]; n_local as usize];
+    let mut joint_gid = Vec::with_capacity(touching.len());
+    let mut joint_tri = Vec::with_capacity(touching.len());
+    let mut joint_edge = Vec::with_capacity(touching.len());
+    for (l, &j) in touching.iter().enumerate() {
+        let jt = fdem.joints[j];
+        let lt = [local_tri(jt.tri[0]), local_tri(jt.tri[1])];
+        for s in 0..2 {
+            if lt[s] < n_local {
+                tri_edge_joint[lt[s] as usize][jt.edge[s] as usize] = l as u32;
+            }
+        }
+        joint_gid.push(j as u64);
+        joint_tri.push(lt);
+        joint_edge.push(jt.edge);
+    }
+    // forward lists: our owned triangles that are ghosts elsewhere, their ghosts here
+    let mut nb: std::collections::BTreeMap<u32, Neighbour> = Default::default();
+    for &j in &touching {
+        let t = fdem.joints[j].tri;
+        let (pa, pb) = (part[t[0] as usize], part[t[1] as usize]);
+        if pa != pb {
+            let (mine, other, r) = if pa == rank { (t[0], t[1], pb) } else { (t[1], t[0], pa) };
+            let e = nb.entry(r).or_insert_with(|| Neighbour {
+                rank: r,
+                ..Default::default()
+            });
+            // collected as triangle ids here, expanded to nodes below
+            e.forward_send.push(mine);
+            e.forward_recv.push(other);
+        }
+    }
+    let mech_neighbours = nb
+        .into_values()
+        .map(|mut n| {
+            for list in [&mut n.forward_send, &mut n.forward_recv] {
+                list.sort_unstable();
+                list.dedup();
+                *list = list
+                    .iter()
+                    .flat_map(|&t| {
+                        let l = local_tri(t);
+                        [3 * l, 3 * l + 1, 3 * l + 2]
+                    })
+                    .collect();
+            }
+            n
+        })
+        .collect();
+    MechLists {
+        ghost_tri_gid,
+        ghost_node_xy,
+        ghost_tri_region,
+        joint_gid,
+        joint_tri,
+        joint_edge,
+        tri_edge_joint,
+        mech_neighbours,
     }
 }
 
@@ -362,6 +502,27 @@ impl Subdomain {
             e.u32s(&n.forward_send);
             e.u32s(&n.forward_recv);
             e.u32s(&n.reverse_send);
+        }
+        e.u64s(&self.ghost_tri_gid);
+        let gxy: Vec<f64> = self.ghost_node_xy.iter().flatten().copied().collect();
+        e.f64s(&gxy);
+        e.u32s(&self.ghost_tri_region);
+        e.u64s(&self.joint_gid);
+        let jt: Vec<u32> = self.joint_tri.iter().flatten().copied().collect();
+        e.u32s(&jt);
+        let je: Vec<u32> = self
+            .joint_edge
+            .iter()
+            .flat_map(|e| [e[0] as u32, e[1] as u32])
+            .collect();
+        e.u32s(&je);
+        let tej: Vec<u32> = self.tri_edge_joint.iter().flatten().copied().collect();
+        e.u32s(&tej);
+        e.u64(self.mech_neighbours.len() as u64);
+        for n in &self.mech_neighbours {
+            e.u32s(&[n.rank]);
+            e.u32s(&n.forward_send);
+            e.u32s(&n.forward_recv);
         }
         e.buf
     }
@@ -410,7 +571,37 @@ impl Subdomain {
                 reverse_send: d.u32s()?,
             });
         }
+        let ghost_tri_gid = d.u64s()?;
+        let gxy = d.f64s()?;
+        let ghost_node_xy = gxy.chunks_exact(2).map(|c| [c[0], c[1]]).collect();
+        let ghost_tri_region = d.u32s()?;
+        let joint_gid = d.u64s()?;
+        let jt = d.u32s()?;
+        let joint_tri = jt.chunks_exact(2).map(|c| [c[0], c[1]]).collect();
+        let je = d.u32s()?;
+        let joint_edge = je.chunks_exact(2).map(|c| [c[0] as u8, c[1] as u8]).collect();
+        let tej = d.u32s()?;
+        let tri_edge_joint = tej.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
+        let nm = d.u64()? as usize;
+        let mut mech_neighbours = Vec::with_capacity(nm.min(1 << 16));
+        for _ in 0..nm {
+            let r = d.u32s()?;
+            mech_neighbours.push(Neighbour {
+                rank: *r.first().ok_or("corrupt mechanics neighbour")?,
+                forward_send: d.u32s()?,
+                forward_recv: d.u32s()?,
+                ..Default::default()
+            });
+        }
         Ok(Subdomain {
+            ghost_tri_gid,
+            ghost_node_xy,
+            ghost_tri_region,
+            joint_gid,
+            joint_tri,
+            joint_edge,
+            tri_edge_joint,
+            mech_neighbours,
             rank: h[0] as u32,
             n_ranks: h[1] as u32,
             n_triangles_global: h[2],

@@ -3,8 +3,10 @@
 //! names the file, the line where it can, and the key. SI units throughout (see `UNITS.md`).
 //! No solving and no output here.
 
+mod mechanics;
 mod scene;
 mod schema;
 
 pub use scene::{load, load_str, CaseError, MeshSource, OutputSetup, Scene, Scheme, ThermalSetup};
-pub use schema::VerifySpec;
+pub use mechanics::{Coupling, MechanicsSetup};
+pub use schema::{FractureTable, VerifySpec};

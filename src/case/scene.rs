@@ -1,8 +1,11 @@
 //! Parsing and validation of a case file into a `Scene`, the validated description a run is
 //! built from. Checks that need the mesh (boundary and region names) are in `Scene::bind`.
 
-use super::schema::{CaseFile, MaterialTable, ThermalBoundaryTable, VerifySpec};
+use super::mechanics::MechanicsSetup;
+use super::schema::{CaseFile, FractureTable, MaterialTable, ThermalBoundaryTable, VerifySpec};
 use crate::mesh::generate::Shape;
+use crate::mechanics::material::{ElasticConstants, ElasticMaterial, JointMaterial};
+use crate::mechanics::problem::MechanicalCondition;
 use crate::thermal::problem::ThermalMaterial;
 use crate::thermal::{BoundaryCondition, TimeFunction};
 use std::fmt;
@@ -99,6 +102,9 @@ pub struct Scene {
     pub mesh: MeshSource,
     pub materials: Vec<MaterialTable>,
     pub thermal: Option<ThermalSetup>,
+    pub mechanics: Option<MechanicsSetup>,
+    /// Present when joints may break.
+    pub fracture: Option<FractureTable>,
     pub end_time: f64,
     pub output: OutputSetup,
     pub verify: Option<VerifySpec>,
@@ -136,51 +142,129 @@ pub fn load_str(text: &str, path: &Path) -> Result<Scene, CaseError> {
     });
     let dir = path.parent().unwrap_or(Path::new("."));
 
-    // physics: only thermal exists yet; the others are reserved
-    for (on, key) in [
-        (raw.physics.mechanics, "mechanics"),
-        (raw.physics.fracture, "fracture"),
-        (raw.physics.contact, "contact"),
+    // physics: contact is reserved for later work
+    if raw.physics.contact || raw.contact.is_some() {
+        return Err(v.err(
+            "contact",
+            "contact is not available in this version of fdemtm yet (reserved)",
+        ));
+    }
+    let phys = raw.physics.clone();
+    if !phys.thermal && !phys.mechanics {
+        return Err(v.err(
+            "physics",
+            "no physics is switched on: set thermal and/or mechanics to true",
+        ));
+    }
+    if phys.fracture && !phys.mechanics {
+        return Err(v.err("fracture", "fracture needs mechanics = true"));
+    }
+    for (on, present, key) in [
+        (phys.thermal, raw.thermal.is_some(), "thermal"),
+        (phys.mechanics, raw.mechanics.is_some(), "mechanics"),
     ] {
-        if on {
+        if on && !present {
             return Err(v.err(
-                &format!("physics.{key}"),
-                "this physics is not available in this version of fdemtm yet (reserved)",
+                "physics",
+                &format!("physics.{key} is on but the [{key}] table is missing"),
             ));
         }
-    }
-    for (t, key) in [
-        (&raw.mechanics, "mechanics"),
-        (&raw.fracture, "fracture"),
-        (&raw.contact, "contact"),
-    ] {
-        if t.is_some() {
+        if !on && present {
             return Err(v.err(
                 key,
-                "this table is reserved for a physics not available yet",
+                &format!("a [{key}] table is given but physics.{key} is off"),
             ));
         }
     }
-    if !raw.physics.thermal {
-        return Err(v.err(
-            "physics.thermal",
-            "no physics is switched on: a case must run at least one (thermal)",
-        ));
+    if raw.fracture.is_some() && !phys.fracture {
+        return Err(v.err("fracture", "a [fracture] table is given but physics.fracture is off"));
     }
 
     let mesh = v.mesh(&raw, dir)?;
     if raw.materials.is_empty() {
         return Err(v.err("material", "at least one [[material]] table is required"));
     }
-    for (i, m) in raw.materials.iter().enumerate() {
-        v.material(i, m)?;
+    for m in &raw.materials {
+        if phys.thermal {
+            v.material(m)?;
+        } else {
+            v.positive("density", m.density)?;
+        }
+        if phys.mechanics {
+            super::mechanics::check_material(&v, m, phys.fracture)?;
+        }
     }
-    let th = raw.thermal.as_ref().ok_or_else(|| {
-        v.err(
-            "thermal",
-            "the [thermal] table is required when thermal physics runs",
-        )
-    })?;
+    let thermal = match &raw.thermal {
+        Some(th) => Some(v.thermal(th, &raw)?),
+        None => None,
+    };
+    let end_time = match (&raw.time, thermal.as_ref().map(|t| t.scheme)) {
+        (Some(t), _) => {
+            v.positive("end", t.end)?;
+            t.end
+        }
+        (None, Some(Scheme::Steady)) if !phys.mechanics => 0.0,
+        (None, _) => {
+            return Err(v.err(
+                "time",
+                "a transient run needs a [time] table with `end` (s)",
+            ))
+        }
+    };
+    let mechanics = match &raw.mechanics {
+        Some(m) => Some(super::mechanics::setup(&v, m, thermal.as_ref())?),
+        None => None,
+    };
+    let fracture = if phys.fracture {
+        let f = raw.fracture.clone().unwrap_or(super::schema::FractureTable {
+            weibull_modulus: None,
+            seed: 1,
+        });
+        if let Some(m) = f.weibull_modulus {
+            v.positive("weibull_modulus", m)?;
+        }
+        Some(f)
+    } else {
+        None
+    };
+    let out = &raw.output;
+    v.positive_opt("interval", out.interval)?;
+    let mut times = out.times.clone().unwrap_or_default();
+    for &t in &times {
+        if !(t >= 0.0 && t <= end_time) {
+            return Err(v.err(
+                "times",
+                &format!("output time {t} is outside [0, {end_time}]"),
+            ));
+        }
+    }
+    times.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    let output = OutputSetup {
+        directory: PathBuf::from(out.directory.clone().unwrap_or_else(|| "out".into())),
+        prefix: out.prefix.clone().unwrap_or_else(|| name.clone()),
+        interval: out.interval,
+        times,
+        fields: out.fields.unwrap_or(true),
+    };
+    Ok(Scene {
+        name,
+        description: raw.description.clone().unwrap_or_default(),
+        file: path.to_path_buf(),
+        mesh,
+        materials: raw.materials.clone(),
+        thermal,
+        mechanics,
+        fracture,
+        end_time,
+        output,
+        verify: raw.verify.clone(),
+        text: text.to_string(),
+    })
+}
+
+impl Validator<'_> {
+    fn thermal(&self, th: &super::schema::ThermalTable, raw: &CaseFile) -> Result<ThermalSetup, CaseError> {
+        let v = self;
     let scheme = Scheme::parse(&th.scheme).ok_or_else(|| {
         v.err(
             "scheme",
@@ -211,73 +295,41 @@ pub fn load_str(text: &str, path: &Path) -> Result<Scene, CaseError> {
             conditions.push((b.name.clone(), c));
         }
     }
-    let end_time = match (&raw.time, scheme) {
-        (Some(t), _) => {
-            v.positive("end", t.end)?;
-            t.end
-        }
-        (None, Scheme::Steady) => 0.0,
-        (None, _) => {
-            return Err(v.err(
-                "time",
-                "a transient scheme needs a [time] table with `end` (s)",
-            ))
-        }
-    };
     if scheme == Scheme::Steady && th.time_step.is_some() {
         return Err(v.err(
             "time_step",
             "a steady problem is not marched in time: remove it",
         ));
     }
-    let out = &raw.output;
-    v.positive_opt("interval", out.interval)?;
-    let mut times = out.times.clone().unwrap_or_default();
-    for &t in &times {
-        if !(t >= 0.0 && t <= end_time) {
-            return Err(v.err(
-                "times",
-                &format!("output time {t} is outside [0, {end_time}]"),
-            ));
-        }
+    if scheme == Scheme::Steady && raw.mechanics.is_some() {
+        return Err(v.err(
+            "scheme",
+            "a steady thermal scheme cannot drive mechanics: use a transient scheme",
+        ));
     }
-    times.sort_by(|a, b| a.partial_cmp(b).unwrap());
-    let output = OutputSetup {
-        directory: PathBuf::from(out.directory.clone().unwrap_or_else(|| "out".into())),
-        prefix: out.prefix.clone().unwrap_or_else(|| name.clone()),
-        interval: out.interval,
-        times,
-        fields: out.fields.unwrap_or(true),
-    };
-    Ok(Scene {
-        name,
-        description: raw.description.clone().unwrap_or_default(),
-        file: path.to_path_buf(),
-        mesh,
-        materials: raw.materials.clone(),
-        thermal: Some(ThermalSetup {
-            scheme,
-            time_step: th.time_step,
-            safety: th.safety,
-            initial_temperature: th.initial_temperature,
-            tolerance: th.tolerance,
-            max_iterations: th.max_iterations,
-            gap_conductance: th.gap_conductance.unwrap_or(0.0),
-            conditions,
-        }),
-        end_time,
-        output,
-        verify: raw.verify.clone(),
-        text: text.to_string(),
+    Ok(ThermalSetup {
+        scheme,
+        time_step: th.time_step,
+        safety: th.safety,
+        initial_temperature: th.initial_temperature,
+        tolerance: th.tolerance,
+        max_iterations: th.max_iterations,
+        gap_conductance: th.gap_conductance.unwrap_or(0.0),
+        conditions,
     })
+    }
 }
 
-/// A scene bound to a mesh: per-region thermal materials and initial temperatures, and the
-/// condition on every boundary (by boundary index).
+/// A scene bound to a mesh: per-region materials and initial temperatures, and the
+/// conditions on every boundary (by boundary index).
 pub struct BoundScene {
     pub materials: Vec<ThermalMaterial>,
     pub initial: Vec<f64>,
     pub conditions: Vec<Option<BoundaryCondition>>,
+    /// Mechanics (empty when it does not run): per region.
+    pub elastic: Vec<ElasticConstants>,
+    pub joints: Vec<JointMaterial>,
+    pub mech_conditions: Vec<Option<MechanicalCondition>>,
 }
 
 impl Scene {
@@ -288,14 +340,9 @@ impl Scene {
         }
     }
 
-    /// Resolves regions and boundary names against the mesh's names.
-    pub fn bind(
-        &self,
-        region_names: &[String],
-        boundary_names: &[String],
-    ) -> Result<BoundScene, CaseError> {
+    /// The material table of every region (its own, else the `"*"` one).
+    fn region_materials(&self, region_names: &[String]) -> Result<Vec<&MaterialTable>, CaseError> {
         let v = self.validator();
-        let th = self.thermal.as_ref().expect("thermal set-up");
         for m in &self.materials {
             if m.region != "*" && !region_names.contains(&m.region) {
                 return Err(v.err_at_value(
@@ -309,54 +356,113 @@ impl Scene {
                 ));
             }
         }
-        let mut materials = Vec::new();
-        let mut initial = Vec::new();
-        for r in region_names {
-            let m = self
-                .materials
-                .iter()
-                .find(|m| &m.region == r)
-                .or_else(|| self.materials.iter().find(|m| m.region == "*"))
-                .ok_or_else(|| {
-                    v.err(
-                        "material",
-                        &format!("no material for region '{r}' (add one, or region = \"*\")"),
-                    )
-                })?;
-            materials.push(ThermalMaterial {
-                conductivity: m.conductivity.unwrap_or(0.0),
-                capacity: m.density * m.specific_heat.unwrap_or(0.0),
-                source: m.heat_source,
-            });
-            initial.push(m.initial_temperature.unwrap_or(th.initial_temperature));
-        }
-        let mut conditions = vec![None; boundary_names.len()];
-        for (name, c) in &th.conditions {
-            let b = boundary_names
-                .iter()
-                .position(|n| n == name)
-                .ok_or_else(|| {
-                    v.err_at_value(
-                        "name",
-                        name,
-                        &format!(
-                            "the mesh has no boundary '{}' (it has: {})",
-                            name,
-                            boundary_names.join(", ")
-                        ),
-                    )
-                })?;
-            conditions[b] = Some(*c);
-        }
-        Ok(BoundScene {
-            materials,
-            initial,
-            conditions,
+        region_names
+            .iter()
+            .map(|r| {
+                self.materials
+                    .iter()
+                    .find(|m| &m.region == r)
+                    .or_else(|| self.materials.iter().find(|m| m.region == "*"))
+                    .ok_or_else(|| {
+                        v.err(
+                            "material",
+                            &format!("no material for region '{r}' (add one, or region = \"*\")"),
+                        )
+                    })
+            })
+            .collect()
+    }
+
+    fn boundary_index(&self, boundary_names: &[String], name: &str) -> Result<usize, CaseError> {
+        boundary_names.iter().position(|n| n == name).ok_or_else(|| {
+            self.validator().err_at_value(
+                "name",
+                name,
+                &format!(
+                    "the mesh has no boundary '{}' (it has: {})",
+                    name,
+                    boundary_names.join(", ")
+                ),
+            )
         })
+    }
+
+    /// Resolves regions and boundary names against the mesh's names.
+    pub fn bind(
+        &self,
+        region_names: &[String],
+        boundary_names: &[String],
+    ) -> Result<BoundScene, CaseError> {
+        let v = self.validator();
+        let mats = self.region_materials(region_names)?;
+        let mut b = BoundScene {
+            materials: Vec::new(),
+            initial: Vec::new(),
+            conditions: vec![None; boundary_names.len()],
+            elastic: Vec::new(),
+            joints: Vec::new(),
+            mech_conditions: vec![None; boundary_names.len()],
+        };
+        if let Some(th) = &self.thermal {
+            for m in &mats {
+                b.materials.push(ThermalMaterial {
+                    conductivity: m.conductivity.unwrap_or(0.0),
+                    capacity: m.density * m.specific_heat.unwrap_or(0.0),
+                    source: m.heat_source,
+                });
+                b.initial
+                    .push(m.initial_temperature.unwrap_or(th.initial_temperature));
+            }
+            for (name, c) in &th.conditions {
+                b.conditions[self.boundary_index(boundary_names, name)?] = Some(*c);
+            }
+        }
+        if let Some(me) = &self.mechanics {
+            for m in &mats {
+                let em = ElasticMaterial {
+                    young: m.young_modulus.unwrap_or(0.0),
+                    poisson: m.poisson_ratio.unwrap_or(0.0),
+                    density: m.density,
+                    expansion: m.thermal_expansion.unwrap_or(0.0),
+                };
+                let c = em.constants(me.plane).map_err(|e| v.err("material", &e))?;
+                b.elastic.push(c);
+                let pn = m.normal_penalty.unwrap_or(100.0 * em.young);
+                let pt = m.tangential_penalty.unwrap_or(pn);
+                let jm = if self.fracture.is_some() {
+                    JointMaterial {
+                        normal_penalty: pn,
+                        tangential_penalty: pt,
+                        tensile_strength: m.tensile_strength.unwrap_or(0.0),
+                        cohesion: m.cohesion.unwrap_or(0.0),
+                        friction_angle: m.friction_angle.unwrap_or(0.0).to_radians(),
+                        gf_mode1: m.fracture_energy_mode1.unwrap_or(0.0),
+                        gf_mode2: m.fracture_energy_mode2.unwrap_or(0.0),
+                    }
+                } else {
+                    // unbreakable joints: strengths so high that the law stays the penalty line
+                    JointMaterial {
+                        normal_penalty: pn,
+                        tangential_penalty: pt,
+                        tensile_strength: 1e6 * pn,
+                        cohesion: 1e6 * pt,
+                        friction_angle: 0.0,
+                        gf_mode1: 1e6 * pn,
+                        gf_mode2: 1e6 * pt,
+                    }
+                };
+                jm.validate().map_err(|e| v.err("material", &e))?;
+                b.joints.push(jm);
+            }
+            for (name, c) in &me.conditions {
+                b.mech_conditions[self.boundary_index(boundary_names, name)?] = Some(*c);
+            }
+        }
+        Ok(b)
     }
 }
 
-struct Validator<'a> {
+pub(super) struct Validator<'a> {
     file: &'a str,
     text: &'a str,
 }
@@ -385,7 +491,7 @@ impl Validator<'_> {
             })
             .map(|i| i + 1)
     }
-    fn err(&self, key: &str, msg: &str) -> CaseError {
+    pub(super) fn err(&self, key: &str, msg: &str) -> CaseError {
         CaseError {
             file: self.file.to_string(),
             line: self.line_of(key),
@@ -393,7 +499,7 @@ impl Validator<'_> {
             msg: msg.to_string(),
         }
     }
-    fn err_at_value(&self, key: &str, value: &str, msg: &str) -> CaseError {
+    pub(super) fn err_at_value(&self, key: &str, value: &str, msg: &str) -> CaseError {
         CaseError {
             file: self.file.to_string(),
             line: self.line_of_value(key, value).or_else(|| self.line_of(key)),
@@ -401,24 +507,24 @@ impl Validator<'_> {
             msg: msg.to_string(),
         }
     }
-    fn positive(&self, key: &str, x: f64) -> Result<(), CaseError> {
+    pub(super) fn positive(&self, key: &str, x: f64) -> Result<(), CaseError> {
         if x > 0.0 && x.is_finite() {
             Ok(())
         } else {
             Err(self.err(key, &format!("must be positive and finite, got {x}")))
         }
     }
-    fn non_negative(&self, key: &str, x: f64) -> Result<(), CaseError> {
+    pub(super) fn non_negative(&self, key: &str, x: f64) -> Result<(), CaseError> {
         if x >= 0.0 && x.is_finite() {
             Ok(())
         } else {
             Err(self.err(key, &format!("must be zero or positive, got {x}")))
         }
     }
-    fn positive_opt(&self, key: &str, x: Option<f64>) -> Result<(), CaseError> {
+    pub(super) fn positive_opt(&self, key: &str, x: Option<f64>) -> Result<(), CaseError> {
         x.map_or(Ok(()), |x| self.positive(key, x))
     }
-    fn required(&self, key: &str, x: Option<f64>, what: &str) -> Result<f64, CaseError> {
+    pub(super) fn required(&self, key: &str, x: Option<f64>, what: &str) -> Result<f64, CaseError> {
         let x = x.ok_or_else(|| self.err(key, &format!("missing: required for {what}")))?;
         self.positive(key, x)?;
         Ok(x)
@@ -483,8 +589,7 @@ impl Validator<'_> {
         }
     }
 
-    fn material(&self, i: usize, m: &MaterialTable) -> Result<(), CaseError> {
-        let _ = i;
+    fn material(&self, m: &MaterialTable) -> Result<(), CaseError> {
         self.positive("density", m.density)?;
         let k = m.conductivity.ok_or_else(|| {
             self.err(

@@ -15,9 +15,9 @@ pub struct CaseFile {
     #[serde(rename = "material", default)]
     pub materials: Vec<MaterialTable>,
     pub thermal: Option<ThermalTable>,
-    /// Reserved for the mechanics, fracture and contact issues.
-    pub mechanics: Option<toml::Table>,
-    pub fracture: Option<toml::Table>,
+    pub mechanics: Option<MechanicsTable>,
+    pub fracture: Option<FractureTable>,
+    /// Reserved for the contact work.
     pub contact: Option<toml::Table>,
     pub time: Option<TimeTable>,
     #[serde(default)]
@@ -200,4 +200,86 @@ pub struct VerifySpec {
     pub times: Option<Vec<f64>>,
     /// Schemes to run (transient cases), default the case's scheme.
     pub schemes: Option<Vec<String>>,
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct MechanicsTable {
+    /// `stress` or `strain` (plane stress / plane strain).
+    pub plane: String,
+    /// `quasi_static` (default with heat: relax to equilibrium after every heat step) or
+    /// `dynamic` (one shared step).
+    pub coupling: Option<String>,
+    /// Stress-free temperature T0 (K), default the thermal initial temperature.
+    pub reference_temperature: Option<f64>,
+    /// Damping as a fraction of the critical `mu_c = 2 h sqrt(rho E)` (default: 1 for
+    /// quasi-static relaxation, 0 for dynamic).
+    pub damping: Option<f64>,
+    /// Requested step (s); default `safety` times the stable estimate.
+    pub time_step: Option<f64>,
+    /// Safety factor on the stable estimate `h / sqrt(max(M, p) / rho)` (default 0.5; the
+    /// stable limit is about 0.85).
+    #[serde(default = "mech_safety")]
+    pub safety: f64,
+    /// Relaxation stops when the largest unbalanced force is below this fraction of the
+    /// largest internal force (default 1e-4).
+    #[serde(default = "residual")]
+    pub residual_tolerance: f64,
+    /// Relaxation step limit per heat step (default 200000).
+    #[serde(default = "max_relax")]
+    pub max_relaxation_steps: usize,
+    /// Gravity (m/s^2), default none.
+    pub gravity: Option<[f64; 2]>,
+    /// Initial stress [sxx, syy, sxy] (Pa), default none.
+    pub initial_stress: Option<[f64; 3]>,
+    /// Refuse a time step above the stable limit (default true). Switching it off is for
+    /// stability studies: the energy guard then stops a diverging run.
+    #[serde(default = "yes")]
+    pub check_time_step: bool,
+    #[serde(rename = "boundary", default)]
+    pub boundaries: Vec<MechanicsBoundaryTable>,
+}
+
+fn mech_safety() -> f64 {
+    0.5
+}
+fn residual() -> f64 {
+    1e-4
+}
+fn max_relax() -> usize {
+    200_000
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct MechanicsBoundaryTable {
+    pub name: String,
+    /// `fixed`, `velocity`, `traction`, `pressure` or `free`.
+    #[serde(rename = "type")]
+    pub kind: String,
+    /// For `fixed`: `x`, `y` or `both` (default both).
+    pub components: Option<String>,
+    /// For `velocity` (m/s); an absent component is free.
+    pub vx: Option<f64>,
+    pub vy: Option<f64>,
+    /// For `traction` (Pa).
+    pub tx: Option<f64>,
+    pub ty: Option<f64>,
+    /// For `pressure` (Pa, positive pushing in).
+    pub value: Option<f64>,
+}
+
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct FractureTable {
+    /// Weibull modulus of a statistical joint strength (tensile strength and cohesion scaled
+    /// per joint by a Weibull variate of mean 1); absent: uniform strength.
+    pub weibull_modulus: Option<f64>,
+    /// Seed of the strength distribution (default 1). Same seed, same joints.
+    #[serde(default = "one")]
+    pub seed: u64,
+}
+
+fn one() -> u64 {
+    1
 }

@@ -99,6 +99,36 @@ impl Halo {
         self.stats.seconds += t0.elapsed().as_secs_f64();
     }
 
+    /// Forward phase for several arrays of one value per entity (node x and y, say), in one
+    /// message per neighbour.
+    pub fn forward_fields(&mut self, comm: &Comm, fields: &mut [&mut [f64]]) {
+        if self.neighbours.is_empty() {
+            return;
+        }
+        let t0 = Instant::now();
+        let nf = fields.len();
+        for (k, nb) in self.neighbours.iter().enumerate() {
+            let buf = &mut self.send[k];
+            buf.clear();
+            for f in fields.iter() {
+                buf.extend(nb.forward_send.iter().map(|&i| f[i as usize]));
+            }
+            self.recv[k].resize(nb.forward_recv.len() * nf, 0.0);
+        }
+        self.exchange(comm, TAG_FORWARD);
+        for (k, nb) in self.neighbours.iter().enumerate() {
+            let m = nb.forward_recv.len();
+            for (fi, f) in fields.iter_mut().enumerate() {
+                let buf = &self.recv[k][fi * m..(fi + 1) * m];
+                for (j, &i) in nb.forward_recv.iter().enumerate() {
+                    f[i as usize] = buf[j];
+                }
+            }
+        }
+        self.stats.forward_calls += 1;
+        self.stats.seconds += t0.elapsed().as_secs_f64();
+    }
+
     /// Reverse phase: send the contributions this rank computed for entities owned elsewhere
     /// (`contributions`, `width` per local contribution slot) and receive the neighbours'
     /// contributions for owned entities into `received` (laid out by `reverse_recv_offset`).

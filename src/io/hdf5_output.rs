@@ -12,14 +12,20 @@
 //!
 //! attributes on `/`: `n_triangles` (u64), `n_steps` (u64, written by `finish`).
 //! The connectivity is stored as signed 64-bit integers (XDMF "Int" 8), which every XDMF
-//! reader (ParaView's Xdmf3 and legacy readers, meshio) accepts.
+//! reader (ParaView's Xdmf3 and legacy readers, meshio) accepts. Datasets are contiguous
+//! (no chunking, no fill) so collective MPI-IO applies.
 //!
-//! Every rank writes exactly the rows of the triangles it owns (sorted global ids, any
-//! pattern) into the global datasets. The file selection is the union of one hyperslab per
-//! contiguous run of owned ids (built once per shape at `create`), the memory side is the
-//! rank's contiguous buffer, and `H5Dwrite` runs with a transfer property list set to
-//! `H5FD_MPIO_COLLECTIVE`; ranks owning nothing take part with an empty (`H5Sselect_none`)
-//! selection. The layout and the content do not depend on the number of ranks.
+//! How rows reach the file ([`WriteStrategy`]): with `Direct`, every rank writes the rows of
+//! the triangles it owns (sorted global ids, any pattern): the file selection is the union of
+//! hyperslabs of its runs of consecutive ids (built once per shape at `create`), the memory
+//! side its contiguous buffer. With `Redistribute`, the values first travel by one
+//! `MPI_Alltoallv` to the rank whose balanced block `[r N / p, (r + 1) N / p)` of global ids
+//! holds them, and every rank writes one contiguous hyperslab. Both use `H5Dwrite` with a
+//! transfer property list set to `H5FD_MPIO_COLLECTIVE`; ranks with nothing to write take part
+//! with an empty (`H5Sselect_none`) selection. Scattered ownership (METIS parts of a mesh
+//! numbered in generation order) makes `Direct` transfers fine-grained and slow in MPI-IO, so
+//! `Auto` (the default) picks `Redistribute` unless every rank owns few runs. The layout and
+//! the content of the file do not depend on the strategy or the number of ranks.
 //!
 //! All methods are collective over the communicator given to [`FieldWriter::create`]. After
 //! every collective HDF5 operation the ranks agree (one small all-reduce) on success, so a
@@ -29,7 +35,7 @@
 //! temporary file. The writer holds HDF5 handles and a duplicated communicator: it must be
 //! finished or dropped (on all ranks) before the MPI `Universe` is dropped.
 
-use std::ffi::c_void;
+use std::cell::Cell;
 use std::os::raw::c_int;
 use std::path::{Path, PathBuf};
 
@@ -42,14 +48,16 @@ use hdf5_sys::h5p::{
     H5FD_mpio_xfer_t, H5Pclose, H5Pcreate, H5Pset_dxpl_mpio, H5P_CLS_DATASET_XFER,
 };
 use hdf5_sys::h5s::{
-    H5S_seloper_t, H5Sclose, H5Screate_simple, H5Sget_select_npoints, H5Sselect_hyperslab,
-    H5Sselect_none,
+    H5S_seloper_t, H5Sclose, H5Scombine_select, H5Screate_simple, H5Sget_select_npoints,
+    H5Sselect_hyperslab, H5Sselect_none,
 };
 use hdf5_sys::h5t::{H5T_NATIVE_DOUBLE, H5T_NATIVE_INT64, H5T_NATIVE_UINT32};
 use mpi::collective::SystemOperation;
+use mpi::datatype::{Equivalence, Partition, PartitionMut};
 use mpi::raw::AsRaw;
 use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
+use mpi::Count;
 
 use super::atomic::{temp_path, TempFileGuard};
 use super::xdmf::{temporal_xdmf, Center, NumberType, XdmfAttribute, XdmfMesh, XdmfStep};
@@ -68,9 +76,25 @@ extern "C" {
 /// `H5D_MPIO_NO_COLLECTIVE`: the transfer fell back to independent I/O.
 const H5D_MPIO_NO_COLLECTIVE: c_int = 0;
 
+/// `WriteStrategy::Auto` writes directly when no rank owns more runs of consecutive ids.
+pub const AUTO_DIRECT_MAX_RUNS: usize = 1024;
+
 /// The XDMF file written beside an HDF5 field file: same directory and stem, `.xdmf`.
 pub fn xdmf_path_for(h5_path: &Path) -> PathBuf {
     h5_path.with_extension("xdmf")
+}
+
+/// How the rows of the owned triangles reach the file (see the module documentation).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WriteStrategy {
+    /// Every rank writes its owned rows (file selection: union of hyperslabs of its runs).
+    Direct,
+    /// One `MPI_Alltoallv` per dataset to balanced contiguous blocks, then one contiguous
+    /// hyperslab per rank. Costs a receive and a block buffer of one field per rank.
+    Redistribute,
+    /// `Direct` when every rank owns at most [`AUTO_DIRECT_MAX_RUNS`] runs, else
+    /// `Redistribute`.
+    Auto,
 }
 
 /// What the dataset writes of this writer actually did (from `H5Pget_mpio_actual_io_mode`).
@@ -101,6 +125,29 @@ impl Drop for Hid {
     }
 }
 
+/// Element types written by this module: the HDF5 native memory type and MPI equivalence.
+trait Native: Copy + Default + Equivalence + hdf5::H5Type {
+    fn mem_type() -> hid_t;
+}
+
+impl Native for f64 {
+    fn mem_type() -> hid_t {
+        *H5T_NATIVE_DOUBLE
+    }
+}
+
+impl Native for i64 {
+    fn mem_type() -> hid_t {
+        *H5T_NATIVE_INT64
+    }
+}
+
+impl Native for u32 {
+    fn mem_type() -> hid_t {
+        *H5T_NATIVE_UINT32
+    }
+}
+
 /// The file dataspace with this rank's selection and the matching memory dataspace for one
 /// dataset shape.
 struct Shape {
@@ -114,7 +161,7 @@ struct Shape {
 
 impl Shape {
     /// Rows `rows_per_tri * t .. rows_per_tri * (t + 1)` (all `cols` columns; 1-D when `cols`
-    /// is `None`) of every owned triangle `t`, given as runs `(first, count)` of owned ids.
+    /// is `None`) of every triangle `t` in `runs` (`(first, count)` of consecutive ids).
     fn per_triangle(
         n_tri: u64,
         runs: &[(u64, u64)],
@@ -139,53 +186,20 @@ impl Shape {
         cols: Option<u64>,
         blocks: impl Iterator<Item = (u64, u64)>,
     ) -> hdf5::Result<Shape> {
+        let ncol = cols.unwrap_or(1);
+        let dims: Vec<hsize_t> = match cols {
+            None => vec![n_rows],
+            Some(c) => vec![n_rows, c],
+        };
+        let groups = strided_groups(blocks);
+        let n_rows_local: u64 = groups.iter().map(|g| g.count * g.len).sum();
+        let mem_dims: Vec<hsize_t> = match cols {
+            None => vec![n_rows_local],
+            Some(c) => vec![n_rows_local, c],
+        };
         hdf5::sync::sync(|| unsafe {
-            let ncol = cols.unwrap_or(1);
-            let dims: Vec<hsize_t> = match cols {
-                None => vec![n_rows],
-                Some(c) => vec![n_rows, c],
-            };
-            let rank = dims.len() as c_int;
-            let file_space = Hid {
-                id: hdf5::h5check(H5Screate_simple(rank, dims.as_ptr(), std::ptr::null()))?,
-                close: H5Sclose,
-            };
-            let mut n_rows_local: u64 = 0;
-            let mut first = true;
-            for (row, count) in blocks {
-                if count == 0 {
-                    continue;
-                }
-                let start = [row, 0];
-                let block = [count, ncol];
-                let one = [1, 1];
-                let op = if first {
-                    H5S_seloper_t::H5S_SELECT_SET
-                } else {
-                    H5S_seloper_t::H5S_SELECT_OR
-                };
-                hdf5::h5check(H5Sselect_hyperslab(
-                    file_space.id,
-                    op,
-                    start.as_ptr(),
-                    std::ptr::null(),
-                    one.as_ptr(),
-                    block.as_ptr(),
-                ))?;
-                first = false;
-                n_rows_local += count;
-            }
-            if first {
-                hdf5::h5check(H5Sselect_none(file_space.id))?;
-            }
-            let mem_dims: Vec<hsize_t> = match cols {
-                None => vec![n_rows_local],
-                Some(c) => vec![n_rows_local, c],
-            };
-            let mem_space = Hid {
-                id: hdf5::h5check(H5Screate_simple(rank, mem_dims.as_ptr(), std::ptr::null()))?,
-                close: H5Sclose,
-            };
+            let file_space = select_groups(&dims, &groups)?;
+            let mem_space = simple_space(&mem_dims)?;
             if n_rows_local == 0 {
                 hdf5::h5check(H5Sselect_none(mem_space.id))?;
             }
@@ -198,6 +212,214 @@ impl Shape {
                 n_local,
             })
         })
+    }
+}
+
+/// Rows `start + i * stride .. + len` for `i < count`: one (strided) hyperslab.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Strided {
+    start: u64,
+    stride: u64,
+    count: u64,
+    len: u64,
+}
+
+/// Groups sorted, disjoint, non-adjacent row blocks `(first, len)` into strided families of
+/// equal blocks at a constant stride (greedy). A cyclic distribution becomes one hyperslab.
+fn strided_groups(blocks: impl Iterator<Item = (u64, u64)>) -> Vec<Strided> {
+    let mut out: Vec<Strided> = Vec::new();
+    for (row, len) in blocks.filter(|b| b.1 > 0) {
+        if let Some(g) = out.last_mut() {
+            if g.len == len {
+                if g.count == 1 {
+                    g.stride = row - g.start;
+                    g.count = 2;
+                    continue;
+                }
+                if row == g.start + g.count * g.stride {
+                    g.count += 1;
+                    continue;
+                }
+            }
+        }
+        out.push(Strided {
+            start: row,
+            stride: len,
+            count: 1,
+            len,
+        });
+    }
+    out
+}
+
+/// A simple dataspace of `dims` (everything selected).
+unsafe fn simple_space(dims: &[hsize_t]) -> hdf5::Result<Hid> {
+    let id = hdf5::h5check(H5Screate_simple(
+        dims.len() as c_int,
+        dims.as_ptr(),
+        std::ptr::null(),
+    ))?;
+    Ok(Hid {
+        id,
+        close: H5Sclose,
+    })
+}
+
+/// Leaves of the selection tree: up to this many hyperslabs are OR-ed one by one.
+const SELECT_LEAF: usize = 32;
+
+/// A dataspace of `dims` selecting the union of `groups` (all columns). Successive
+/// `H5S_SELECT_OR`s cost O(n^2) in HDF5 1.10 (20 000 blocks: 7 s), so leaves of
+/// [`SELECT_LEAF`] hyperslabs are merged pairwise with `H5Scombine_select` (O(n log n):
+/// 500 000 blocks in 0.7 s).
+unsafe fn select_groups(dims: &[hsize_t], groups: &[Strided]) -> hdf5::Result<Hid> {
+    if groups.len() > SELECT_LEAF {
+        let (a, b) = groups.split_at(groups.len() / 2);
+        let left = select_groups(dims, a)?;
+        let right = select_groups(dims, b)?;
+        let id = hdf5::h5check(H5Scombine_select(
+            left.id,
+            H5S_seloper_t::H5S_SELECT_OR,
+            right.id,
+        ))?;
+        return Ok(Hid {
+            id,
+            close: H5Sclose,
+        });
+    }
+    let space = simple_space(dims)?;
+    if groups.is_empty() {
+        hdf5::h5check(H5Sselect_none(space.id))?;
+    }
+    let ncol = dims.get(1).copied().unwrap_or(1);
+    for (i, g) in groups.iter().enumerate() {
+        let start = [g.start, 0];
+        let stride = [g.stride, 1];
+        let count = [g.count, 1];
+        let block = [g.len, ncol];
+        let op = if i == 0 {
+            H5S_seloper_t::H5S_SELECT_SET
+        } else {
+            H5S_seloper_t::H5S_SELECT_OR
+        };
+        hdf5::h5check(H5Sselect_hyperslab(
+            space.id,
+            op,
+            start.as_ptr(),
+            stride.as_ptr(),
+            count.as_ptr(),
+            block.as_ptr(),
+        ))?;
+    }
+    Ok(space)
+}
+
+/// Runs `(first, count)` of consecutive ids of a sorted id list.
+fn runs_of(ids: &[u64]) -> Vec<(u64, u64)> {
+    let mut runs: Vec<(u64, u64)> = Vec::new();
+    for &t in ids {
+        match runs.last_mut() {
+            Some((a, len)) if *a + *len == t => *len += 1,
+            _ => runs.push((t, 1)),
+        }
+    }
+    runs
+}
+
+/// First id of rank `r`'s balanced block of `n` ids over `p` ranks.
+fn block_start(n: u64, p: u64, r: u64) -> u64 {
+    ((u128::from(n) * u128::from(r)) / u128::from(p)) as u64
+}
+
+/// The all-to-all plan from owned triangles to balanced blocks (per triangle; counts are
+/// scaled by the values per triangle of each dataset).
+struct Exchange {
+    send_counts: Vec<Count>,
+    send_displs: Vec<Count>,
+    recv_counts: Vec<Count>,
+    recv_displs: Vec<Count>,
+    /// Block position (id - block start) of each received triangle, in receive order.
+    position: Vec<u32>,
+}
+
+impl Exchange {
+    /// Collective. Sends the owned ids to their block owners and checks that the blocks are
+    /// covered exactly once. Returns the plan, or a description of this rank's problem.
+    fn plan(comm: &SimpleCommunicator, n: u64, owned: &[u64]) -> Result<Exchange, String> {
+        let p = comm.size() as usize;
+        let r = comm.rank() as u64;
+        let mut send_counts: Vec<Count> = vec![0; p];
+        let mut dest = 0usize;
+        for &t in owned {
+            while t >= block_start(n, p as u64, dest as u64 + 1) {
+                dest += 1;
+            }
+            send_counts[dest] += 1;
+        }
+        let mut recv_counts: Vec<Count> = vec![0; p];
+        comm.all_to_all_into(&send_counts[..], &mut recv_counts[..]);
+        let displs = |c: &[Count]| -> Vec<Count> {
+            c.iter()
+                .scan(0, |acc, &x| {
+                    let d = *acc;
+                    *acc += x;
+                    Some(d)
+                })
+                .collect()
+        };
+        let (send_displs, recv_displs) = (displs(&send_counts), displs(&recv_counts));
+        let n_recv: usize = recv_counts.iter().map(|&c| c as usize).sum();
+        let mut ids = vec![0u64; n_recv];
+        comm.all_to_all_varcount_into(
+            &Partition::new(owned, &send_counts[..], &send_displs[..]),
+            &mut PartitionMut::new(&mut ids[..], &recv_counts[..], &recv_displs[..]),
+        );
+        let (lo, hi) = (block_start(n, p as u64, r), block_start(n, p as u64, r + 1));
+        let mut seen = vec![false; (hi - lo) as usize];
+        let mut position = Vec::with_capacity(n_recv);
+        for &t in &ids {
+            // Ids were routed by block, so lo <= t < hi.
+            let pos = (t - lo) as usize;
+            if std::mem::replace(&mut seen[pos], true) {
+                return Err(format!("triangle {t} is owned by more than one rank"));
+            }
+            position.push(pos as u32);
+        }
+        if let Some(pos) = seen.iter().position(|&s| !s) {
+            return Err(format!("triangle {} is owned by no rank", lo + pos as u64));
+        }
+        Ok(Exchange {
+            send_counts,
+            send_displs,
+            recv_counts,
+            recv_displs,
+            position,
+        })
+    }
+
+    /// Collective. `values` (`k` per owned triangle, owned order) rearranged into this rank's
+    /// block (`k` per block triangle, global order).
+    fn to_block<T: Native>(&self, comm: &SimpleCommunicator, values: &[T], k: usize) -> Vec<T> {
+        let scale = |c: &[Count]| -> Vec<Count> { c.iter().map(|&x| x * k as Count).collect() };
+        let (sc, sd) = (scale(&self.send_counts), scale(&self.send_displs));
+        let (rc, rd) = (scale(&self.recv_counts), scale(&self.recv_displs));
+        let mut recv = vec![T::default(); self.position.len() * k];
+        comm.all_to_all_varcount_into(
+            &Partition::new(values, &sc[..], &sd[..]),
+            &mut PartitionMut::new(&mut recv[..], &rc[..], &rd[..]),
+        );
+        let mut block = vec![T::default(); self.position.len() * k];
+        if k == 1 {
+            for (&pos, &v) in self.position.iter().zip(&recv) {
+                block[pos as usize] = v;
+            }
+        } else {
+            for (&pos, chunk) in self.position.iter().zip(recv.chunks_exact(k)) {
+                let at = pos as usize * k;
+                block[at..at + k].copy_from_slice(chunk);
+            }
+        }
+        block
     }
 }
 
@@ -232,8 +454,10 @@ pub struct FieldWriter {
     path: PathBuf,
     n_tri: u64,
     n_owned: usize,
+    /// `Some` with [`WriteStrategy::Redistribute`].
+    exchange: Option<Exchange>,
     steps: Vec<StepRecord>,
-    stats: std::cell::Cell<IoModeStats>,
+    stats: Cell<IoModeStats>,
 }
 
 /// FNV-1a, for cheap cross-rank agreement checks.
@@ -254,13 +478,38 @@ fn valid_name(name: &str) -> bool {
             .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.' | '+'))
 }
 
+/// Which per-triangle shape a dataset has.
+#[derive(Debug, Clone, Copy)]
+enum Which {
+    /// `[N]`
+    Cell,
+    /// `[3N]`
+    Node,
+    /// `[3N, 2]`
+    NodeVec,
+    /// `[N, 3]`
+    Tri,
+}
+
+impl Which {
+    /// Values per triangle.
+    fn per_triangle(self) -> usize {
+        match self {
+            Which::Cell => 1,
+            Which::Node | Which::Tri => 3,
+            Which::NodeVec => 6,
+        }
+    }
+}
+
 impl FieldWriter {
-    /// Collective. Creates `<path>.tmp` with the MPI-IO driver on `comm` and writes the mesh.
+    /// Collective. Creates `<path>.tmp` with the MPI-IO driver on `comm` and writes the mesh,
+    /// with [`WriteStrategy::Auto`].
     ///
-    /// `owned_triangles`: this rank's global triangle ids, strictly increasing, each `<
-    /// n_triangles_global`; over all ranks they must partition `0..n_triangles_global` (the
-    /// total count is checked). `node_xy`: 3 points per owned triangle, in owned order.
-    /// `triangle_region`: one id per owned triangle.
+    /// `owned_triangles`: this rank's global triangle ids, strictly increasing; over all
+    /// ranks they must partition `0..n_triangles_global` (checked exactly). `node_xy`: 3
+    /// points per owned triangle, in owned order. `triangle_region`: one id per owned
+    /// triangle.
     pub fn create(
         comm: &SimpleCommunicator,
         path: &Path,
@@ -269,13 +518,36 @@ impl FieldWriter {
         node_xy: &[[f64; 2]],
         triangle_region: &[u32],
     ) -> Result<Self, OutputError> {
+        Self::create_with(
+            comm,
+            path,
+            n_triangles_global,
+            owned_triangles,
+            node_xy,
+            triangle_region,
+            WriteStrategy::Auto,
+        )
+    }
+
+    /// [`create`](Self::create) with an explicit [`WriteStrategy`] (same on all ranks).
+    pub fn create_with(
+        comm: &SimpleCommunicator,
+        path: &Path,
+        n_triangles_global: u64,
+        owned_triangles: &[u64],
+        node_xy: &[[f64; 2]],
+        triangle_region: &[u32],
+        strategy: WriteStrategy,
+    ) -> Result<Self, OutputError> {
         let comm = comm.duplicate();
         let rank = comm.rank();
         let path = path.to_path_buf();
         let tmp = temp_path(&path);
 
-        // Local validation, then one agreement (also on the global count).
+        // Local validation, then one agreement (also on the arguments that must be equal).
         let n_owned = owned_triangles.len();
+        let n_ranks = comm.size() as u64;
+        let max_block = n_triangles_global.div_ceil(n_ranks.max(1));
         let mut problem: Option<String> = None;
         if n_triangles_global == 0 {
             problem = Some("the mesh has no triangles".into());
@@ -307,21 +579,41 @@ impl FieldWriter {
                 "owned triangle id {} >= n_triangles_global {n_triangles_global}",
                 owned_triangles[n_owned - 1]
             ));
+        } else if 6 * (n_owned as u64).max(max_block) > Count::MAX as u64 {
+            problem = Some("too many triangles per rank for 32-bit MPI counts".into());
         }
         let mut h = FNV_START;
         fnv(&mut h, &n_triangles_global.to_le_bytes());
         fnv(&mut h, path.as_os_str().as_encoded_bytes());
+        fnv(&mut h, format!("{strategy:?}").as_bytes());
         Self::agree_on(&comm, &tmp, "checking the arguments", problem, h)?;
-        let mut total: u64 = 0;
-        comm.all_reduce_into(&(n_owned as u64), &mut total, SystemOperation::sum());
-        if total != n_triangles_global {
-            return Err(OutputError::Invalid {
-                path: tmp,
-                what: format!(
-                    "the ranks own {total} triangles in all, the mesh has {n_triangles_global}"
-                ),
-            });
-        }
+
+        // Exact partition check (and the redistribution plan): every triangle once.
+        let plan = Exchange::plan(&comm, n_triangles_global, owned_triangles);
+        let (plan, problem) = match plan {
+            Ok(p) => (Some(p), None),
+            Err(e) => (None, Some(e)),
+        };
+        Self::agree_on(&comm, &tmp, "checking the partition", problem, 0)?;
+        let owned_runs = runs_of(owned_triangles);
+        let mut max_runs = 0u64;
+        comm.all_reduce_into(
+            &(owned_runs.len() as u64),
+            &mut max_runs,
+            SystemOperation::max(),
+        );
+        let redistribute = match strategy {
+            WriteStrategy::Direct => false,
+            WriteStrategy::Redistribute => true,
+            WriteStrategy::Auto => max_runs > AUTO_DIRECT_MAX_RUNS as u64,
+        };
+        let (exchange, file_runs) = if redistribute {
+            let lo = block_start(n_triangles_global, n_ranks, rank as u64);
+            let hi = block_start(n_triangles_global, n_ranks, rank as u64 + 1);
+            (plan, vec![(lo, hi - lo)])
+        } else {
+            (None, owned_runs)
+        };
 
         let guard = (rank == 0).then(|| TempFileGuard::new(&path));
         let mut w = FieldWriter {
@@ -331,18 +623,10 @@ impl FieldWriter {
             path,
             n_tri: n_triangles_global,
             n_owned,
+            exchange,
             steps: Vec::new(),
-            stats: std::cell::Cell::new(IoModeStats::default()),
+            stats: Cell::new(IoModeStats::default()),
         };
-
-        // Runs of consecutive owned ids.
-        let mut runs: Vec<(u64, u64)> = Vec::new();
-        for &t in owned_triangles {
-            match runs.last_mut() {
-                Some((a, len)) if *a + *len == t => *len += 1,
-                _ => runs.push((t, 1)),
-            }
-        }
 
         let raw_comm = w.comm.as_raw();
         let file = w.collective("creating the file (MPI-IO driver)", || {
@@ -373,10 +657,10 @@ impl FieldWriter {
                 .write_scalar(&n)?;
             let steps_group = file.create_group("steps")?;
             Ok(H5State {
-                cell: Shape::per_triangle(n, &runs, 1, None)?,
-                node: Shape::per_triangle(n, &runs, 3, None)?,
-                node_vec: Shape::per_triangle(n, &runs, 3, Some(2))?,
-                tri: Shape::per_triangle(n, &runs, 1, Some(3))?,
+                cell: Shape::per_triangle(n, &file_runs, 1, None)?,
+                node: Shape::per_triangle(n, &file_runs, 3, None)?,
+                node_vec: Shape::per_triangle(n, &file_runs, 3, Some(2))?,
+                tri: Shape::per_triangle(n, &file_runs, 1, Some(3))?,
                 dxpl,
                 steps_group,
                 file,
@@ -386,7 +670,6 @@ impl FieldWriter {
 
         // The mesh.
         let mesh = w.collective("creating /mesh", || w.state().file.create_group("mesh"))?;
-        let st = w.state();
         let conn: Vec<i64> = owned_triangles
             .iter()
             .flat_map(|&t| {
@@ -394,31 +677,9 @@ impl FieldWriter {
                 [p, p + 1, p + 2]
             })
             .collect();
-        let (tri_dims, node_vec_dims, cell_dims) = (
-            st.tri.dims.clone(),
-            st.node_vec.dims.clone(),
-            st.cell.dims.clone(),
-        );
-        let d = w.create_dataset::<f64>(&mesh, "points", &node_vec_dims)?;
-        w.write_f64(&d, Which::NodeVec, node_xy.as_flattened(), "/mesh/points")?;
-        let d = w.create_dataset::<i64>(&mesh, "triangles", &tri_dims)?;
-        w.write_raw(
-            &d,
-            Which::Tri,
-            *H5T_NATIVE_INT64,
-            conn.as_ptr().cast(),
-            conn.len(),
-            "/mesh/triangles",
-        )?;
-        let d = w.create_dataset::<u32>(&mesh, "region", &cell_dims)?;
-        w.write_raw(
-            &d,
-            Which::Cell,
-            *H5T_NATIVE_UINT32,
-            triangle_region.as_ptr().cast(),
-            triangle_region.len(),
-            "/mesh/region",
-        )?;
+        w.write_dataset(&mesh, "points", Which::NodeVec, node_xy.as_flattened())?;
+        w.write_dataset(&mesh, "triangles", Which::Tri, &conn)?;
+        w.write_dataset(&mesh, "region", Which::Cell, triangle_region)?;
         Ok(w)
     }
 
@@ -470,9 +731,8 @@ impl FieldWriter {
         }
         let mut h = FNV_START;
         fnv(&mut h, &time.to_bits().to_le_bytes());
-        for (tag, list) in [(b'n', node_fields.len()), (b'c', cell_fields.len())] {
-            fnv(&mut h, &[tag]);
-            fnv(&mut h, &list.to_le_bytes());
+        for n in [node_fields.len(), cell_fields.len(), node_vectors.len()] {
+            fnv(&mut h, &n.to_le_bytes());
         }
         for name in &names {
             fnv(&mut h, name.as_bytes());
@@ -486,30 +746,14 @@ impl FieldWriter {
             g.new_attr::<f64>().create("time")?.write_scalar(&time)?;
             Ok(g)
         })?;
-        let (node_dims, cell_dims, vec_dims) = {
-            let st = self.state();
-            (
-                st.node.dims.clone(),
-                st.cell.dims.clone(),
-                st.node_vec.dims.clone(),
-            )
-        };
         for (name, values) in node_fields {
-            let d = self.create_dataset::<f64>(&group, name, &node_dims)?;
-            self.write_f64(&d, Which::Node, values, &format!("/steps/{k}/{name}"))?;
+            self.write_dataset(&group, name, Which::Node, values)?;
         }
         for (name, values) in cell_fields {
-            let d = self.create_dataset::<f64>(&group, name, &cell_dims)?;
-            self.write_f64(&d, Which::Cell, values, &format!("/steps/{k}/{name}"))?;
+            self.write_dataset(&group, name, Which::Cell, values)?;
         }
         for (name, values) in node_vectors {
-            let d = self.create_dataset::<f64>(&group, name, &vec_dims)?;
-            self.write_f64(
-                &d,
-                Which::NodeVec,
-                values.as_flattened(),
-                &format!("/steps/{k}/{name}"),
-            )?;
+            self.write_dataset(&group, name, Which::NodeVec, values.as_flattened())?;
         }
         self.steps.push(StepRecord {
             time,
@@ -531,14 +775,11 @@ impl FieldWriter {
             Shape::root_only(n_steps, None, is_root)
         })?;
         let d = self.create_dataset::<f64>(&self.state().file, "time", &[n_steps])?;
-        self.write_with(
-            &d,
-            &time_shape,
-            *H5T_NATIVE_DOUBLE,
-            times.as_ptr().cast(),
-            if is_root { times.len() } else { 0 },
-            "/time",
-        )?;
+        if n_steps > 0 {
+            // (A zero-sized contiguous dataset has no storage to write to.)
+            let mine: &[f64] = if is_root { &times } else { &[] };
+            self.write_with(&d, &time_shape, mine, "/time")?;
+        }
         drop(d);
         drop(time_shape);
         self.collective("writing attribute n_steps", || {
@@ -604,6 +845,15 @@ impl FieldWriter {
     /// The final HDF5 path (the file is written as `<path>.tmp` until `finish`).
     pub fn path(&self) -> &Path {
         &self.path
+    }
+
+    /// The strategy in use (`Direct` or `Redistribute`; `Auto` resolved at `create`).
+    pub fn strategy(&self) -> WriteStrategy {
+        if self.exchange.is_some() {
+            WriteStrategy::Redistribute
+        } else {
+            WriteStrategy::Direct
+        }
     }
 
     /// How the library performed this rank's dataset writes so far.
@@ -694,31 +944,14 @@ impl FieldWriter {
         })
     }
 
-    fn write_f64(
+    /// Collective. Creates `group/name` with the global shape of `which` and writes this
+    /// rank's `values` (owned order), redistributed first under `Redistribute`.
+    fn write_dataset<T: Native>(
         &self,
-        d: &Dataset,
+        group: &Group,
+        name: &str,
         which: Which,
-        values: &[f64],
-        what: &str,
-    ) -> Result<(), OutputError> {
-        self.write_raw(
-            d,
-            which,
-            *H5T_NATIVE_DOUBLE,
-            values.as_ptr().cast(),
-            values.len(),
-            what,
-        )
-    }
-
-    fn write_raw(
-        &self,
-        d: &Dataset,
-        which: Which,
-        mem_type: hid_t,
-        buf: *const c_void,
-        n_values: usize,
-        what: &str,
+        values: &[T],
     ) -> Result<(), OutputError> {
         let st = self.state();
         let shape = match which {
@@ -727,23 +960,33 @@ impl FieldWriter {
             Which::NodeVec => &st.node_vec,
             Which::Tri => &st.tri,
         };
-        self.write_with(d, shape, mem_type, buf, n_values, what)
+        let what = format!("{}/{name}", group.name());
+        let d = self.create_dataset::<T>(group, name, &shape.dims)?;
+        match &self.exchange {
+            Some(ex) => {
+                let block = ex.to_block(&self.comm, values, which.per_triangle());
+                self.write_with(&d, shape, &block, &what)
+            }
+            None => self.write_with(&d, shape, values, &what),
+        }
     }
 
-    /// The collective `H5Dwrite` of `n_values` elements at `buf` (checked against the shape;
-    /// the lengths were validated before, so a mismatch is a bug of this module).
-    fn write_with(
+    /// The collective `H5Dwrite` of `values` into the selection of `shape` (the lengths were
+    /// validated before, so a mismatch is a bug of this module).
+    fn write_with<T: Native>(
         &self,
         d: &Dataset,
         shape: &Shape,
-        mem_type: hid_t,
-        buf: *const c_void,
-        n_values: usize,
+        values: &[T],
         what: &str,
     ) -> Result<(), OutputError> {
-        assert_eq!(n_values, shape.n_local, "{what}: buffer/selection mismatch");
+        assert_eq!(
+            values.len(),
+            shape.n_local,
+            "{what}: buffer/selection mismatch"
+        );
         let dxpl = self.state().dxpl.id;
-        let dset = d.id();
+        let (dset, mem_type, buf) = (d.id(), T::mem_type(), values.as_ptr().cast());
         let (fs, ms) = (shape.file_space.id, shape.mem_space.id);
         let mut mode: c_int = -1;
         let mut cause_local: u32 = 0;
@@ -819,10 +1062,85 @@ impl FieldWriter {
     }
 }
 
-#[derive(Debug, Clone, Copy)]
-enum Which {
-    Cell,
-    Node,
-    NodeVec,
-    Tri,
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hdf5_sys::h5s::{H5Sget_select_hyper_blocklist, H5Sget_select_hyper_nblocks};
+
+    #[test]
+    fn strided_grouping() {
+        // Cyclic: one hyperslab.
+        let g = strided_groups((0..1000u64).map(|i| (2 * i, 1)));
+        assert_eq!(
+            g,
+            vec![Strided {
+                start: 0,
+                stride: 2,
+                count: 1000,
+                len: 1
+            }]
+        );
+        // Irregular runs stay separate; empty blocks vanish.
+        let g = strided_groups([(0, 3), (5, 0), (10, 3), (20, 2), (24, 2), (29, 2)].into_iter());
+        assert_eq!(g.len(), 3, "{g:?}");
+        assert_eq!(g.iter().map(|g| g.count * g.len).sum::<u64>(), 12);
+        assert!(strided_groups(std::iter::empty()).is_empty());
+    }
+
+    /// The rows a selection covers (1-D space when `ncol` is `None`), from its block list.
+    fn selected_rows(space: &Hid, ncol: Option<u64>) -> Vec<u64> {
+        let rank = if ncol.is_some() { 2 } else { 1 };
+        hdf5::sync::sync(|| unsafe {
+            let nb = H5Sget_select_hyper_nblocks(space.id);
+            assert!(nb >= 0);
+            let mut buf = vec![0 as hsize_t; nb as usize * 2 * rank];
+            assert!(H5Sget_select_hyper_blocklist(space.id, 0, nb as u64, buf.as_mut_ptr()) >= 0);
+            let mut rows = Vec::new();
+            for b in buf.chunks(2 * rank) {
+                // [start..., end...] (inclusive corners)
+                if let Some(c) = ncol {
+                    assert_eq!((b[1], b[3]), (0, c - 1));
+                }
+                rows.extend(b[0]..=b[rank]);
+            }
+            rows.sort_unstable();
+            rows
+        })
+    }
+
+    #[test]
+    fn selection_tree_covers_exactly_the_owned_rows() {
+        // A pseudo-random owned set of 5000 of 12000 triangles (many irregular runs).
+        let mut x: u64 = 12345;
+        let owned: Vec<u64> = (0..12000u64)
+            .filter(|_| {
+                x = x
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                (x >> 33) % 12 < 5
+            })
+            .collect();
+        let mut runs: Vec<(u64, u64)> = Vec::new();
+        for &t in &owned {
+            match runs.last_mut() {
+                Some((a, len)) if *a + *len == t => *len += 1,
+                _ => runs.push((t, 1)),
+            }
+        }
+        assert!(runs.len() > 10 * SELECT_LEAF);
+        for (rows_per_tri, cols) in [(1, None), (3, None), (3, Some(2)), (1, Some(3))] {
+            let shape = Shape::per_triangle(12000, &runs, rows_per_tri, cols).unwrap();
+            let want: Vec<u64> = owned
+                .iter()
+                .flat_map(|&t| rows_per_tri * t..rows_per_tri * (t + 1))
+                .collect();
+            assert_eq!(shape.n_local as u64, want.len() as u64 * cols.unwrap_or(1));
+            assert_eq!(selected_rows(&shape.file_space, cols), want);
+        }
+        // Nothing owned: an empty selection.
+        let shape = Shape::per_triangle(10, &[], 3, Some(2)).unwrap();
+        assert_eq!(shape.n_local, 0);
+        let n = hdf5::sync::sync(|| unsafe { H5Sget_select_npoints(shape.file_space.id) });
+        assert_eq!(n, 0);
+    }
 }

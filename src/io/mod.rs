@@ -10,7 +10,7 @@ pub mod plot;
 pub mod xdmf;
 
 pub use atomic::{write_bytes_atomic, write_json_atomic, TempFileGuard};
-pub use hdf5_output::{xdmf_path_for, FieldWriter, IoModeStats};
+pub use hdf5_output::{xdmf_path_for, FieldWriter, IoModeStats, WriteStrategy};
 pub use plot::{plot_profiles, Series, SeriesStyle};
 
 use std::path::PathBuf;

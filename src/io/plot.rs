@@ -21,6 +21,7 @@ pub enum SeriesStyle {
 
 /// One curve of a plot. Colours cycle separately for lines and for markers, so the `i`-th
 /// marker series and the `i`-th line series share a colour (computed vs analytic pairs).
+/// Lines are drawn (and listed in the legend) before markers.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Series {
     pub label: String,
@@ -217,8 +218,12 @@ fn draw(
         .light_line_style(RGBColor(235, 235, 235))
         .draw()?;
 
+    // Lines first, so markers (computed values) stay visible on top of them; colours still
+    // count per style in the caller's order.
     let (mut n_lines, mut n_markers) = (0usize, 0usize);
-    for s in series {
+    let lines = series.iter().filter(|s| s.style == SeriesStyle::Line);
+    let markers = series.iter().filter(|s| s.style == SeriesStyle::Markers);
+    for s in lines.chain(markers) {
         let pts = s
             .points
             .iter()

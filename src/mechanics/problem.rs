@@ -1,0 +1,562 @@
+//! The mechanical problem of one subdomain: node state of owned and ghost triangles, CST and
+//! joint constants, boundary conditions, and one damped central-difference step. Forces on an
+//! owned node are summed in a fixed order (its triangle's CST force, then the joints on the
+//! triangle's edges 0, 1, 2), so they do not depend on the partition. Joints on cut edges are
+//! evaluated by both ranks from the same forwarded positions; each keeps its own side.
+//!
+//! Reaches other ranks only through `comm::Halo` (forward positions) and `Comm` reductions.
+
+use super::cst::{triangle_energies, triangle_forces, Coords, CstGeometry, Forces, TriangleFields};
+use super::joint::{joint_contributions, joint_energies, BreakEvent, JointGeometry, JointState};
+use super::material::{Assignment, ElasticConstants, JointMaterial};
+use crate::comm::{Comm, Halo};
+use crate::subdomain::Subdomain;
+
+/// A mechanical condition on a named boundary.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum MechanicalCondition {
+    /// Prescribed velocity per component (`None`: free); zero velocity fixes the component.
+    Velocity { vx: Option<f64>, vy: Option<f64> },
+    /// Traction (Pa) in x and y on the boundary's edges.
+    Traction { tx: f64, ty: f64 },
+    /// Pressure (Pa), positive pushing into the body.
+    Pressure(f64),
+}
+
+/// Settings of the mechanical step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MechanicalSettings {
+    /// Damping coefficient `mu` of `C = mu I` (kg/(m s) per unit thickness).
+    pub damping: f64,
+    pub gravity: [f64; 2],
+    /// Initial stress `[sxx, syy, sxy]` (Pa), applied as the stress-free state's offset.
+    pub initial_stress: [f64; 3],
+}
+
+/// Energies of the mechanical state (J per m of thickness), global.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct MechanicalEnergy {
+    pub kinetic: f64,
+    pub elastic: f64,
+    pub joint: f64,
+    /// Work of external loads and prescribed velocities so far.
+    pub external_work: f64,
+    /// Dissipated by damping so far.
+    pub damping: f64,
+}
+
+/// The assembled mechanical problem of a subdomain.
+pub struct MechanicalProblem {
+    pub n_tri: usize,
+    /// Node coordinates of owned then ghost triangles (3 per triangle).
+    pub x0: Vec<f64>,
+    pub y0: Vec<f64>,
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    /// Velocities, forces and masses of owned nodes.
+    pub vx: Vec<f64>,
+    pub vy: Vec<f64>,
+    pub fx: Vec<f64>,
+    pub fy: Vec<f64>,
+    pub mass: Vec<f64>,
+    /// Prescribed velocity per owned node component (NaN: free).
+    pub vx_fixed: Vec<f64>,
+    pub vy_fixed: Vec<f64>,
+    /// Constant external forces per owned node (gravity, tractions, pressure, initial stress).
+    pub ext_fx: Vec<f64>,
+    pub ext_fy: Vec<f64>,
+    /// Boundary of every owned node with a prescribed velocity (for reactions), else MAX.
+    pub node_boundary: Vec<u32>,
+    pub geom: CstGeometry,
+    pub mats: Vec<ElasticConstants>,
+    pub tri_mat: Vec<u32>,
+    pub joints: JointGeometry,
+    pub joint_mats: Vec<JointMaterial>,
+    pub joint_mat: Vec<u32>,
+    pub state: JointState,
+    /// Local joint on each owned triangle edge (`u32::MAX`: none).
+    pub tri_edge_joint: Vec<[u32; 3]>,
+    pub joint_tri: Vec<[u32; 2]>,
+    pub joint_gid: Vec<u64>,
+    contrib: Vec<[f64; 8]>,
+    int_fx: Vec<f64>,
+    int_fy: Vec<f64>,
+    /// Temperature rise above the stress-free temperature, per owned triangle.
+    pub delta_t: Vec<f64>,
+    /// Cauchy stress and strain per owned triangle (after `update_fields`).
+    pub stress: [Vec<f64>; 4],
+    pub strain: [Vec<f64>; 3],
+    pub settings: MechanicalSettings,
+    pub halo: Halo,
+    /// Breakages of owned joints (the crack event list), in order.
+    pub events: Vec<BreakEvent>,
+    step_events: Vec<BreakEvent>,
+    pub energy: MechanicalEnergy,
+    /// Reaction force per boundary from the last step (local sums).
+    pub reaction: Vec<[f64; 2]>,
+    /// Largest unbalanced force at a free node component and largest internal force of the
+    /// last step (local maxima).
+    pub residual: [f64; 2],
+}
+
+impl MechanicalProblem {
+    /// Assembles the problem. `elastic[r]`, `joint[r]`: materials of region `r` (a joint
+    /// between two regions takes the one with the lower tensile strength); `conditions[b]`:
+    /// the condition on boundary `b`.
+    pub fn new(
+        sub: &Subdomain,
+        elastic: &[ElasticConstants],
+        joint: &[JointMaterial],
+        conditions: &[Option<MechanicalCondition>],
+        settings: MechanicalSettings,
+    ) -> Result<MechanicalProblem, String> {
+        let n = sub.n_triangles();
+        let xy: Vec<[f64; 2]> = sub
+            .node_xy
+            .iter()
+            .chain(sub.ghost_node_xy.iter())
+            .copied()
+            .collect();
+        let x0: Vec<f64> = xy.iter().map(|p| p[0]).collect();
+        let y0: Vec<f64> = xy.iter().map(|p| p[1]).collect();
+        let tri_mat = sub.tri_region.clone();
+        let geom = CstGeometry::new(
+            &x0[..3 * n],
+            &y0[..3 * n],
+            Assignment::indexed(elastic, &tri_mat)?,
+        )?;
+        let mut mass = vec![0.0; 3 * n];
+        geom.node_masses(&mut mass);
+        let region_of = |t: u32| -> u32 {
+            if (t as usize) < n {
+                sub.tri_region[t as usize]
+            } else {
+                sub.ghost_tri_region[t as usize - n]
+            }
+        };
+        let joint_mat: Vec<u32> = sub
+            .joint_tri
+            .iter()
+            .map(|&[a, b]| {
+                let (ra, rb) = (region_of(a), region_of(b));
+                if joint[rb as usize].tensile_strength < joint[ra as usize].tensile_strength {
+                    rb
+                } else {
+                    ra
+                }
+            })
+            .collect();
+        let joints = JointGeometry::new(
+            sub.joint_tri
+                .iter()
+                .copied()
+                .zip(sub.joint_edge.iter().copied()),
+            &x0,
+            &y0,
+        )?;
+        let nj = joints.len();
+        let mut p = MechanicalProblem {
+            n_tri: n,
+            x: x0.clone(),
+            y: y0.clone(),
+            x0,
+            y0,
+            vx: vec![0.0; 3 * n],
+            vy: vec![0.0; 3 * n],
+            fx: vec![0.0; 3 * n],
+            fy: vec![0.0; 3 * n],
+            mass,
+            vx_fixed: vec![f64::NAN; 3 * n],
+            vy_fixed: vec![f64::NAN; 3 * n],
+            ext_fx: vec![0.0; 3 * n],
+            ext_fy: vec![0.0; 3 * n],
+            node_boundary: vec![u32::MAX; 3 * n],
+            geom,
+            mats: elastic.to_vec(),
+            tri_mat,
+            joints,
+            joint_mats: joint.to_vec(),
+            joint_mat,
+            state: JointState::new(nj),
+            tri_edge_joint: sub.tri_edge_joint.clone(),
+            joint_tri: sub.joint_tri.clone(),
+            joint_gid: sub.joint_gid.clone(),
+            contrib: vec![[0.0; 8]; nj],
+            int_fx: vec![0.0; 3 * n],
+            int_fy: vec![0.0; 3 * n],
+            delta_t: vec![0.0; n],
+            stress: std::array::from_fn(|_| vec![0.0; n]),
+            strain: std::array::from_fn(|_| vec![0.0; n]),
+            settings,
+            halo: Halo::new(sub.mech_neighbours.clone()),
+            events: Vec::new(),
+            step_events: Vec::new(),
+            energy: MechanicalEnergy::default(),
+            reaction: vec![[0.0; 2]; sub.boundary_names.len()],
+            residual: [0.0; 2],
+        };
+        // gravity
+        for t in 0..n {
+            for k in 0..3 {
+                let i = 3 * t + k;
+                p.ext_fx[i] += p.mass[i] * settings.gravity[0];
+                p.ext_fy[i] += p.mass[i] * settings.gravity[1];
+            }
+        }
+        // boundary conditions, edge by edge (sorted by triangle and edge: a fixed order)
+        for e in &sub.boundary_edges {
+            let Some(c) = conditions[e.boundary as usize] else {
+                continue;
+            };
+            let t = e.tri as usize;
+            let (a, b) = (3 * t + e.edge as usize, 3 * t + (e.edge as usize + 1) % 3);
+            let (dx, dy) = (p.x0[b] - p.x0[a], p.y0[b] - p.y0[a]);
+            let len = dx.hypot(dy);
+            match c {
+                MechanicalCondition::Velocity { vx, vy } => {
+                    for i in [a, b] {
+                        if let Some(v) = vx {
+                            p.vx_fixed[i] = v;
+                        }
+                        if let Some(v) = vy {
+                            p.vy_fixed[i] = v;
+                        }
+                        p.node_boundary[i] = e.boundary;
+                    }
+                }
+                MechanicalCondition::Traction { tx, ty } => {
+                    for i in [a, b] {
+                        p.ext_fx[i] += 0.5 * tx * len;
+                        p.ext_fy[i] += 0.5 * ty * len;
+                    }
+                }
+                MechanicalCondition::Pressure(pr) => {
+                    // counter-clockwise triangles: the outward normal is (dy, -dx) / len
+                    for i in [a, b] {
+                        p.ext_fx[i] -= 0.5 * pr * dy;
+                        p.ext_fy[i] += 0.5 * pr * dx;
+                    }
+                }
+            }
+        }
+        // initial stress: the nodal forces of a uniform stress s on each triangle,
+        // f_k = -1/2 s . n_k L_k (as the heat flux), balanced inside, applied at boundaries
+        let s = settings.initial_stress;
+        if s.iter().any(|&v| v != 0.0) {
+            for e in &sub.boundary_edges {
+                let t = e.tri as usize;
+                let (a, b) = (3 * t + e.edge as usize, 3 * t + (e.edge as usize + 1) % 3);
+                let (dx, dy) = (p.x0[b] - p.x0[a], p.y0[b] - p.y0[a]);
+                // outward normal times length: (dy, -dx); traction = s . n
+                let (nx, ny) = (dy, -dx);
+                let (tx, ty) = (s[0] * nx + s[2] * ny, s[2] * nx + s[1] * ny);
+                for i in [a, b] {
+                    p.ext_fx[i] += 0.5 * tx;
+                    p.ext_fy[i] += 0.5 * ty;
+                }
+            }
+        }
+        Ok(p)
+    }
+
+    /// The largest stable step of the central difference (without safety), global minimum:
+    /// about `0.85 h / sqrt(max(M, p) / rho)` (h: smallest altitude, M: P-wave modulus,
+    /// p: largest joint penalty), the factor measured on a jointed pair; damping adds
+    /// `mu dt / m < 2`.
+    pub fn stable_time_step(&self, comm: &Comm) -> f64 {
+        let penalty = self
+            .joint_mats
+            .iter()
+            .map(|m| m.normal_penalty.max(m.tangential_penalty))
+            .fold(0.0, f64::max);
+        let mats = Assignment::indexed(&self.mats, &self.tri_mat).expect("materials");
+        let mut dt = super::integrate::stable_time_step(&self.geom, mats, penalty, 0.85);
+        let mu = self.settings.damping;
+        if mu > 0.0 {
+            let mmin = self.mass.iter().copied().fold(f64::INFINITY, f64::min);
+            dt = dt.min(2.0 * mmin / mu);
+        }
+        comm.min(dt)
+    }
+
+    /// Forward phase: positions of ghost triangles' nodes from their owners.
+    pub fn forward_positions(&mut self, comm: &Comm) {
+        self.halo.forward_fields(comm, &mut [&mut self.x, &mut self.y]);
+    }
+
+    /// Computes node forces at the current positions (forward positions first); returns the
+    /// number of joints that broke. Breakages of owned joints are recorded as events.
+    pub fn compute_forces(&mut self, comm: &Comm, time: f64) -> usize {
+        let n = self.n_tri;
+        self.forward_positions(comm);
+        self.fx.copy_from_slice(&self.ext_fx);
+        self.fy.copy_from_slice(&self.ext_fy);
+        let mats = Assignment::indexed(&self.mats, &self.tri_mat).expect("materials");
+        // internal forces: first the triangles', into separate slots to measure them
+        let mut ifx = std::mem::take(&mut self.int_fx);
+        let mut ify = std::mem::take(&mut self.int_fy);
+        ifx.iter_mut().for_each(|v| *v = 0.0);
+        ify.iter_mut().for_each(|v| *v = 0.0);
+        triangle_forces(
+            &self.geom,
+            mats,
+            Coords {
+                x: &self.x[..3 * n],
+                y: &self.y[..3 * n],
+            },
+            Some(&self.delta_t),
+            Forces {
+                fx: &mut ifx,
+                fy: &mut ify,
+            },
+            None,
+        );
+        self.step_events.clear();
+        joint_contributions(
+            &self.joints,
+            Assignment::indexed(&self.joint_mats, &self.joint_mat).expect("joint materials"),
+            Coords {
+                x: &self.x,
+                y: &self.y,
+            },
+            &mut self.state,
+            time,
+            &mut self.contrib,
+            &mut self.step_events,
+        );
+        let mut fmax = 0.0f64;
+        for t in 0..n {
+            for k in 0..3 {
+                let i = 3 * t + k;
+                fmax = fmax.max(ifx[i].abs()).max(ify[i].abs());
+                self.fx[i] += ifx[i];
+                self.fy[i] += ify[i];
+            }
+            for e in 0..3 {
+                let j = self.tri_edge_joint[t][e];
+                if j == u32::MAX {
+                    continue;
+                }
+                let j = j as usize;
+                let side = if self.joint_tri[j][0] as usize == t { 0 } else { 1 };
+                let c = &self.contrib[j];
+                for k in [2 * side, 2 * side + 1] {
+                    let node = self.joints.nodes[j][k] as usize;
+                    self.fx[node] += c[2 * k];
+                    self.fy[node] += c[2 * k + 1];
+                }
+            }
+        }
+        self.int_fx = ifx;
+        self.int_fy = ify;
+        let broke = self.step_events.len();
+        for ev in self.step_events.drain(..) {
+            if (self.joint_tri[ev.joint][0] as usize) < n {
+                let mut ev = ev;
+                ev.joint = self.joint_gid[ev.joint] as usize;
+                self.events.push(ev);
+            }
+        }
+        // residual and reactions
+        let mut rmax = 0.0f64;
+        for r in self.reaction.iter_mut() {
+            *r = [0.0; 2];
+        }
+        for i in 0..3 * n {
+            let (fxv, fyv) = (self.fx[i], self.fy[i]);
+            if self.vx_fixed[i].is_nan() {
+                rmax = rmax.max(fxv.abs());
+            }
+            if self.vy_fixed[i].is_nan() {
+                rmax = rmax.max(fyv.abs());
+            }
+            let b = self.node_boundary[i];
+            if b != u32::MAX {
+                // the support supplies minus the net force on fixed components
+                let r = &mut self.reaction[b as usize];
+                if !self.vx_fixed[i].is_nan() {
+                    r[0] -= fxv;
+                }
+                if !self.vy_fixed[i].is_nan() {
+                    r[1] -= fyv;
+                }
+            }
+        }
+        self.residual = [rmax, fmax];
+        broke
+    }
+
+    /// One damped central-difference step of `dt` with the forces of `compute_forces`:
+    /// `v += (f - mu v) dt / m`, `x += v dt`; prescribed components move at their velocity.
+    pub fn advance(&mut self, dt: f64) {
+        let mu = self.settings.damping;
+        let mut work = 0.0;
+        let mut damp = 0.0;
+        for i in 0..3 * self.n_tri {
+            let m = self.mass[i];
+            for (v, f, fixed, x, ext) in [
+                (&mut self.vx[i], self.fx[i], self.vx_fixed[i], &mut self.x[i], self.ext_fx[i]),
+                (&mut self.vy[i], self.fy[i], self.vy_fixed[i], &mut self.y[i], self.ext_fy[i]),
+            ] {
+                if fixed.is_nan() {
+                    let v_old = *v;
+                    *v += (f - mu * *v) * dt / m;
+                    let vm = 0.5 * (v_old + *v);
+                    work += ext * vm * dt;
+                    damp += mu * vm * vm * dt;
+                } else {
+                    *v = fixed;
+                    // load plus support reaction (minus the net force) equals minus the
+                    // internal force; its work on the prescribed motion
+                    work -= (f - ext) * fixed * dt;
+                }
+                *x += *v * dt;
+            }
+        }
+        self.energy.external_work += work;
+        self.energy.damping += damp;
+    }
+
+    /// Global relative residual: largest unbalanced free-node force over the largest internal
+    /// force (maxima are exact, so the value does not depend on the rank count).
+    pub fn relative_residual(&self, comm: &Comm) -> f64 {
+        let r = comm.max(self.residual[0]);
+        let f = comm.max(self.residual[1]);
+        if f > 0.0 {
+            r / f
+        } else if r > 0.0 {
+            f64::INFINITY
+        } else {
+            0.0
+        }
+    }
+
+    /// Global reaction force on boundary `b` from the last force evaluation.
+    pub fn boundary_reaction(&self, comm: &Comm, b: usize) -> [f64; 2] {
+        let mut r = self.reaction[b];
+        comm.sum_slice(&mut r);
+        r
+    }
+
+    /// Global energies at the current state.
+    pub fn energies(&mut self, comm: &Comm) -> MechanicalEnergy {
+        let n = self.n_tri;
+        let mats = Assignment::indexed(&self.mats, &self.tri_mat).expect("materials");
+        let mut buf = vec![0.0; n];
+        let el = triangle_energies(
+            &self.geom,
+            mats,
+            Coords {
+                x: &self.x[..3 * n],
+                y: &self.y[..3 * n],
+            },
+            Some(&self.delta_t),
+            &mut buf,
+        );
+        let mut jb = vec![0.0; self.joints.len()];
+        joint_energies(
+            &self.joints,
+            Assignment::indexed(&self.joint_mats, &self.joint_mat).expect("joint materials"),
+            Coords {
+                x: &self.x,
+                y: &self.y,
+            },
+            &self.state,
+            &mut jb,
+        );
+        // owned joints only (cut joints are held by both ranks)
+        let je: f64 = jb
+            .iter()
+            .zip(&self.joint_tri)
+            .filter(|(_, t)| (t[0] as usize) < n)
+            .map(|(e, _)| e)
+            .sum();
+        let ke: f64 = (0..3 * n)
+            .map(|i| 0.5 * self.mass[i] * (self.vx[i].powi(2) + self.vy[i].powi(2)))
+            .sum();
+        let mut s = [
+            ke,
+            el,
+            je,
+            self.energy.external_work,
+            self.energy.damping,
+        ];
+        comm.sum_slice(&mut s);
+        MechanicalEnergy {
+            kinetic: s[0],
+            elastic: s[1],
+            joint: s[2],
+            external_work: s[3],
+            damping: s[4],
+        }
+    }
+
+    /// Computes the stress and strain of every owned triangle (for output).
+    pub fn update_fields(&mut self) {
+        let n = self.n_tri;
+        let mats = Assignment::indexed(&self.mats, &self.tri_mat).expect("materials");
+        let mut fx = vec![0.0; 3 * n];
+        let mut fy = vec![0.0; 3 * n];
+        let [s0, s1, s2, s3] = &mut self.stress;
+        let [e0, e1, e2] = &mut self.strain;
+        for v in [&mut *s0, &mut *s1, &mut *s2, &mut *s3, &mut *e0, &mut *e1, &mut *e2] {
+            v.resize(n, 0.0);
+        }
+        triangle_forces(
+            &self.geom,
+            mats,
+            Coords {
+                x: &self.x[..3 * n],
+                y: &self.y[..3 * n],
+            },
+            Some(&self.delta_t),
+            Forces {
+                fx: &mut fx,
+                fy: &mut fy,
+            },
+            Some(TriangleFields {
+                sxx: s0,
+                syy: s1,
+                sxy: s2,
+                szz: s3,
+                exx: e0,
+                eyy: e1,
+                exy: e2,
+            }),
+        );
+    }
+
+    /// Damage per owned triangle: the largest damage of the joints on its edges.
+    pub fn triangle_damage(&self) -> Vec<f64> {
+        self.tri_edge_joint
+            .iter()
+            .map(|e| {
+                e.iter()
+                    .filter(|&&j| j != u32::MAX)
+                    .map(|&j| {
+                        if self.state.broken[j as usize] {
+                            1.0
+                        } else {
+                            self.state.damage[j as usize]
+                        }
+                    })
+                    .fold(0.0, f64::max)
+            })
+            .collect()
+    }
+
+    /// Displacements of owned nodes.
+    pub fn displacement(&self) -> Vec<[f64; 2]> {
+        (0..3 * self.n_tri)
+            .map(|i| [self.x[i] - self.x0[i], self.y[i] - self.y0[i]])
+            .collect()
+    }
+
+    /// Global ids of broken joints held by this rank (owned ones).
+    pub fn broken_owned(&self) -> Vec<u64> {
+        (0..self.joints.len())
+            .filter(|&j| self.state.broken[j] && (self.joint_tri[j][0] as usize) < self.n_tri)
+            .map(|j| self.joint_gid[j])
+            .collect()
+    }
+}
