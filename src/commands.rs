@@ -79,6 +79,9 @@ fn run(comm: &Comm, a: &RunArgs) -> Result<(), String> {
         None
     };
     let progress = !a.quiet;
+    if scene.mechanics.is_some() {
+        return run_mechanics(comm, &scene, &sub, writer, progress);
+    }
     let (summary, _) = run_thermal(
         comm,
         &scene,
@@ -251,4 +254,87 @@ fn write_partition(p: &Path, part: &[u32], n: u32) -> Result<(), String> {
     write_bytes_atomic(p, text.as_bytes())
         .map(|_| ())
         .map_err(|e| e.to_string())
+}
+
+/// `fdemtm run` for a scene with mechanics: coupled loop, fields and the crack event list.
+fn run_mechanics(
+    comm: &Comm,
+    scene: &fdemtm::case::Scene,
+    sub: &fdemtm::subdomain::Subdomain,
+    mut writer: Option<FieldWriter>,
+    progress: bool,
+) -> Result<(), String> {
+    use fdemtm::coupled::run_coupled;
+    let result = run_coupled(
+        comm,
+        scene,
+        sub,
+        &Overrides::default(),
+        progress,
+        &mut |t, th, m| {
+            if let Some(w) = writer.as_mut() {
+                m.update_fields();
+                let disp = m.displacement();
+                let damage = m.triangle_damage();
+                let temps = th.map(|p| p.corner_temperatures());
+                let mut nodes: Vec<(&str, &[f64])> = Vec::new();
+                if let Some(tv) = &temps {
+                    nodes.push(("temperature", tv));
+                }
+                w.write_step(
+                    t,
+                    &nodes,
+                    &[
+                        ("stress_xx", &m.stress[0]),
+                        ("stress_yy", &m.stress[1]),
+                        ("stress_xy", &m.stress[2]),
+                        ("damage", &damage),
+                    ],
+                    &[("displacement", &disp)],
+                )
+                .map_err(|e| e.to_string())?;
+            }
+            Ok(())
+        },
+    );
+    let (summary, failure) = match result {
+        Ok(s) => (Some(s), None),
+        Err(f) => (None, Some(f)),
+    };
+    if let Some(f) = &failure {
+        if !f.keep_output {
+            return Err(f.msg.clone());
+        }
+    }
+    if let Some(w) = writer {
+        let p = w.finish().map_err(|e| e.to_string())?;
+        say(comm, format!("fields: {}", p.display()));
+    }
+    if let Some(f) = failure {
+        return Err(f.msg);
+    }
+    let s = summary.expect("summary");
+    say(
+        comm,
+        format!(
+            "{} coupling: {} steps to t = {:.6e} s, {} mechanical steps (dt = {:.4e} s, stable limit {:.4e} s), {} relaxations not converged\n\
+             broken joints {}; energy: kinetic {:.4e}, elastic {:.4e}, joints {:.4e}, external work {:.4e}, damping {:.4e} J/m\n\
+             wall {:.3} s",
+            s.coupling,
+            s.steps,
+            s.end_time,
+            s.mechanical_steps,
+            s.mechanical_time_step,
+            s.mechanical_stable_limit,
+            s.unconverged_relaxations,
+            s.broken_joints,
+            s.energy.kinetic,
+            s.energy.elastic,
+            s.energy.joint,
+            s.energy.external_work,
+            s.energy.damping,
+            s.wall_s
+        ),
+    );
+    Ok(())
 }

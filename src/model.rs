@@ -35,6 +35,9 @@ pub fn build_mesh(scene: &Scene) -> Result<GlobalMesh, String> {
             .map_err(|e| format!("{}: mesh: {e}", scene.file.display()))?,
         MeshSource::Gmsh(p) => gmsh::read_msh(p).map_err(|e| e.to_string())?,
     };
+    let mut mesh = mesh;
+    apply_patches(&mut mesh, &scene.patches)
+        .map_err(|e| format!("{}: {e}", scene.file.display()))?;
     let quality = check(&mesh).map_err(|e| format!("{}: mesh: {e}", mesh_name(scene)))?;
     let fdem =
         FdemMesh::from_mesh(&mesh).map_err(|e| format!("{}: mesh: {e}", mesh_name(scene)))?;
@@ -43,6 +46,47 @@ pub fn build_mesh(scene: &Scene) -> Result<GlobalMesh, String> {
         quality,
         fdem,
     })
+}
+
+/// Moves the edges of each patch's `from` boundary whose midpoints lie in its box into a new
+/// boundary named after the patch.
+pub fn apply_patches(mesh: &mut Mesh, patches: &[crate::case::PatchTable]) -> Result<(), String> {
+    for p in patches {
+        if mesh.boundary_index(&p.name).is_some() {
+            return Err(format!(
+                "mesh.patch '{}': a boundary of that name exists already",
+                p.name
+            ));
+        }
+        let from = mesh.boundary_index(&p.from).ok_or_else(|| {
+            format!(
+                "mesh.patch '{}': the mesh has no boundary '{}' to cut it from",
+                p.name, p.from
+            )
+        })?;
+        let inside = |v: f64, lo: Option<f64>, hi: Option<f64>| {
+            lo.is_none_or(|l| v >= l) && hi.is_none_or(|h| v <= h)
+        };
+        let (x, y) = (&mesh.x, &mesh.y);
+        let (taken, kept): (Vec<[u32; 2]>, Vec<[u32; 2]>) =
+            mesh.boundaries[from].edges.iter().partition(|e| {
+                let mx = 0.5 * (x[e[0] as usize] + x[e[1] as usize]);
+                let my = 0.5 * (y[e[0] as usize] + y[e[1] as usize]);
+                inside(mx, p.x_min, p.x_max) && inside(my, p.y_min, p.y_max)
+            });
+        if taken.is_empty() {
+            return Err(format!(
+                "mesh.patch '{}': no edge of boundary '{}' lies in the given box",
+                p.name, p.from
+            ));
+        }
+        mesh.boundaries[from].edges = kept;
+        mesh.boundaries.push(crate::mesh::Boundary {
+            name: p.name.clone(),
+            edges: taken,
+        });
+    }
+    Ok(())
 }
 
 fn mesh_name(scene: &Scene) -> String {

@@ -427,7 +427,11 @@ fn build_mechanics_lists(
         let t = fdem.joints[j].tri;
         let (pa, pb) = (part[t[0] as usize], part[t[1] as usize]);
         if pa != pb {
-            let (mine, other, r) = if pa == rank { (t[0], t[1], pb) } else { (t[1], t[0], pa) };
+            let (mine, other, r) = if pa == rank {
+                (t[0], t[1], pb)
+            } else {
+                (t[1], t[0], pa)
+            };
             let e = nb.entry(r).or_insert_with(|| Neighbour {
                 rank: r,
                 ..Default::default()
@@ -579,7 +583,10 @@ impl Subdomain {
         let jt = d.u32s()?;
         let joint_tri = jt.chunks_exact(2).map(|c| [c[0], c[1]]).collect();
         let je = d.u32s()?;
-        let joint_edge = je.chunks_exact(2).map(|c| [c[0] as u8, c[1] as u8]).collect();
+        let joint_edge = je
+            .chunks_exact(2)
+            .map(|c| [c[0] as u8, c[1] as u8])
+            .collect();
         let tej = d.u32s()?;
         let tri_edge_joint = tej.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
         let nm = d.u64()? as usize;

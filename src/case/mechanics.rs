@@ -22,8 +22,10 @@ pub struct MechanicsSetup {
     pub plane: PlaneMode,
     pub coupling: Coupling,
     pub reference_temperature: f64,
-    /// Fraction of critical damping.
-    pub damping: f64,
+    /// Damping as a fraction of the paper's critical `mu_c = 2 h sqrt(rho E)`; `None`: for
+    /// quasi-static relaxation the value critical for the slowest (domain-size) mode, for
+    /// dynamic runs none.
+    pub damping: Option<f64>,
     pub time_step: Option<f64>,
     pub safety: f64,
     pub residual_tolerance: f64,
@@ -56,10 +58,7 @@ pub(super) fn check_material(
     v.positive("young_modulus", e)?;
     let nu = req("poisson_ratio", m.poisson_ratio)?;
     if !(nu > -1.0 && nu < 0.5) {
-        return Err(v.err(
-            "poisson_ratio",
-            &format!("must lie in (-1, 0.5), got {nu}"),
-        ));
+        return Err(v.err("poisson_ratio", &format!("must lie in (-1, 0.5), got {nu}")));
     }
     v.positive("density", m.density)?;
     if let Some(a) = m.thermal_expansion {
@@ -137,11 +136,10 @@ pub(super) fn setup(
              physics (a purely mechanical scene is dynamic, with damping for slow loading)",
         ));
     }
-    let damping = m.damping.unwrap_or(match coupling {
-        Coupling::QuasiStatic => 1.0,
-        Coupling::Dynamic => 0.0,
-    });
-    v.non_negative("damping", damping)?;
+    let damping = m.damping;
+    if let Some(d) = damping {
+        v.non_negative("damping", d)?;
+    }
     v.positive_opt("time_step", m.time_step)?;
     if !(m.safety > 0.0 && m.safety <= 1.0) {
         return Err(v.err("safety", "must be in (0, 1]"));

@@ -7,6 +7,6 @@ mod mechanics;
 mod scene;
 mod schema;
 
-pub use scene::{load, load_str, CaseError, MeshSource, OutputSetup, Scene, Scheme, ThermalSetup};
 pub use mechanics::{Coupling, MechanicsSetup};
-pub use schema::{FractureTable, VerifySpec};
+pub use scene::{load, load_str, CaseError, MeshSource, OutputSetup, Scene, Scheme, ThermalSetup};
+pub use schema::{FractureTable, PatchTable, VerifySpec};

@@ -2,10 +2,12 @@
 //! built from. Checks that need the mesh (boundary and region names) are in `Scene::bind`.
 
 use super::mechanics::MechanicsSetup;
-use super::schema::{CaseFile, FractureTable, MaterialTable, ThermalBoundaryTable, VerifySpec};
-use crate::mesh::generate::Shape;
+use super::schema::{
+    CaseFile, FractureTable, MaterialTable, PatchTable, ThermalBoundaryTable, VerifySpec,
+};
 use crate::mechanics::material::{ElasticConstants, ElasticMaterial, JointMaterial};
 use crate::mechanics::problem::MechanicalCondition;
+use crate::mesh::generate::Shape;
 use crate::thermal::problem::ThermalMaterial;
 use crate::thermal::{BoundaryCondition, TimeFunction};
 use std::fmt;
@@ -100,6 +102,8 @@ pub struct Scene {
     pub description: String,
     pub file: PathBuf,
     pub mesh: MeshSource,
+    /// Boundary patches applied to the mesh after it is built.
+    pub patches: Vec<PatchTable>,
     pub materials: Vec<MaterialTable>,
     pub thermal: Option<ThermalSetup>,
     pub mechanics: Option<MechanicsSetup>,
@@ -177,7 +181,10 @@ pub fn load_str(text: &str, path: &Path) -> Result<Scene, CaseError> {
         }
     }
     if raw.fracture.is_some() && !phys.fracture {
-        return Err(v.err("fracture", "a [fracture] table is given but physics.fracture is off"));
+        return Err(v.err(
+            "fracture",
+            "a [fracture] table is given but physics.fracture is off",
+        ));
     }
 
     let mesh = v.mesh(&raw, dir)?;
@@ -195,15 +202,19 @@ pub fn load_str(text: &str, path: &Path) -> Result<Scene, CaseError> {
         }
     }
     let thermal = match &raw.thermal {
-        Some(th) => Some(v.thermal(th, &raw)?),
+        Some(th) => Some(v.thermal(th)?),
         None => None,
     };
     let end_time = match (&raw.time, thermal.as_ref().map(|t| t.scheme)) {
+        (Some(_), Some(Scheme::Steady)) if phys.mechanics => return Err(v.err(
+            "time",
+            "a steady thermal state with mechanics is solved once and relaxed once: remove [time]",
+        )),
         (Some(t), _) => {
             v.positive("end", t.end)?;
             t.end
         }
-        (None, Some(Scheme::Steady)) if !phys.mechanics => 0.0,
+        (None, Some(Scheme::Steady)) => 0.0,
         (None, _) => {
             return Err(v.err(
                 "time",
@@ -216,10 +227,13 @@ pub fn load_str(text: &str, path: &Path) -> Result<Scene, CaseError> {
         None => None,
     };
     let fracture = if phys.fracture {
-        let f = raw.fracture.clone().unwrap_or(super::schema::FractureTable {
-            weibull_modulus: None,
-            seed: 1,
-        });
+        let f = raw
+            .fracture
+            .clone()
+            .unwrap_or(super::schema::FractureTable {
+                weibull_modulus: None,
+                seed: 1,
+            });
         if let Some(m) = f.weibull_modulus {
             v.positive("weibull_modulus", m)?;
         }
@@ -251,6 +265,7 @@ pub fn load_str(text: &str, path: &Path) -> Result<Scene, CaseError> {
         description: raw.description.clone().unwrap_or_default(),
         file: path.to_path_buf(),
         mesh,
+        patches: raw.mesh.patches.clone(),
         materials: raw.materials.clone(),
         thermal,
         mechanics,
@@ -263,60 +278,54 @@ pub fn load_str(text: &str, path: &Path) -> Result<Scene, CaseError> {
 }
 
 impl Validator<'_> {
-    fn thermal(&self, th: &super::schema::ThermalTable, raw: &CaseFile) -> Result<ThermalSetup, CaseError> {
+    fn thermal(&self, th: &super::schema::ThermalTable) -> Result<ThermalSetup, CaseError> {
         let v = self;
-    let scheme = Scheme::parse(&th.scheme).ok_or_else(|| {
-        v.err(
-            "scheme",
-            &format!(
+        let scheme = Scheme::parse(&th.scheme).ok_or_else(|| {
+            v.err(
+                "scheme",
+                &format!(
                 "unknown scheme '{}': expected explicit, backward_euler, crank_nicolson or steady",
                 th.scheme
             ),
-        )
-    })?;
-    v.positive_opt("time_step", th.time_step)?;
-    if !(th.safety > 0.0 && th.safety <= 1.0) {
-        return Err(v.err("safety", "must be in (0, 1]"));
-    }
-    v.positive("tolerance", th.tolerance)?;
-    if let Some(g) = th.gap_conductance {
-        v.non_negative("gap_conductance", g)?;
-    }
-    let mut conditions = Vec::new();
-    for b in &th.boundaries {
-        if conditions.iter().any(|(n, _): &(String, _)| *n == b.name) {
-            return Err(v.err_at_value(
-                "name",
-                &b.name,
-                "this boundary has two thermal conditions",
+            )
+        })?;
+        v.positive_opt("time_step", th.time_step)?;
+        if !(th.safety > 0.0 && th.safety <= 1.0) {
+            return Err(v.err("safety", "must be in (0, 1]"));
+        }
+        v.positive("tolerance", th.tolerance)?;
+        if let Some(g) = th.gap_conductance {
+            v.non_negative("gap_conductance", g)?;
+        }
+        let mut conditions = Vec::new();
+        for b in &th.boundaries {
+            if conditions.iter().any(|(n, _): &(String, _)| *n == b.name) {
+                return Err(v.err_at_value(
+                    "name",
+                    &b.name,
+                    "this boundary has two thermal conditions",
+                ));
+            }
+            if let Some(c) = v.condition(b, th.initial_temperature)? {
+                conditions.push((b.name.clone(), c));
+            }
+        }
+        if scheme == Scheme::Steady && th.time_step.is_some() {
+            return Err(v.err(
+                "time_step",
+                "a steady problem is not marched in time: remove it",
             ));
         }
-        if let Some(c) = v.condition(b, th.initial_temperature)? {
-            conditions.push((b.name.clone(), c));
-        }
-    }
-    if scheme == Scheme::Steady && th.time_step.is_some() {
-        return Err(v.err(
-            "time_step",
-            "a steady problem is not marched in time: remove it",
-        ));
-    }
-    if scheme == Scheme::Steady && raw.mechanics.is_some() {
-        return Err(v.err(
-            "scheme",
-            "a steady thermal scheme cannot drive mechanics: use a transient scheme",
-        ));
-    }
-    Ok(ThermalSetup {
-        scheme,
-        time_step: th.time_step,
-        safety: th.safety,
-        initial_temperature: th.initial_temperature,
-        tolerance: th.tolerance,
-        max_iterations: th.max_iterations,
-        gap_conductance: th.gap_conductance.unwrap_or(0.0),
-        conditions,
-    })
+        Ok(ThermalSetup {
+            scheme,
+            time_step: th.time_step,
+            safety: th.safety,
+            initial_temperature: th.initial_temperature,
+            tolerance: th.tolerance,
+            max_iterations: th.max_iterations,
+            gap_conductance: th.gap_conductance.unwrap_or(0.0),
+            conditions,
+        })
     }
 }
 
@@ -374,17 +383,20 @@ impl Scene {
     }
 
     fn boundary_index(&self, boundary_names: &[String], name: &str) -> Result<usize, CaseError> {
-        boundary_names.iter().position(|n| n == name).ok_or_else(|| {
-            self.validator().err_at_value(
-                "name",
-                name,
-                &format!(
-                    "the mesh has no boundary '{}' (it has: {})",
+        boundary_names
+            .iter()
+            .position(|n| n == name)
+            .ok_or_else(|| {
+                self.validator().err_at_value(
+                    "name",
                     name,
-                    boundary_names.join(", ")
-                ),
-            )
-        })
+                    &format!(
+                        "the mesh has no boundary '{}' (it has: {})",
+                        name,
+                        boundary_names.join(", ")
+                    ),
+                )
+            })
     }
 
     /// Resolves regions and boundary names against the mesh's names.

@@ -39,6 +39,22 @@ pub struct MeshTable {
     pub outer_radius: Option<f64>,
     /// Target element edge length (m); required for generators.
     pub element_size: Option<f64>,
+    /// Named patches cut out of existing boundaries (loading platens, heated windows).
+    #[serde(rename = "patch", default)]
+    pub patches: Vec<PatchTable>,
+}
+
+/// A new named boundary made of the edges of boundary `from` whose midpoints lie in a box
+/// (absent bounds are open) or within `angle` degrees of a direction (for circles).
+#[derive(Deserialize, Debug, Clone, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PatchTable {
+    pub name: String,
+    pub from: String,
+    pub x_min: Option<f64>,
+    pub x_max: Option<f64>,
+    pub y_min: Option<f64>,
+    pub y_max: Option<f64>,
 }
 
 #[derive(Deserialize, Debug, Clone)]
@@ -200,6 +216,8 @@ pub struct VerifySpec {
     pub times: Option<Vec<f64>>,
     /// Schemes to run (transient cases), default the case's scheme.
     pub schemes: Option<Vec<String>>,
+    /// Case-specific parameters of the check (`[verify.params]`), read by the case's code.
+    pub params: Option<toml::Table>,
 }
 
 #[derive(Deserialize, Debug, Clone)]
@@ -212,8 +230,8 @@ pub struct MechanicsTable {
     pub coupling: Option<String>,
     /// Stress-free temperature T0 (K), default the thermal initial temperature.
     pub reference_temperature: Option<f64>,
-    /// Damping as a fraction of the critical `mu_c = 2 h sqrt(rho E)` (default: 1 for
-    /// quasi-static relaxation, 0 for dynamic).
+    /// Damping as a fraction of the critical `mu_c = 2 h sqrt(rho E)` (default: quasi-static
+    /// relaxation damps the slowest, domain-size mode critically; dynamic runs are undamped).
     pub damping: Option<f64>,
     /// Requested step (s); default `safety` times the stable estimate.
     pub time_step: Option<f64>,

@@ -119,6 +119,22 @@ impl Comm {
             }
         }
     }
+    /// Every rank's values concatenated in rank order, on every rank (small data only:
+    /// crack events, reports).
+    pub fn all_gather(&self, local: &[f64]) -> Vec<f64> {
+        match self {
+            Comm::Serial => local.to_vec(),
+            Comm::Mpi(c) => {
+                let root = c.process_at_rank(0);
+                let mut all = self.gather_to_root(local).unwrap_or_default();
+                let mut n = all.len() as u64;
+                root.broadcast_into(&mut n);
+                all.resize(n as usize, 0.0);
+                root.broadcast_into(&mut all[..]);
+                all
+            }
+        }
+    }
     pub fn barrier(&self) {
         if let Comm::Mpi(c) = self {
             c.barrier();

@@ -281,7 +281,8 @@ impl MechanicalProblem {
 
     /// Forward phase: positions of ghost triangles' nodes from their owners.
     pub fn forward_positions(&mut self, comm: &Comm) {
-        self.halo.forward_fields(comm, &mut [&mut self.x, &mut self.y]);
+        self.halo
+            .forward_fields(comm, &mut [&mut self.x, &mut self.y]);
     }
 
     /// Computes node forces at the current positions (forward positions first); returns the
@@ -338,7 +339,11 @@ impl MechanicalProblem {
                     continue;
                 }
                 let j = j as usize;
-                let side = if self.joint_tri[j][0] as usize == t { 0 } else { 1 };
+                let side = if self.joint_tri[j][0] as usize == t {
+                    0
+                } else {
+                    1
+                };
                 let c = &self.contrib[j];
                 for k in [2 * side, 2 * side + 1] {
                     let node = self.joints.nodes[j][k] as usize;
@@ -395,8 +400,20 @@ impl MechanicalProblem {
         for i in 0..3 * self.n_tri {
             let m = self.mass[i];
             for (v, f, fixed, x, ext) in [
-                (&mut self.vx[i], self.fx[i], self.vx_fixed[i], &mut self.x[i], self.ext_fx[i]),
-                (&mut self.vy[i], self.fy[i], self.vy_fixed[i], &mut self.y[i], self.ext_fy[i]),
+                (
+                    &mut self.vx[i],
+                    self.fx[i],
+                    self.vx_fixed[i],
+                    &mut self.x[i],
+                    self.ext_fx[i],
+                ),
+                (
+                    &mut self.vy[i],
+                    self.fy[i],
+                    self.vy_fixed[i],
+                    &mut self.y[i],
+                    self.ext_fy[i],
+                ),
             ] {
                 if fixed.is_nan() {
                     let v_old = *v;
@@ -474,13 +491,7 @@ impl MechanicalProblem {
         let ke: f64 = (0..3 * n)
             .map(|i| 0.5 * self.mass[i] * (self.vx[i].powi(2) + self.vy[i].powi(2)))
             .sum();
-        let mut s = [
-            ke,
-            el,
-            je,
-            self.energy.external_work,
-            self.energy.damping,
-        ];
+        let mut s = [ke, el, je, self.energy.external_work, self.energy.damping];
         comm.sum_slice(&mut s);
         MechanicalEnergy {
             kinetic: s[0],
@@ -499,7 +510,9 @@ impl MechanicalProblem {
         let mut fy = vec![0.0; 3 * n];
         let [s0, s1, s2, s3] = &mut self.stress;
         let [e0, e1, e2] = &mut self.strain;
-        for v in [&mut *s0, &mut *s1, &mut *s2, &mut *s3, &mut *e0, &mut *e1, &mut *e2] {
+        for v in [
+            &mut *s0, &mut *s1, &mut *s2, &mut *s3, &mut *e0, &mut *e1, &mut *e2,
+        ] {
             v.resize(n, 0.0);
         }
         triangle_forces(

@@ -4,6 +4,10 @@
 //! errors are reduced across ranks.
 
 pub mod analytic;
+pub mod mech_common;
+pub mod mech_cylinder;
+pub mod mech_elastic;
+pub mod mech_fracture;
 pub mod report;
 pub mod thermal_cases;
 
@@ -61,6 +65,14 @@ pub fn run_case(comm: &Comm, scene: &Scene, opts: &VerifyOptions) -> Result<Vec<
         "steady_strip" => thermal_cases::steady_strip(comm, scene, spec, opts),
         "steady_annulus" => thermal_cases::steady_annulus(comm, scene, spec, opts),
         "transient_strip" => thermal_cases::transient_strip(comm, scene, spec, opts),
+        // mechanics: each module dispatches on spec.kind itself
+        "heated_block" | "bar_modulus" => mech_elastic::run(comm, scene, spec, opts),
+        "hollow_cylinder_stress" | "thermal_cracking_cylinder" => {
+            mech_cylinder::run(comm, scene, spec, opts)
+        }
+        "joint_separation" | "brazilian_disk" | "stability" => {
+            mech_fracture::run(comm, scene, spec, opts)
+        }
         other => Err(format!(
             "{}: verify.kind = '{other}' is unknown (steady_strip, steady_annulus, transient_strip)",
             scene.file.display()

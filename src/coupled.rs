@@ -1,0 +1,489 @@
+//! The coupled thermo-mechanical time loop (runs whenever mechanics is on), the sibling of
+//! `solver::run_thermal`. One quasi-static step: heat step -> triangle temperatures -> thermal
+//! load -> damped relaxation to equilibrium (forward positions, CST and joint forces, damped
+//! central difference, boundary conditions, global residual) -> fracture bookkeeping ->
+//! output. The dynamic mode is the same with one shared step and no relaxation loop. A scene
+//! without heat runs no heat solver.
+
+use crate::case::{Coupling, MechanicsSetup, Scene, Scheme};
+use crate::comm::Comm;
+use crate::mechanics::material::{ElasticConstants, JointMaterial};
+use crate::mechanics::problem::{MechanicalEnergy, MechanicalProblem, MechanicalSettings};
+use crate::solver::{assemble, output_times, Overrides};
+use crate::subdomain::Subdomain;
+use crate::thermal::problem::ThermalProblem;
+use crate::thermal::solve::{HeatLedger, SolverSettings, ThetaWork};
+use std::time::Instant;
+
+/// What a coupled run reports at its end.
+#[derive(Clone, Debug, Default)]
+pub struct CoupledSummary {
+    pub coupling: String,
+    /// Heat steps (quasi-static) or shared steps (dynamic).
+    pub steps: u64,
+    /// Mechanical steps in all (relaxation iterations included).
+    pub mechanical_steps: u64,
+    /// Heat steps whose relaxation reached its step limit before the tolerance.
+    pub unconverged_relaxations: u64,
+    pub mechanical_time_step: f64,
+    pub mechanical_stable_limit: f64,
+    pub thermal_time_step: f64,
+    pub end_time: f64,
+    pub broken_joints: u64,
+    pub energy: MechanicalEnergy,
+    pub wall_s: f64,
+    pub outputs: usize,
+}
+
+/// A failed or stopped run: the message, and whether the output written so far is complete
+/// up to the last output time and should be kept (energy guard, NaN).
+#[derive(Debug)]
+pub struct RunFailure {
+    pub msg: String,
+    pub keep_output: bool,
+}
+
+impl From<&str> for RunFailure {
+    fn from(msg: &str) -> Self {
+        msg.to_string().into()
+    }
+}
+
+impl From<String> for RunFailure {
+    fn from(msg: String) -> Self {
+        RunFailure {
+            msg,
+            keep_output: false,
+        }
+    }
+}
+
+/// Called at every output time with the heat state (if heat runs) and the mechanical state.
+pub type CoupledObserver<'a> =
+    dyn FnMut(f64, Option<&ThermalProblem>, &mut MechanicalProblem) -> Result<(), String> + 'a;
+
+/// Mean element size for the critical damping: `sqrt(2 A_mean)` (global).
+fn mean_size(comm: &Comm, sub: &Subdomain) -> f64 {
+    let mut a = 0.0;
+    for t in 0..sub.n_triangles() {
+        let p = &sub.node_xy[3 * t..3 * t + 3];
+        a += 0.5
+            * ((p[1][0] - p[0][0]) * (p[2][1] - p[0][1])
+                - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]));
+    }
+    let a = comm.sum(a);
+    (2.0 * a / sub.n_triangles_global as f64).sqrt()
+}
+
+/// Global bounding box of the mesh.
+fn extent(comm: &Comm, sub: &Subdomain) -> ([f64; 2], [f64; 2]) {
+    let mut lo = [f64::INFINITY; 2];
+    let mut hi = [f64::NEG_INFINITY; 2];
+    for p in &sub.node_xy {
+        for k in 0..2 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    (
+        [comm.min(lo[0]), comm.min(lo[1])],
+        [comm.max(hi[0]), comm.max(hi[1])],
+    )
+}
+
+/// Weibull variate of mean 1 for joint `gid` (deterministic in seed and global id).
+fn weibull_factor(seed: u64, gid: u64, modulus: f64) -> f64 {
+    // splitmix64 of (seed, gid)
+    let mut z = seed
+        .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        .wrapping_add(gid.wrapping_mul(0xBF58_476D_1CE4_E5B9));
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^= z >> 31;
+    let u = ((z >> 11) as f64 + 0.5) / (1u64 << 53) as f64;
+    let scale = 1.0 / gamma(1.0 + 1.0 / modulus);
+    scale * (-u.ln()).powf(1.0 / modulus)
+}
+
+/// The gamma function (Lanczos, g = 7), for x > 0.5.
+fn gamma(x: f64) -> f64 {
+    const G: [f64; 9] = [
+        0.999_999_999_999_809_9,
+        676.520_368_121_885_1,
+        -1_259.139_216_722_402_8,
+        771.323_428_777_653_1,
+        -176.615_029_162_140_6,
+        12.507_343_278_686_905,
+        -0.138_571_095_265_720_12,
+        9.984_369_578_019_572e-6,
+        1.505_632_735_149_311_6e-7,
+    ];
+    let x = x - 1.0;
+    let mut a = G[0];
+    let t = x + 7.5;
+    for (i, g) in G.iter().enumerate().skip(1) {
+        a += g / (x + i as f64);
+    }
+    (2.0 * std::f64::consts::PI).sqrt() * t.powf(x + 0.5) * (-t).exp() * a
+}
+
+/// Builds the mechanical problem of a subdomain from a scene (collective for the damping).
+pub fn assemble_mechanics(
+    comm: &Comm,
+    scene: &Scene,
+    sub: &Subdomain,
+) -> Result<MechanicalProblem, String> {
+    let me = scene
+        .mechanics
+        .as_ref()
+        .ok_or("the case has no mechanics")?;
+    let bound = scene
+        .bind(&sub.region_names, &sub.boundary_names)
+        .map_err(|e| e.to_string())?;
+    let h = mean_size(comm, sub);
+    let mu_c = bound
+        .elastic
+        .iter()
+        .map(|m: &ElasticConstants| 2.0 * h * (m.density * m.young).sqrt())
+        .fold(0.0, f64::max);
+    let damping = match (me.damping, me.coupling) {
+        (Some(f), _) => f * mu_c,
+        (None, Coupling::Dynamic) => 0.0,
+        (None, Coupling::QuasiStatic) => {
+            // critical for the slowest mode: mu = 2 m omega_1, omega_1 = pi c / L
+            let (lo, hi) = extent(comm, sub);
+            let l = (hi[0] - lo[0]).max(hi[1] - lo[1]);
+            bound
+                .elastic
+                .iter()
+                .map(|m| {
+                    let c = (m.wave_modulus() / m.density).sqrt();
+                    2.0 * (m.density * h * h / 6.0) * std::f64::consts::PI * c / l
+                })
+                .fold(0.0, f64::max)
+        }
+    };
+    let settings = MechanicalSettings {
+        damping,
+        gravity: me.gravity,
+        initial_stress: me.initial_stress,
+    };
+    let mut p = MechanicalProblem::new(
+        sub,
+        &bound.elastic,
+        &bound.joints,
+        &bound.mech_conditions,
+        settings,
+    )?;
+    if let Some(w) = scene
+        .fracture
+        .as_ref()
+        .and_then(|f| f.weibull_modulus.map(|m| (m, f.seed)))
+    {
+        // one material per joint, strengths scaled by a Weibull variate of the global id
+        let per_joint: Vec<JointMaterial> = p
+            .joint_mat
+            .iter()
+            .zip(&p.joint_gid)
+            .map(|(&r, &g)| {
+                let mut m = p.joint_mats[r as usize];
+                let f = weibull_factor(w.1, g, w.0);
+                m.tensile_strength *= f;
+                m.cohesion *= f;
+                m
+            })
+            .collect();
+        p.joint_mat = (0..per_joint.len() as u32).collect();
+        p.joint_mats = per_joint;
+    }
+    Ok(p)
+}
+
+/// Sets the triangles' temperature rise from the heat solution (mean of the corners).
+fn thermal_load(mech: &mut MechanicalProblem, thermal: &ThermalProblem, t0: f64) {
+    for (t, d) in mech.delta_t.iter_mut().enumerate() {
+        let c = &thermal.corner_tnode[3 * t..3 * t + 3];
+        let s: f64 = c.iter().map(|&i| thermal.temperature[i as usize]).sum();
+        *d = s / 3.0 - t0;
+    }
+}
+
+/// Watches the mechanical energy: stops on NaN or on kinetic energy that explodes.
+struct EnergyGuard {
+    last_kinetic: f64,
+}
+
+impl EnergyGuard {
+    fn check(
+        &mut self,
+        comm: &Comm,
+        mech: &mut MechanicalProblem,
+        time: f64,
+        dt: f64,
+        limit: f64,
+    ) -> Result<(), RunFailure> {
+        let e = mech.energies(comm);
+        let vals = [e.kinetic, e.elastic, e.joint, e.external_work];
+        let bad = !vals.iter().all(|v| v.is_finite())
+            || comm.any(!mech.x.iter().chain(&mech.y).all(|v| v.is_finite()));
+        let scale = e.elastic.abs() + e.joint.abs() + e.external_work.abs() + 1e-30;
+        let exploding = e.kinetic > 1e3 * scale && e.kinetic > 10.0 * self.last_kinetic;
+        self.last_kinetic = e.kinetic;
+        if bad || exploding {
+            return Err(RunFailure {
+                msg: format!(
+                    "stopped at t = {time:.6e} s: the mechanical energy {} (kinetic {:.3e} J/m, \
+                     elastic {:.3e}, joints {:.3e}, external work {:.3e}); time step {dt:.3e} s, \
+                     stable limit {limit:.3e} s. The output up to the last output time is kept.",
+                    if bad {
+                        "became NaN or infinite"
+                    } else {
+                        "grows without cause"
+                    },
+                    e.kinetic,
+                    e.elastic,
+                    e.joint,
+                    e.external_work
+                ),
+                keep_output: true,
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Damped explicit steps until the global relative residual is below the tolerance. Returns
+/// the steps taken and whether it converged.
+fn relax(
+    comm: &Comm,
+    mech: &mut MechanicalProblem,
+    me: &MechanicsSetup,
+    time: f64,
+    dt: f64,
+    guard: &mut EnergyGuard,
+    limit: f64,
+) -> Result<(u64, bool), RunFailure> {
+    let mut k = 0u64;
+    loop {
+        mech.compute_forces(comm, time);
+        if k.is_multiple_of(10) && mech.relative_residual(comm) <= me.residual_tolerance {
+            return Ok((k, true));
+        }
+        if k as usize >= me.max_relaxation_steps {
+            return Ok((k, false));
+        }
+        mech.advance(dt);
+        k += 1;
+        if k.is_multiple_of(1000) {
+            guard.check(comm, mech, time, dt, limit)?;
+        }
+    }
+}
+
+/// Runs a scene with mechanics on this rank's subdomain (collective).
+pub fn run_coupled(
+    comm: &Comm,
+    scene: &Scene,
+    sub: &Subdomain,
+    overrides: &Overrides,
+    progress: bool,
+    observer: &mut CoupledObserver,
+) -> Result<CoupledSummary, RunFailure> {
+    let me = scene
+        .mechanics
+        .as_ref()
+        .ok_or("the case has no mechanics")?;
+    let start = Instant::now();
+    let mut mech = assemble_mechanics(comm, scene, sub)?;
+    let limit = mech.stable_time_step(comm);
+    let dt_m = match me.time_step {
+        Some(dt) if dt > limit && me.check_time_step => {
+            return Err(format!(
+                "{}: mechanics.time_step = {dt:e} s is above the stable limit {limit:.6e} s \
+                 (element size, modulus, joint penalty and damping): use at most that",
+                scene.file.display()
+            )
+            .into())
+        }
+        Some(dt) => dt,
+        None => me.safety / 0.85 * limit,
+    };
+    let mut thermal = match &scene.thermal {
+        Some(_) => Some(assemble(comm, scene, sub)?),
+        None => None,
+    };
+    let mut summary = CoupledSummary {
+        coupling: match me.coupling {
+            Coupling::QuasiStatic => "quasi_static".into(),
+            Coupling::Dynamic => "dynamic".into(),
+        },
+        mechanical_time_step: dt_m,
+        mechanical_stable_limit: limit,
+        ..Default::default()
+    };
+    let t0 = me.reference_temperature;
+    if let Some(th) = &thermal {
+        thermal_load(&mut mech, th, t0);
+    }
+    let times = output_times(scene, &[]);
+    let mut guard = EnergyGuard { last_kinetic: 0.0 };
+    let mut ledger = HeatLedger::default();
+    let mut work = ThetaWork::default();
+    let _ = progress;
+
+    // the thermal step (quasi-static) or the shared step (dynamic)
+    let (dt, theta) = match (me.coupling, &scene.thermal, thermal.as_mut()) {
+        (Coupling::QuasiStatic, Some(ts), Some(th)) => {
+            let dt = match ts.scheme {
+                Scheme::Steady => {
+                    let st = SolverSettings {
+                        tolerance: ts.tolerance,
+                        max_iterations: ts.max_iterations,
+                    };
+                    let r = th.steady_solve(comm, 0.0, st)?;
+                    if !r.converged {
+                        return Err(format!(
+                            "steady heat solve did not converge (relative residual {:.3e})",
+                            r.relative_residual
+                        )
+                        .into());
+                    }
+                    thermal_load(&mut mech, th, t0);
+                    f64::INFINITY
+                }
+                Scheme::Explicit => {
+                    let lim = th.stable_time_step(comm);
+                    let case_step = if overrides.automatic_step {
+                        None
+                    } else {
+                        ts.time_step
+                    };
+                    match overrides.time_step.or(case_step) {
+                        Some(d) if d > lim => {
+                            return Err(format!(
+                                "{}: thermal.time_step = {d:e} s is above the explicit stable \
+                                 limit {lim:.6e} s",
+                                scene.file.display()
+                            )
+                            .into())
+                        }
+                        Some(d) => d,
+                        None => ts.safety * lim,
+                    }
+                }
+                _ => overrides.time_step.or(ts.time_step).ok_or_else(|| {
+                    format!(
+                        "{}: thermal.time_step is required for the {} scheme",
+                        scene.file.display(),
+                        ts.scheme.name()
+                    )
+                })?,
+            };
+            (dt, theta_of(ts.scheme))
+        }
+        (_, ts, _) => (dt_m, ts.as_ref().map(|t| theta_of(t.scheme)).unwrap_or(0.0)),
+    };
+    summary.thermal_time_step = if thermal.is_some() { dt } else { 0.0 };
+    let settings = scene.thermal.as_ref().map(|t| SolverSettings {
+        tolerance: t.tolerance,
+        max_iterations: t.max_iterations,
+    });
+
+    // initial state: equilibrium under the initial loads (quasi-static), then output
+    let mut time = 0.0;
+    if me.coupling == Coupling::QuasiStatic {
+        let (k, ok) = relax(comm, &mut mech, me, time, dt_m, &mut guard, limit)?;
+        summary.mechanical_steps += k;
+        summary.unconverged_relaxations += (!ok) as u64;
+    } else {
+        mech.compute_forces(comm, time);
+    }
+    let mut next = 0;
+    while next < times.len() && times[next] <= 0.0 {
+        observer(0.0, thermal.as_ref(), &mut mech)?;
+        summary.outputs += 1;
+        next += 1;
+    }
+    while next < times.len() {
+        let target = times[next];
+        let step = if target - time < dt * (1.0 + 1e-9) {
+            target - time
+        } else {
+            dt
+        };
+        // 1. heat
+        if let (Some(th), Some(st)) = (thermal.as_mut(), settings) {
+            if theta == 0.0 {
+                th.explicit_step(comm, time, step, &mut ledger);
+            } else {
+                let r = th.theta_step(comm, time, step, theta, st, &mut ledger, &mut work);
+                if !r.converged {
+                    return Err(format!(
+                        "CG did not converge at t = {time:e} s (relative residual {:.3e})",
+                        r.relative_residual
+                    )
+                    .into());
+                }
+            }
+            // 2. thermal load
+            thermal_load(&mut mech, th, t0);
+        }
+        time = if step == target - time {
+            target
+        } else {
+            time + step
+        };
+        // 3. mechanics
+        match me.coupling {
+            Coupling::QuasiStatic => {
+                let (k, ok) = relax(comm, &mut mech, me, time, dt_m, &mut guard, limit)?;
+                summary.mechanical_steps += k;
+                summary.unconverged_relaxations += (!ok) as u64;
+            }
+            Coupling::Dynamic => {
+                mech.advance(step);
+                mech.compute_forces(comm, time);
+                summary.mechanical_steps += 1;
+                if summary.mechanical_steps.is_multiple_of(200) {
+                    guard.check(comm, &mut mech, time, step, limit)?;
+                }
+            }
+        }
+        summary.steps += 1;
+        // 5. output
+        if time >= target {
+            guard.check(comm, &mut mech, time, step, limit)?;
+            observer(time, thermal.as_ref(), &mut mech)?;
+            summary.outputs += 1;
+            next += 1;
+        }
+    }
+    summary.end_time = time;
+    summary.energy = mech.energies(comm);
+    summary.broken_joints = comm.sum_u64(mech.broken_owned().len() as u64);
+    summary.wall_s = start.elapsed().as_secs_f64();
+    Ok(summary)
+}
+
+fn theta_of(s: Scheme) -> f64 {
+    match s {
+        Scheme::BackwardEuler => 1.0,
+        Scheme::CrankNicolson => 0.5,
+        _ => 0.0,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn weibull_factors_have_mean_one_and_are_deterministic() {
+        let n = 20000;
+        let mean: f64 = (0..n).map(|g| weibull_factor(7, g, 6.0)).sum::<f64>() / n as f64;
+        assert!((mean - 1.0).abs() < 0.01, "{mean}");
+        assert_eq!(weibull_factor(7, 3, 6.0), weibull_factor(7, 3, 6.0));
+        assert_ne!(weibull_factor(7, 3, 6.0), weibull_factor(8, 3, 6.0));
+        assert!((gamma(5.0) - 24.0).abs() < 1e-10);
+    }
+}
