@@ -80,7 +80,7 @@ fn run(comm: &Comm, a: &RunArgs) -> Result<(), String> {
     };
     let progress = !a.quiet;
     if scene.mechanics.is_some() {
-        return run_mechanics(comm, &scene, &sub, writer, progress);
+        return run_mechanics(comm, &scene, &sub, info.as_ref(), writer, progress);
     }
     let (summary, _) = run_thermal(
         comm,
@@ -261,6 +261,7 @@ fn run_mechanics(
     comm: &Comm,
     scene: &fdemtm::case::Scene,
     sub: &fdemtm::subdomain::Subdomain,
+    info: Option<&fdemtm::model::ModelInfo>,
     mut writer: Option<FieldWriter>,
     progress: bool,
 ) -> Result<(), String> {
@@ -269,6 +270,7 @@ fn run_mechanics(
         comm,
         scene,
         sub,
+        info,
         &Overrides::default(),
         progress,
         &mut |t, th, m| {
@@ -306,19 +308,72 @@ fn run_mechanics(
             return Err(f.msg.clone());
         }
     }
-    if let Some(w) = writer {
+    // crack events: a table in the HDF5 file and a CSV beside it
+    let rows: Vec<f64> = summary
+        .as_ref()
+        .map(|s| {
+            s.crack_events
+                .iter()
+                .flat_map(|e| {
+                    [
+                        e.time,
+                        e.x,
+                        e.y,
+                        fdemtm::coupled::mode_code(e.mode),
+                        e.joint as f64,
+                    ]
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    if let Some(mut w) = writer {
+        w.write_root_table("cracks", 5, if comm.is_root() { &rows } else { &[] })
+            .map_err(|e| e.to_string())?;
         let p = w.finish().map_err(|e| e.to_string())?;
-        say(comm, format!("fields: {}", p.display()));
+        say(
+            comm,
+            format!(
+                "fields: {} (crack events in /cracks: time, x, y, mode, joint)",
+                p.display()
+            ),
+        );
     }
     if let Some(f) = failure {
         return Err(f.msg);
     }
     let s = summary.expect("summary");
+    if comm.is_root() && scene.output.fields {
+        let csv = scene
+            .output
+            .directory
+            .join(format!("{}_cracks.csv", scene.output.prefix));
+        let mut text = String::from("time_s,x_m,y_m,mode,joint\n");
+        for e in &s.crack_events {
+            let mode = match e.mode {
+                fdemtm::mechanics::joint::BreakMode::Tensile => "I",
+                fdemtm::mechanics::joint::BreakMode::Shear => "II",
+                fdemtm::mechanics::joint::BreakMode::Mixed => "mixed",
+            };
+            text += &format!(
+                "{:.9e},{:.9e},{:.9e},{mode},{}\n",
+                e.time, e.x, e.y, e.joint
+            );
+        }
+        write_bytes_atomic(&csv, text.as_bytes()).map_err(|e| e.to_string())?;
+        say(
+            comm,
+            format!(
+                "crack events: {} ({} events)",
+                csv.display(),
+                s.crack_events.len()
+            ),
+        );
+    }
     say(
         comm,
         format!(
             "{} coupling: {} steps to t = {:.6e} s, {} mechanical steps (dt = {:.4e} s, stable limit {:.4e} s), {} relaxations not converged\n\
-             broken joints {}; energy: kinetic {:.4e}, elastic {:.4e}, joints {:.4e}, external work {:.4e}, damping {:.4e} J/m\n\
+             broken joints {} (thermal topology rebuilt {} times); energy: kinetic {:.4e}, elastic {:.4e}, joints {:.4e}, external work {:.4e}, damping {:.4e} J/m\n\
              wall {:.3} s",
             s.coupling,
             s.steps,
@@ -328,6 +383,7 @@ fn run_mechanics(
             s.mechanical_stable_limit,
             s.unconverged_relaxations,
             s.broken_joints,
+            s.thermal_rebuilds,
             s.energy.kinetic,
             s.energy.elastic,
             s.energy.joint,

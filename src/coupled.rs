@@ -7,8 +7,10 @@
 
 use crate::case::{Coupling, MechanicsSetup, Scene, Scheme};
 use crate::comm::Comm;
+use crate::mechanics::joint::{BreakEvent, BreakMode};
 use crate::mechanics::material::{ElasticConstants, JointMaterial};
 use crate::mechanics::problem::{MechanicalEnergy, MechanicalProblem, MechanicalSettings};
+use crate::model::{rebuild_after_breakage, ModelInfo};
 use crate::solver::{assemble, output_times, Overrides};
 use crate::subdomain::Subdomain;
 use crate::thermal::problem::ThermalProblem;
@@ -30,9 +32,13 @@ pub struct CoupledSummary {
     pub thermal_time_step: f64,
     pub end_time: f64,
     pub broken_joints: u64,
+    /// Rebuilds of the thermal topology after joints broke.
+    pub thermal_rebuilds: u64,
     pub energy: MechanicalEnergy,
     pub wall_s: f64,
     pub outputs: usize,
+    /// Every crack event of the run (global, sorted by time).
+    pub crack_events: Vec<BreakEvent>,
 }
 
 /// A failed or stopped run: the message, and whether the output written so far is complete
@@ -62,16 +68,18 @@ impl From<String> for RunFailure {
 pub type CoupledObserver<'a> =
     dyn FnMut(f64, Option<&ThermalProblem>, &mut MechanicalProblem) -> Result<(), String> + 'a;
 
-/// Mean element size for the critical damping: `sqrt(2 A_mean)` (global).
+/// Mean element size for the critical damping: `sqrt(2 A_mean)` (global, bitwise the same
+/// on any rank count).
 fn mean_size(comm: &Comm, sub: &Subdomain) -> f64 {
-    let mut a = 0.0;
-    for t in 0..sub.n_triangles() {
-        let p = &sub.node_xy[3 * t..3 * t + 3];
-        a += 0.5
-            * ((p[1][0] - p[0][0]) * (p[2][1] - p[0][1])
-                - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]));
-    }
-    let a = comm.sum(a);
+    let areas: Vec<f64> = (0..sub.n_triangles())
+        .map(|t| {
+            let p = &sub.node_xy[3 * t..3 * t + 3];
+            0.5 * ((p[1][0] - p[0][0]) * (p[2][1] - p[0][1])
+                - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]))
+        })
+        .collect();
+    // partition-independent, so that the damping is the same on any rank count
+    let a = comm.sum_exact(&areas);
     (2.0 * a / sub.n_triangles_global as f64).sqrt()
 }
 
@@ -199,6 +207,53 @@ pub fn assemble_mechanics(
     Ok(p)
 }
 
+/// All ranks' crack events so far, sorted by (time, joint), on every rank.
+pub fn gather_events(comm: &Comm, mech: &MechanicalProblem) -> Vec<BreakEvent> {
+    let local: Vec<f64> = mech
+        .events
+        .iter()
+        .flat_map(|e| {
+            [
+                e.joint as f64,
+                e.time,
+                e.x,
+                e.y,
+                mode_code(e.mode),
+                e.d_mode1,
+                e.d_mode2,
+            ]
+        })
+        .collect();
+    let all = comm.all_gather(&local);
+    let mut v: Vec<BreakEvent> = all
+        .chunks_exact(7)
+        .map(|c| BreakEvent {
+            joint: c[0] as usize,
+            time: c[1],
+            x: c[2],
+            y: c[3],
+            mode: match c[4] as u8 {
+                0 => BreakMode::Tensile,
+                1 => BreakMode::Shear,
+                _ => BreakMode::Mixed,
+            },
+            d_mode1: c[5],
+            d_mode2: c[6],
+        })
+        .collect();
+    v.sort_by(|a, b| a.time.total_cmp(&b.time).then(a.joint.cmp(&b.joint)));
+    v
+}
+
+/// 0 tensile (mode I), 1 shear (mode II), 2 mixed.
+pub fn mode_code(m: BreakMode) -> f64 {
+    match m {
+        BreakMode::Tensile => 0.0,
+        BreakMode::Shear => 1.0,
+        BreakMode::Mixed => 2.0,
+    }
+}
+
 /// Sets the triangles' temperature rise from the heat solution (mean of the corners).
 fn thermal_load(mech: &mut MechanicalProblem, thermal: &ThermalProblem, t0: f64) {
     for (t, d) in mech.delta_t.iter_mut().enumerate() {
@@ -262,10 +317,11 @@ fn relax(
     dt: f64,
     guard: &mut EnergyGuard,
     limit: f64,
+    broke: &mut usize,
 ) -> Result<(u64, bool), RunFailure> {
     let mut k = 0u64;
     loop {
-        mech.compute_forces(comm, time);
+        *broke += mech.compute_forces(comm, time);
         if k.is_multiple_of(10) && mech.relative_residual(comm) <= me.residual_tolerance {
             return Ok((k, true));
         }
@@ -281,10 +337,15 @@ fn relax(
 }
 
 /// Runs a scene with mechanics on this rank's subdomain (collective).
+///
+/// `info` is rank 0's global model (None elsewhere): when joints break, rank 0 rebuilds the
+/// thermal topology from it (unbinding the nodes across the cracks).
+#[allow(clippy::too_many_arguments)]
 pub fn run_coupled(
     comm: &Comm,
     scene: &Scene,
     sub: &Subdomain,
+    info: Option<&ModelInfo>,
     overrides: &Overrides,
     progress: bool,
     observer: &mut CoupledObserver,
@@ -327,12 +388,14 @@ pub fn run_coupled(
     }
     let times = output_times(scene, &[]);
     let mut guard = EnergyGuard { last_kinetic: 0.0 };
+    // joints broken since the thermal topology was last rebuilt (this rank's view)
+    let mut broke = 0usize;
     let mut ledger = HeatLedger::default();
     let mut work = ThetaWork::default();
     let _ = progress;
 
     // the thermal step (quasi-static) or the shared step (dynamic)
-    let (dt, theta) = match (me.coupling, &scene.thermal, thermal.as_mut()) {
+    let (mut dt, theta) = match (me.coupling, &scene.thermal, thermal.as_mut()) {
         (Coupling::QuasiStatic, Some(ts), Some(th)) => {
             let dt = match ts.scheme {
                 Scheme::Steady => {
@@ -392,7 +455,9 @@ pub fn run_coupled(
     // initial state: equilibrium under the initial loads (quasi-static), then output
     let mut time = 0.0;
     if me.coupling == Coupling::QuasiStatic {
-        let (k, ok) = relax(comm, &mut mech, me, time, dt_m, &mut guard, limit)?;
+        let (k, ok) = relax(
+            comm, &mut mech, me, time, dt_m, &mut guard, limit, &mut broke,
+        )?;
         summary.mechanical_steps += k;
         summary.unconverged_relaxations += (!ok) as u64;
     } else {
@@ -436,13 +501,15 @@ pub fn run_coupled(
         // 3. mechanics
         match me.coupling {
             Coupling::QuasiStatic => {
-                let (k, ok) = relax(comm, &mut mech, me, time, dt_m, &mut guard, limit)?;
+                let (k, ok) = relax(
+                    comm, &mut mech, me, time, dt_m, &mut guard, limit, &mut broke,
+                )?;
                 summary.mechanical_steps += k;
                 summary.unconverged_relaxations += (!ok) as u64;
             }
             Coupling::Dynamic => {
                 mech.advance(step);
-                mech.compute_forces(comm, time);
+                broke += mech.compute_forces(comm, time);
                 summary.mechanical_steps += 1;
                 if summary.mechanical_steps.is_multiple_of(200) {
                     guard.check(comm, &mut mech, time, step, limit)?;
@@ -450,6 +517,29 @@ pub fn run_coupled(
             }
         }
         summary.steps += 1;
+        // 4. fracture bookkeeping: unbind the thermal nodes across newly broken joints
+        let check_now = me.coupling == Coupling::QuasiStatic || summary.steps.is_multiple_of(100);
+        if thermal.is_some() && check_now && comm.any(broke > 0) {
+            broke = 0;
+            let th = thermal.as_mut().expect("thermal");
+            let new_sub = rebuild_after_breakage(comm, info, &mech.broken_owned())?;
+            let old = th.corner_temperatures();
+            let mut p = assemble(comm, scene, &new_sub)?;
+            for i in 0..p.n_owned {
+                // the lowest corner of an owned thermal node is local: its old temperature
+                let c = p.slot_src[p.slot_ptr[i] as usize] as usize;
+                p.temperature[i] = old[c];
+            }
+            for &(i, f) in &p.fixed {
+                p.temperature[i as usize] = f.at(time);
+            }
+            p.halo.forward(comm, &mut p.temperature, 1);
+            if theta == 0.0 {
+                dt = dt.min(0.9 * p.stable_time_step(comm));
+            }
+            *th = p;
+            summary.thermal_rebuilds += 1;
+        }
         // 5. output
         if time >= target {
             guard.check(comm, &mut mech, time, step, limit)?;
@@ -461,6 +551,7 @@ pub fn run_coupled(
     summary.end_time = time;
     summary.energy = mech.energies(comm);
     summary.broken_joints = comm.sum_u64(mech.broken_owned().len() as u64);
+    summary.crack_events = gather_events(comm, &mech);
     summary.wall_s = start.elapsed().as_secs_f64();
     Ok(summary)
 }

@@ -116,12 +116,15 @@ pub fn initial_groups(fdem: &FdemMesh) -> CornerGroups {
     CornerGroups::new(bind_nodes(fdem.n_nodes(), &fdem.joints, &intact))
 }
 
-/// What rank 0 knows after building the model (for reports).
+/// What rank 0 keeps after building the model: figures for reports, and the global FDEM
+/// mesh and partition it needs to rebuild the thermal topology when joints break.
 pub struct ModelInfo {
     pub quality: QualityReport,
     pub n_triangles: usize,
     pub n_joints: usize,
     pub n_vertices: usize,
+    pub fdem: FdemMesh,
+    pub part: Vec<u32>,
 }
 
 /// Builds the model on rank 0 and hands every rank its subdomain. On failure every rank
@@ -152,33 +155,78 @@ pub fn distribute(
         broadcast_status(comm, failed);
         let (g, part) = built?;
         let groups = initial_groups(&g.fdem);
-        if let Some(world) = comm.mpi() {
-            for r in 1..n_ranks {
-                let s = build_subdomain(&g.fdem, &part, n_ranks, r, &groups);
-                let bytes = s.encode();
-                world
-                    .process_at_rank(r as i32)
-                    .send_with_tag(&bytes[..], TAG_SUBDOMAIN);
-            }
-        }
-        let own = build_subdomain(&g.fdem, &part, n_ranks, 0, &groups);
+        let own = send_subdomains(comm, &g.fdem, &part, &groups, &[]);
         let info = ModelInfo {
             quality: g.quality.clone(),
             n_triangles: g.fdem.n_triangles(),
             n_joints: g.fdem.joints.len(),
             n_vertices: g.mesh.n_vertices(),
+            fdem: g.fdem,
+            part,
         };
         Ok((own, Some(info)))
     } else {
         if broadcast_status(comm, false) {
             return Err("rank 0 failed to build the model".into());
         }
-        let world = comm.mpi().expect("more than one rank implies MPI");
-        let (bytes, _) = world
-            .process_at_rank(0)
-            .receive_vec_with_tag::<u8>(TAG_SUBDOMAIN);
-        let s = Subdomain::decode(&bytes).map_err(|e| format!("rank {rank}: subdomain: {e}"))?;
-        Ok((s, None))
+        receive_subdomain(comm)
+            .map(|s| (s, None))
+            .map_err(|e| format!("rank {rank}: subdomain: {e}"))
+    }
+}
+
+/// Rank 0 builds every rank's subdomain, sends them, and returns its own.
+fn send_subdomains(
+    comm: &Comm,
+    fdem: &FdemMesh,
+    part: &[u32],
+    groups: &CornerGroups,
+    broken: &[bool],
+) -> Subdomain {
+    let n_ranks = comm.size() as u32;
+    if let Some(world) = comm.mpi() {
+        for r in 1..n_ranks {
+            let s = build_subdomain(fdem, part, n_ranks, r, groups, broken);
+            let bytes = s.encode();
+            world
+                .process_at_rank(r as i32)
+                .send_with_tag(&bytes[..], TAG_SUBDOMAIN);
+        }
+    }
+    build_subdomain(fdem, part, n_ranks, 0, groups, broken)
+}
+
+fn receive_subdomain(comm: &Comm) -> Result<Subdomain, String> {
+    let world = comm.mpi().expect("more than one rank implies MPI");
+    let (bytes, _) = world
+        .process_at_rank(0)
+        .receive_vec_with_tag::<u8>(TAG_SUBDOMAIN);
+    Subdomain::decode(&bytes)
+}
+
+/// The exchange/borders phase after joints broke: rank 0 collects every rank's broken joints
+/// (global ids of the joints each rank owns), unbinds the thermal nodes across them, and hands
+/// every rank its rebuilt subdomain (ownership of triangles does not change). Collective.
+pub fn rebuild_after_breakage(
+    comm: &Comm,
+    info: Option<&ModelInfo>,
+    broken_owned: &[u64],
+) -> Result<Subdomain, String> {
+    let ids: Vec<f64> = broken_owned.iter().map(|&g| g as f64).collect();
+    let all = comm.gather_to_root(&ids);
+    if comm.is_root() {
+        let info = info.ok_or("rank 0 lost the global model")?;
+        let mut broken = vec![false; info.fdem.joints.len()];
+        for g in all.unwrap_or_default() {
+            broken[g as usize] = true;
+        }
+        let intact: Vec<bool> = broken.iter().map(|b| !b).collect();
+        let groups = CornerGroups::new(bind_nodes(info.fdem.n_nodes(), &info.fdem.joints, &intact));
+        Ok(send_subdomains(
+            comm, &info.fdem, &info.part, &groups, &broken,
+        ))
+    } else {
+        receive_subdomain(comm)
     }
 }
 

@@ -58,7 +58,14 @@ pub fn assemble(comm: &Comm, scene: &Scene, sub: &Subdomain) -> Result<ThermalPr
     let bound = scene
         .bind(&sub.region_names, &sub.boundary_names)
         .map_err(|e| e.to_string())?;
-    let mut p = ThermalProblem::new(sub, &bound.materials, &bound.conditions, &bound.initial);
+    let gap = scene.thermal.as_ref().map_or(0.0, |t| t.gap_conductance);
+    let mut p = ThermalProblem::new(
+        sub,
+        &bound.materials,
+        &bound.conditions,
+        &bound.initial,
+        gap,
+    );
     p.finish_setup(comm, 0.0);
     Ok(p)
 }

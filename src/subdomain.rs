@@ -68,6 +68,11 @@ pub struct Subdomain {
     pub joint_edge: Vec<[u8; 2]>,
     /// For every owned triangle and local edge, the local joint on it (`u32::MAX`: none).
     pub tri_edge_joint: Vec<[u32; 3]>,
+    /// Heat across broken joints: the local corner, the local thermal node of the coincident
+    /// corner across the crack, and half the joint's length (m), one entry per corner.
+    pub gap_corner: Vec<u32>,
+    pub gap_partner: Vec<u32>,
+    pub gap_half_length: Vec<f64>,
     /// Halo lists for node positions of ghost triangles (forward only: joints on cut edges
     /// are computed by both ranks from the same inputs, each keeping its own side's forces).
     pub mech_neighbours: Vec<Neighbour>,
@@ -128,15 +133,45 @@ impl CornerGroups {
 
 /// Builds the subdomain of `rank` from the global FDEM mesh, the part of every triangle and the
 /// corner groups of the node binding.
+///
+/// `broken[j]` marks broken joints (empty: none): their coincident corners are unbound (the
+/// groups must come from the same flags) and exchange heat through a gap conductance, so each
+/// corner's partner thermal node is made local here.
 pub fn build_subdomain(
     fdem: &FdemMesh,
     part: &[u32],
     n_ranks: u32,
     rank: u32,
     groups: &CornerGroups,
+    broken: &[bool],
 ) -> Subdomain {
     let n_tri = fdem.n_triangles();
     let part_of_corner = |c: u64| part[(c / 3) as usize];
+    // gap pairs of broken joints: (corner, coincident corner across the crack, half length)
+    let mut all_gaps: Vec<(u32, u32, f64)> = Vec::new();
+    for (j, joint) in fdem.joints.iter().enumerate() {
+        if !broken.get(j).copied().unwrap_or(false) {
+            continue;
+        }
+        let [a0, a1, b0, b1] = joint.nodes();
+        let half = 0.5
+            * (fdem.node_x[a1 as usize] - fdem.node_x[a0 as usize])
+                .hypot(fdem.node_y[a1 as usize] - fdem.node_y[a0 as usize]);
+        for (c, p) in [(a0, b0), (a1, b1), (b0, a0), (b1, a1)] {
+            all_gaps.push((c, p, half));
+        }
+    }
+    // ranks that need a thermal node only as a gap partner
+    let mut gap_needers: std::collections::HashMap<u64, Vec<u32>> = Default::default();
+    for &(c, p, _) in &all_gaps {
+        let g = groups.tnode_of_corner[p as usize];
+        if part_of_corner(g) == rank && part_of_corner(c as u64) != rank {
+            gap_needers
+                .entry(g)
+                .or_default()
+                .push(part_of_corner(c as u64));
+        }
+    }
     let tri_gid: Vec<u64> = (0..n_tri as u64)
         .filter(|&t| part[t as usize] == rank)
         .collect();
@@ -200,6 +235,17 @@ pub fn build_subdomain(
             }
         }
     }
+    let my_gaps: Vec<(u32, u32, f64)> = all_gaps
+        .iter()
+        .copied()
+        .filter(|&(c, _, _)| part_of_corner(c as u64) == rank)
+        .collect();
+    for &(_, p, _) in &my_gaps {
+        let g = groups.tnode_of_corner[p as usize];
+        if part_of_corner(g) != rank {
+            ghosts.push(g);
+        }
+    }
     owned.sort_unstable();
     owned.dedup();
     ghosts.sort_unstable();
@@ -224,6 +270,9 @@ pub fn build_subdomain(
         for &c in groups.corners_of(g) {
             nb_ranks.push(part_of_corner(c as u64));
         }
+        if let Some(r) = gap_needers.get(&g) {
+            nb_ranks.extend_from_slice(r);
+        }
     }
     nb_ranks.retain(|&r| r != rank);
     nb_ranks.sort_unstable();
@@ -244,6 +293,7 @@ pub fn build_subdomain(
             .corners_of(g)
             .iter()
             .map(|&c| part_of_corner(c as u64))
+            .chain(gap_needers.get(&g).into_iter().flatten().copied())
             .filter(|&r| r != rank)
             .collect();
         to.sort_unstable();
@@ -319,6 +369,15 @@ pub fn build_subdomain(
     }
 
     let mech = build_mechanics_lists(fdem, part, rank, &tri_gid, &local_of);
+    let gap_corner: Vec<u32> = my_gaps
+        .iter()
+        .map(|&(c, _, _)| 3 * local_of((c / 3) as u64) + c % 3)
+        .collect();
+    let gap_partner: Vec<u32> = my_gaps
+        .iter()
+        .map(|&(_, p, _)| local_tnode[&groups.tnode_of_corner[p as usize]])
+        .collect();
+    let gap_half_length: Vec<f64> = my_gaps.iter().map(|g| g.2).collect();
 
     Subdomain {
         rank,
@@ -348,6 +407,9 @@ pub fn build_subdomain(
         joint_edge: mech.joint_edge,
         tri_edge_joint: mech.tri_edge_joint,
         mech_neighbours: mech.mech_neighbours,
+        gap_corner,
+        gap_partner,
+        gap_half_length,
     }
 }
 
@@ -522,6 +584,9 @@ impl Subdomain {
         e.u32s(&je);
         let tej: Vec<u32> = self.tri_edge_joint.iter().flatten().copied().collect();
         e.u32s(&tej);
+        e.u32s(&self.gap_corner);
+        e.u32s(&self.gap_partner);
+        e.f64s(&self.gap_half_length);
         e.u64(self.mech_neighbours.len() as u64);
         for n in &self.mech_neighbours {
             e.u32s(&[n.rank]);
@@ -589,6 +654,9 @@ impl Subdomain {
             .collect();
         let tej = d.u32s()?;
         let tri_edge_joint = tej.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
+        let gap_corner = d.u32s()?;
+        let gap_partner = d.u32s()?;
+        let gap_half_length = d.f64s()?;
         let nm = d.u64()? as usize;
         let mut mech_neighbours = Vec::with_capacity(nm.min(1 << 16));
         for _ in 0..nm {
@@ -601,6 +669,9 @@ impl Subdomain {
             });
         }
         Ok(Subdomain {
+            gap_corner,
+            gap_partner,
+            gap_half_length,
             ghost_tri_gid,
             ghost_node_xy,
             ghost_tri_region,

@@ -121,3 +121,50 @@ fn verification_passes_on_2_ranks() {
 fn verification_passes_on_3_ranks() {
     verify_on(3, None);
 }
+
+#[test]
+fn cracking_fields_are_bitwise_identical_on_1_2_3_ranks() {
+    let d = tempdir();
+    let mut xdmf = Vec::new();
+    let mut summaries = Vec::new();
+    for n in 1..=3 {
+        let out = format!("out_{n}");
+        let case = write(d.path(), &format!("crack_{n}.toml"), &cracking_case(&out));
+        let o = mpirun(n, &["run", case.to_str().unwrap(), "--quiet"], d.path());
+        assert!(o.status.success(), "{}", text(&o));
+        let s = String::from_utf8_lossy(&o.stdout).to_string();
+        assert!(s.contains("broken joints"), "{s}");
+        summaries.push(s);
+        xdmf.push(d.path().join(out).join("crack.xdmf"));
+    }
+    // the runs break joints (the test would be weak otherwise)
+    let broken: usize = summaries[0]
+        .split("broken joints ")
+        .nth(1)
+        .and_then(|r| r.split_whitespace().next())
+        .and_then(|v| v.parse().ok())
+        .expect("broken joint count");
+    assert!(broken > 0, "{}", summaries[0]);
+    let n: usize = summaries[0]
+        .split("case crack: ")
+        .nth(1)
+        .unwrap()
+        .split(' ')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    let o = check_output(&[
+        xdmf[0].to_str().unwrap(),
+        "--points",
+        &(3 * n).to_string(),
+        "--cells",
+        &n.to_string(),
+        "--steps",
+        "3",
+        "--same-as",
+        xdmf[1].to_str().unwrap(),
+        xdmf[2].to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+}

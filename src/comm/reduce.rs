@@ -57,6 +57,27 @@ impl Comm {
             c.all_reduce_into(&local[..], x, SystemOperation::sum());
         }
     }
+    /// A global sum that does not depend on the partition: every value is rounded to a fixed
+    /// point of 2^-40 of the largest magnitude and the integers are summed exactly. Relative
+    /// accuracy ~1e-12 of the largest term; for parameters that must be bitwise identical on
+    /// any rank count (damping from the mean element size, say). Up to 2^23 terms per call.
+    pub fn sum_exact(&self, local: &[f64]) -> f64 {
+        let m = self.max(local.iter().fold(0.0f64, |a, v| a.max(v.abs())));
+        if m == 0.0 || !m.is_finite() {
+            return self.sum(local.iter().sum());
+        }
+        let q = (1u64 << 40) as f64 / m;
+        let s: i64 = local.iter().map(|v| (v * q).round() as i64).sum();
+        let total = match self {
+            Comm::Serial => s,
+            Comm::Mpi(c) => {
+                let mut out = 0i64;
+                c.all_reduce_into(&s, &mut out, SystemOperation::sum());
+                out
+            }
+        };
+        total as f64 / q
+    }
     pub fn min(&self, x: f64) -> f64 {
         self.reduce_f64(x, SystemOperation::min())
     }

@@ -767,6 +767,32 @@ impl FieldWriter {
     /// Collective. Writes `/time`, closes the file, renames `<path>.tmp` to `path` and writes
     /// the XDMF index ([`xdmf_path_for`]`(path)`, atomically, by rank 0). Returns the XDMF
     /// path (the HDF5 file is `path`). On any failure no final file appears.
+    /// Writes a small table `/<name>` of `cols` columns (f64 [rows, cols]) whose rows rank 0
+    /// holds (the crack event list, say); other ranks pass `&[]`. Collective.
+    pub fn write_root_table(
+        &mut self,
+        name: &str,
+        cols: u64,
+        rows: &[f64],
+    ) -> Result<(), OutputError> {
+        let is_root = self.comm.rank() == 0;
+        let mut n_rows = if is_root { rows.len() as u64 / cols } else { 0 };
+        self.comm.process_at_rank(0).broadcast_into(&mut n_rows);
+        let shape = self.collective(&format!("preparing /{name}"), || {
+            Shape::root_only(n_rows, Some(cols), is_root)
+        })?;
+        let d = self.create_dataset::<f64>(&self.state().file, name, &[n_rows, cols])?;
+        if n_rows > 0 {
+            let mine: &[f64] = if is_root {
+                &rows[..(n_rows * cols) as usize]
+            } else {
+                &[]
+            };
+            self.write_with(&d, &shape, mine, &format!("/{name}"))?;
+        }
+        Ok(())
+    }
+
     pub fn finish(mut self) -> Result<PathBuf, OutputError> {
         let n_steps = self.steps.len() as u64;
         let times: Vec<f64> = self.steps.iter().map(|s| s.time).collect();

@@ -325,7 +325,21 @@ impl MechanicalProblem {
             &mut self.contrib,
             &mut self.step_events,
         );
+        // force scale of the residual: internal forces, but also the loads (external and
+        // thermal), which do not vanish at a stress-free equilibrium (free expansion)
         let mut fmax = 0.0f64;
+        for t in 0..n {
+            let m = &self.mats[self.tri_mat[t] as usize];
+            let thermal = 0.5 * (m.beta * self.delta_t[t]).abs() * (2.0 * self.geom.area[t]).sqrt();
+            fmax = fmax
+                .max(thermal)
+                .max(self.ext_fx[3 * t].abs())
+                .max(self.ext_fy[3 * t].abs())
+                .max(self.ext_fx[3 * t + 1].abs())
+                .max(self.ext_fy[3 * t + 1].abs())
+                .max(self.ext_fx[3 * t + 2].abs())
+                .max(self.ext_fy[3 * t + 2].abs());
+        }
         for t in 0..n {
             for k in 0..3 {
                 let i = 3 * t + k;

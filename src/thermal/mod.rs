@@ -13,5 +13,8 @@ pub mod kernels;
 pub mod problem;
 pub mod solve;
 
+#[cfg(test)]
+mod gap_tests;
+
 pub use bc::{BoundaryCondition, TimeFunction};
 pub use problem::ThermalProblem;

@@ -30,6 +30,11 @@ pub struct ThermalProblem {
     pub hl: Vec<f64>,
     /// Lumped heat input per corner: flux, convection ambient and source (W).
     pub q: Vec<f64>,
+    /// Heat across broken joints: local corner, partner thermal node, conductance
+    /// `h_gap L / 2` (W/K).
+    pub gap_corner: Vec<u32>,
+    pub gap_partner: Vec<u32>,
+    pub gap_coef: Vec<f64>,
     /// Lumped capacity per owned thermal node (J/K).
     pub capacity: Vec<f64>,
     /// Lumped heat input `q` summed onto owned thermal nodes (W).
@@ -58,6 +63,7 @@ impl ThermalProblem {
         materials: &[ThermalMaterial],
         conditions: &[Option<BoundaryCondition>],
         initial: &[f64],
+        gap_conductance: f64,
     ) -> ThermalProblem {
         let n = sub.n_triangles();
         let mut ke = Vec::with_capacity(n);
@@ -109,6 +115,14 @@ impl ThermalProblem {
                 diag_corner[3 * t + c] = ke[t][c] + hl[3 * t + c];
             }
         }
+        let gap_coef: Vec<f64> = sub
+            .gap_half_length
+            .iter()
+            .map(|l| gap_conductance * l)
+            .collect();
+        for (&c, &k) in sub.gap_corner.iter().zip(&gap_coef) {
+            diag_corner[c as usize] += k;
+        }
         let mut fixed = Vec::new();
         let mut is_fixed = vec![false; n_owned];
         for (i, flag) in is_fixed.iter_mut().enumerate() {
@@ -134,6 +148,9 @@ impl ThermalProblem {
             ke,
             hl,
             q,
+            gap_corner: sub.gap_corner.clone(),
+            gap_partner: sub.gap_partner.clone(),
+            gap_coef,
             capacity: Vec::new(),
             q_node: Vec::new(),
             diag_k: Vec::new(),
@@ -208,6 +225,16 @@ impl ThermalProblem {
             &self.temperature,
             &mut self.corner_buf,
         );
+        // gap conductance across broken joints: heat from the partner to the corner
+        for ((&c, &p), &k) in self
+            .gap_corner
+            .iter()
+            .zip(&self.gap_partner)
+            .zip(&self.gap_coef)
+        {
+            let tc = self.temperature[self.corner_tnode[c as usize] as usize];
+            self.corner_buf[c as usize] += k * (self.temperature[p as usize] - tc);
+        }
         self.halo
             .reverse(comm, &self.corner_buf, &mut self.recv_buf, 1);
         gather_slots(
@@ -260,6 +287,9 @@ impl ThermalProblem {
             for c in 0..3 {
                 g[3 * t + c] = rows[c] + self.hl[3 * t + c];
             }
+        }
+        for (&c, &k) in self.gap_corner.iter().zip(&self.gap_coef) {
+            g[c as usize] += 2.0 * k;
         }
         let row = self.gather(comm, &g);
         let local = row

@@ -285,6 +285,10 @@ impl ThetaOperator<'_> {
             x_local,
             &mut p.corner_buf,
         );
+        for ((&c, &q), &k) in p.gap_corner.iter().zip(&p.gap_partner).zip(&p.gap_coef) {
+            let xc = x_local[p.corner_tnode[c as usize] as usize];
+            p.corner_buf[c as usize] += self.theta * k * (xc - x_local[q as usize]);
+        }
         p.halo.reverse(self.comm, &p.corner_buf, &mut p.recv_buf, 1);
         gather_slots(&p.slot_ptr, &p.slot_src, &p.corner_buf, &p.recv_buf, y);
         for i in 0..p.n_owned {

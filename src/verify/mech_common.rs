@@ -4,7 +4,7 @@
 use crate::case::Scene;
 use crate::comm::Comm;
 use crate::coupled::run_coupled;
-use crate::mechanics::joint::{BreakEvent, BreakMode};
+use crate::mechanics::joint::BreakEvent;
 use crate::mechanics::problem::MechanicalProblem;
 use crate::model::distribute;
 use crate::solver::Overrides;
@@ -23,10 +23,16 @@ pub fn run_mech(
     overrides: &Overrides,
     at: &mut MechObserver,
 ) -> Result<(Subdomain, crate::coupled::CoupledSummary), String> {
-    let (sub, _) = distribute(comm, scene, None)?;
-    let s = run_coupled(comm, scene, &sub, overrides, false, &mut |t, th, m| {
-        at(t, &sub, th, m)
-    })
+    let (sub, info) = distribute(comm, scene, None)?;
+    let s = run_coupled(
+        comm,
+        scene,
+        &sub,
+        info.as_ref(),
+        overrides,
+        false,
+        &mut |t, th, m| at(t, &sub, th, m),
+    )
     .map_err(|f| f.msg)?;
     Ok((sub, s))
 }
@@ -41,42 +47,5 @@ pub fn boundary(sub: &Subdomain, name: &str) -> Result<usize, String> {
 
 /// All ranks' crack events so far, sorted by (time, joint), on every rank.
 pub fn all_events(comm: &Comm, mech: &MechanicalProblem) -> Vec<BreakEvent> {
-    let local: Vec<f64> = mech
-        .events
-        .iter()
-        .flat_map(|e| {
-            [
-                e.joint as f64,
-                e.time,
-                e.x,
-                e.y,
-                match e.mode {
-                    BreakMode::Tensile => 0.0,
-                    BreakMode::Shear => 1.0,
-                    BreakMode::Mixed => 2.0,
-                },
-                e.d_mode1,
-                e.d_mode2,
-            ]
-        })
-        .collect();
-    let all = comm.all_gather(&local);
-    let mut v: Vec<BreakEvent> = all
-        .chunks_exact(7)
-        .map(|c| BreakEvent {
-            joint: c[0] as usize,
-            time: c[1],
-            x: c[2],
-            y: c[3],
-            mode: match c[4] as u8 {
-                0 => BreakMode::Tensile,
-                1 => BreakMode::Shear,
-                _ => BreakMode::Mixed,
-            },
-            d_mode1: c[5],
-            d_mode2: c[6],
-        })
-        .collect();
-    v.sort_by(|a, b| a.time.total_cmp(&b.time).then(a.joint.cmp(&b.joint)));
-    v
+    crate::coupled::gather_events(comm, mech)
 }

@@ -1,20 +1,892 @@
-//! (being written) mechanics verification cases.
+//! Hollow-cylinder mechanics verification cases (reference sheet 2.4):
+//!
+//! - `hollow_cylinder_stress`: steady radial conduction in an annulus with free surfaces; the
+//!   triangle stresses, rotated into (r, theta) at the centroid, against Timoshenko's closed
+//!   form in three thin bands (inner surface, mid-wall, outer surface), and the observed order
+//!   in h of the area-weighted L2 stress error.
+//! - `thermal_cracking_cylinder`: the inner (or outer) surface heated slowly; the first joint
+//!   breakage must lie at the opposite surface, at the boundary temperature where the steady
+//!   hoop stress there reaches the tensile strength.
+//!
+//! Analytic formulas (with unit tests) live in `mech_cylinder_analytic.rs`.
 
-use super::report::Row;
+#[path = "mech_cylinder_analytic.rs"]
+pub mod analytic;
+
+use super::analytic::{annulus_steady, observed_order};
+use super::mech_common::{all_events, run_mech};
+use super::report::{Check, Row};
 use super::VerifyOptions;
-use crate::case::{Scene, VerifySpec};
+use crate::case::{Coupling, MeshSource, Scene, VerifySpec};
 use crate::comm::Comm;
+use crate::io::{plot_profiles, Series, SeriesStyle};
+use crate::mechanics::joint::{joint_response, BreakMode};
+use crate::mechanics::material::Assignment;
+use crate::mechanics::problem::MechanicalProblem;
+use crate::mesh::generate::Shape;
+use crate::solver::Overrides;
+use crate::thermal::problem::ThermalProblem;
+use crate::thermal::{BoundaryCondition, TimeFunction};
+use analytic::{cracking_temperature, inner_hot, thermal_modulus};
+use std::time::Instant;
 
-/// Placeholder until the case is written.
+/// Runs the case of `spec.kind`.
 pub fn run(
-    _comm: &Comm,
+    comm: &Comm,
+    scene: &Scene,
+    spec: &VerifySpec,
+    opts: &VerifyOptions,
+) -> Result<Vec<Row>, String> {
+    match spec.kind.as_str() {
+        "hollow_cylinder_stress" => hollow_cylinder_stress(comm, scene, spec, opts),
+        "thermal_cracking_cylinder" => thermal_cracking(comm, scene, spec, opts),
+        other => Err(format!(
+            "{}: verify.kind = '{other}' is not a hollow-cylinder case",
+            scene.file.display()
+        )),
+    }
+}
+
+// ----------------------------------------------------------------------------------------
+// shared set-up
+
+/// Geometry and material of a hollow-cylinder case.
+#[derive(Clone, Copy, Debug)]
+struct Cylinder {
+    a: f64,
+    b: f64,
+    /// Nominal element size (the case's `element_size`).
+    h: f64,
+    /// Thermal modulus `alpha E` (plane stress) or `alpha E / (1 - nu)` (plane strain).
+    m: f64,
+}
+
+fn cylinder(scene: &Scene) -> Result<Cylinder, String> {
+    let file = scene.file.display();
+    let (a, b, h) = match &scene.mesh {
+        MeshSource::Generated {
+            shape:
+                Shape::Annulus {
+                    inner_radius,
+                    outer_radius,
+                },
+            element_size,
+            ..
+        } => (*inner_radius, *outer_radius, *element_size),
+        _ => {
+            return Err(format!(
+                "{file}: a hollow-cylinder case needs an annulus mesh"
+            ))
+        }
+    };
+    let me = scene
+        .mechanics
+        .as_ref()
+        .ok_or_else(|| format!("{file}: a hollow-cylinder case needs mechanics"))?;
+    if me.coupling != Coupling::QuasiStatic {
+        return Err(format!(
+            "{file}: a hollow-cylinder case needs quasi_static coupling"
+        ));
+    }
+    if !me.conditions.is_empty() {
+        return Err(format!(
+            "{file}: the analytic solution is for free surfaces: no mechanical boundary conditions"
+        ));
+    }
+    if me.gravity != [0.0; 2] || me.initial_stress != [0.0; 3] {
+        return Err(format!("{file}: no gravity or initial stress in this case"));
+    }
+    let mat = &scene.materials[0];
+    if scene.materials.len() != 1 {
+        return Err(format!("{file}: one (homogeneous) material expected"));
+    }
+    let need = |k: &str, v: Option<f64>| v.ok_or_else(|| format!("{file}: material.{k} needed"));
+    let e = need("young_modulus", mat.young_modulus)?;
+    let nu = need("poisson_ratio", mat.poisson_ratio)?;
+    let alpha = need("thermal_expansion", mat.thermal_expansion)?;
+    Ok(Cylinder {
+        a,
+        b,
+        h,
+        m: thermal_modulus(e, nu, alpha, me.plane),
+    })
+}
+
+/// The temperature time function of a boundary.
+fn temperature_on(scene: &Scene, name: &str) -> Result<TimeFunction, String> {
+    let th = scene.thermal.as_ref().ok_or("no thermal set-up")?;
+    th.conditions
+        .iter()
+        .find_map(|(n, c)| match (n == name, c) {
+            (true, BoundaryCondition::Temperature(f)) => Some(*f),
+            _ => None,
+        })
+        .ok_or_else(|| {
+            format!(
+                "{}: a hollow-cylinder case needs a temperature condition on '{name}'",
+                scene.file.display()
+            )
+        })
+}
+
+fn with_size(scene: &Scene, h: f64) -> Scene {
+    let mut s = scene.clone();
+    if let MeshSource::Generated { element_size, .. } = &mut s.mesh {
+        *element_size = h;
+    }
+    s
+}
+
+fn param_f64(spec: &VerifySpec, key: &str, default: f64) -> Result<f64, String> {
+    match spec.params.as_ref().and_then(|p| p.get(key)) {
+        None => Ok(default),
+        Some(v) => v
+            .as_float()
+            .or_else(|| v.as_integer().map(|i| i as f64))
+            .ok_or_else(|| format!("verify.params.{key} must be a number")),
+    }
+}
+
+fn param_str(spec: &VerifySpec, key: &str) -> Option<String> {
+    spec.params
+        .as_ref()
+        .and_then(|p| p.get(key))
+        .and_then(|v| v.as_str().map(String::from))
+}
+
+/// Signed area of owned triangle `t` (initial coordinates) and its centroid.
+fn area_centroid(mech: &MechanicalProblem, t: usize) -> (f64, f64, f64) {
+    let (x, y) = (&mech.x0[3 * t..3 * t + 3], &mech.y0[3 * t..3 * t + 3]);
+    let area = 0.5 * ((x[1] - x[0]) * (y[2] - y[0]) - (x[2] - x[0]) * (y[1] - y[0]));
+    (area, (x[0] + x[1] + x[2]) / 3.0, (y[0] + y[1] + y[2]) / 3.0)
+}
+
+/// Equivalent equilateral edge length of the mesh, `sqrt(4 A / (sqrt 3 N))` (global).
+fn mesh_h(comm: &Comm, mech: &MechanicalProblem) -> f64 {
+    let mut s = [0.0, mech.n_tri as f64];
+    for t in 0..mech.n_tri {
+        s[0] += area_centroid(mech, t).0.abs();
+    }
+    comm.sum_slice(&mut s);
+    (4.0 * s[0] / (3f64.sqrt() * s[1])).sqrt()
+}
+
+// ----------------------------------------------------------------------------------------
+// hollow_cylinder_stress
+
+/// Sums of one band: count, numerical and analytic hoop and radial stress.
+const BAND_SUMS: usize = 5;
+
+/// What one run of the stress case measures (global).
+#[derive(Clone, Debug, Default)]
+struct StressResult {
+    /// Per band (inner, mid, outer): (numerical - analytic) mean hoop and radial stress over
+    /// the peak hoop stress, and the number of triangles.
+    bands: [(f64, f64, f64); 3],
+    /// Area-weighted L2 error of (sigma_r, sigma_theta) over the peak hoop stress.
+    l2: f64,
+    h: f64,
+    unconverged: u64,
+    mech_steps: u64,
+    /// (r, sigma_theta, sigma_r) of owned triangles, for plots.
+    points: Vec<f64>,
+}
+
+fn stress_run(
+    comm: &Comm,
+    scene: &Scene,
+    band: f64,
+    keep_points: bool,
+) -> Result<StressResult, String> {
+    let c = cylinder(scene)?;
+    let ti = temperature_on(scene, "inner")?;
+    let to = temperature_on(scene, "outer")?;
+    let (TimeFunction::Constant(ti), TimeFunction::Constant(to)) = (ti, to) else {
+        return Err(format!(
+            "{}: hollow_cylinder_stress needs constant temperatures on 'inner' and 'outer'",
+            scene.file.display()
+        ));
+    };
+    // a uniform rise stresses nothing: only the difference drives the stress
+    let dt = ti - to;
+    let exact = |r: f64| inner_hot(r, c.a, c.b, c.m, dt);
+    let peak = exact(c.a).1.abs().max(exact(c.b).1.abs());
+    let w = band * c.h;
+    let mid = 0.5 * (c.a + c.b);
+    let bands = [
+        (c.a, c.a + w),
+        (mid - 0.5 * w, mid + 0.5 * w),
+        (c.b - w, c.b),
+    ];
+    let mut out = StressResult::default();
+    let (_, summary) = run_mech(comm, scene, &Overrides::default(), &mut |_, _, _, mech| {
+        mech.update_fields();
+        let mut sums = [0.0; 3 * BAND_SUMS + 3];
+        for t in 0..mech.n_tri {
+            let (area, x, y) = area_centroid(mech, t);
+            let r = x.hypot(y);
+            let (cs, sn) = (x / r, y / r);
+            let (sxx, syy, sxy) = (mech.stress[0][t], mech.stress[1][t], mech.stress[2][t]);
+            let srr = sxx * cs * cs + syy * sn * sn + 2.0 * sxy * sn * cs;
+            let stt = sxx * sn * sn + syy * cs * cs - 2.0 * sxy * sn * cs;
+            let (er, et) = exact(r);
+            for (k, &(lo, hi)) in bands.iter().enumerate() {
+                if r >= lo && r <= hi {
+                    let s = &mut sums[BAND_SUMS * k..BAND_SUMS * (k + 1)];
+                    s[0] += 1.0;
+                    s[1] += stt;
+                    s[2] += et;
+                    s[3] += srr;
+                    s[4] += er;
+                }
+            }
+            let l2 = &mut sums[3 * BAND_SUMS..];
+            l2[0] += area.abs() * ((stt - et).powi(2) + (srr - er).powi(2));
+            l2[1] += area.abs();
+            if keep_points {
+                out.points.extend([r, stt, srr]);
+            }
+        }
+        comm.sum_slice(&mut sums);
+        for k in 0..3 {
+            let s = &sums[BAND_SUMS * k..BAND_SUMS * (k + 1)];
+            let n = s[0].max(1.0);
+            out.bands[k] = ((s[1] - s[2]) / n / peak, (s[3] - s[4]) / n / peak, s[0]);
+        }
+        out.l2 = (sums[3 * BAND_SUMS] / sums[3 * BAND_SUMS + 1]).sqrt() / peak;
+        out.h = mesh_h(comm, mech);
+        Ok(())
+    })?;
+    out.unconverged = summary.unconverged_relaxations;
+    out.mech_steps = summary.mechanical_steps;
+    Ok(out)
+}
+
+/// Plots the triangle stresses against the analytic curves (root writes).
+fn plot_stress(
+    comm: &Comm,
+    opts: &VerifyOptions,
+    scene: &Scene,
+    points: &[f64],
+    exact: &dyn Fn(f64) -> (f64, f64),
+) -> Result<(), String> {
+    let Some(dir) = &opts.plots else {
+        return Ok(());
+    };
+    let c = cylinder(scene)?;
+    if let Some(all) = comm.gather_to_root(points) {
+        let mp = 1e-6;
+        let tt: Vec<(f64, f64)> = all.chunks_exact(3).map(|p| (p[0], p[1] * mp)).collect();
+        let rr: Vec<(f64, f64)> = all.chunks_exact(3).map(|p| (p[0], p[2] * mp)).collect();
+        let line = |k: usize| -> Vec<(f64, f64)> {
+            (0..=200)
+                .map(|i| {
+                    let r = c.a + (c.b - c.a) * i as f64 / 200.0;
+                    let e = exact(r);
+                    (r, if k == 0 { e.1 } else { e.0 } * mp)
+                })
+                .collect()
+        };
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        plot_profiles(
+            &dir.join(format!("{}.png", scene.name)),
+            &scene.name,
+            "r (m)",
+            "stress (MPa)",
+            &[
+                Series {
+                    label: "hoop, fdemtm (triangles)".into(),
+                    points: tt,
+                    style: SeriesStyle::Markers,
+                },
+                Series {
+                    label: "radial, fdemtm (triangles)".into(),
+                    points: rr,
+                    style: SeriesStyle::Markers,
+                },
+                Series {
+                    label: "hoop, analytic".into(),
+                    points: line(0),
+                    style: SeriesStyle::Line,
+                },
+                Series {
+                    label: "radial, analytic".into(),
+                    points: line(1),
+                    style: SeriesStyle::Line,
+                },
+            ],
+        )
+        .map_err(|e| e.to_string())?;
+    }
+    Ok(())
+}
+
+/// Hollow cylinder under the steady log temperature profile: band errors at the default mesh,
+/// observed order of the L2 stress error over `convergence_sizes`.
+fn hollow_cylinder_stress(
+    comm: &Comm,
+    scene: &Scene,
+    spec: &VerifySpec,
+    opts: &VerifyOptions,
+) -> Result<Vec<Row>, String> {
+    let start = Instant::now();
+    let c = cylinder(scene)?;
+    let band = param_f64(spec, "band", 0.5)?;
+    let r0 = stress_run(comm, scene, band, opts.plots.is_some())?;
+    if opts.plots.is_some() {
+        let (ti, to) = match (
+            temperature_on(scene, "inner")?,
+            temperature_on(scene, "outer")?,
+        ) {
+            (TimeFunction::Constant(i), TimeFunction::Constant(o)) => (i, o),
+            _ => unreachable!("checked by stress_run"),
+        };
+        plot_stress(comm, opts, scene, &r0.points, &|r| {
+            inner_hot(r, c.a, c.b, c.m, ti - to)
+        })?;
+    }
+    let wall0 = start.elapsed().as_secs_f64();
+    let mut rows = Vec::new();
+    let names = [
+        format!("inner surface (r - a <= {band} h)"),
+        "mid-wall".to_string(),
+        format!("outer surface (b - r <= {band} h)"),
+    ];
+    for (k, name) in names.iter().enumerate() {
+        let (et, er, n) = r0.bands[k];
+        if n < 1.0 {
+            return Err(format!(
+                "{}: no triangle centroid in the {name} band: widen verify.params.band",
+                scene.file.display()
+            ));
+        }
+        for (what, e) in [("hoop", et), ("radial", er)] {
+            rows.push(Row::new(
+                &scene.name,
+                &format!("{what} stress error / peak hoop, {name}"),
+                e.abs(),
+                spec.tolerance,
+                Check::AtMost,
+                wall0,
+            ));
+        }
+    }
+    rows.push(Row::new(
+        &scene.name,
+        "relaxations not converged",
+        r0.unconverged as f64,
+        0.0,
+        Check::AtMost,
+        wall0,
+    ));
+    if let Some(sizes) = &spec.convergence_sizes {
+        let t1 = Instant::now();
+        let (mut hs, mut es) = (Vec::new(), Vec::new());
+        for &h in sizes {
+            let r = if (h - c.h).abs() <= 1e-12 * c.h {
+                r0.clone()
+            } else {
+                stress_run(comm, &with_size(scene, h), band, false)?
+            };
+            hs.push(r.h);
+            es.push(r.l2);
+        }
+        if comm.is_root() {
+            for (h, e) in hs.iter().zip(&es) {
+                eprintln!(
+                    "{}: h = {h:.4e} m: L2 stress error / peak = {e:.4e}",
+                    scene.name
+                );
+            }
+        }
+        rows.push(Row::new(
+            &scene.name,
+            &format!(
+                "observed order in h of the L2 stress error ({} meshes)",
+                sizes.len()
+            ),
+            observed_order(&hs, &es),
+            spec.min_order.unwrap_or(0.8),
+            Check::AtLeast,
+            t1.elapsed().as_secs_f64(),
+        ));
+    }
+    Ok(rows)
+}
+
+// ----------------------------------------------------------------------------------------
+// thermal_cracking_cylinder
+
+/// Sentinel error that stops a run once the first breakage has been seen.
+const STOP: &str = "\u{0}stop after the first breakage";
+
+/// The most loaded joint before the peak: the largest utilisation `sigma / f_t = g(o / o_t)`
+/// (`g(u) = 2u - u^2`, the pre-peak branch of the law) over the Gauss points of the intact,
+/// undamaged joints, global (ties: lowest joint id). Returns (utilisation, joint id, x, y).
+fn most_loaded_joint(comm: &Comm, mech: &MechanicalProblem) -> (f64, u64, f64, f64) {
+    const XI: [f64; 2] = [0.211_324_865_405_187_1, 0.788_675_134_594_812_9];
+    let mats = Assignment::indexed(&mech.joint_mats, &mech.joint_mat).expect("joint materials");
+    let mut best = (0.0f64, u64::MAX, 0.0, 0.0);
+    for j in 0..mech.joints.len() {
+        if (mech.joint_tri[j][0] as usize) >= mech.n_tri
+            || mech.state.broken[j]
+            || mech.state.damage[j] > 0.0
+        {
+            continue;
+        }
+        let p = mech.joints.nodes[j].map(|i| [mech.x[i as usize], mech.y[i as usize]]);
+        let m = mats.get(j);
+        let h = mech.joints.h[j];
+        let r = joint_response(m, h, mech.joints.orient[j], 0.0, p);
+        let ot = m.peak_opening(h);
+        for xi in XI {
+            let u = ((1.0 - xi) * r.opening[0] + xi * r.opening[1]) / ot;
+            let g = if u >= 1.0 { 1.0 } else { u * (2.0 - u) };
+            let gid = mech.joint_gid[j];
+            if g > best.0 || (g == best.0 && gid < best.1) {
+                let x = 0.25 * p.iter().map(|q| q[0]).sum::<f64>();
+                let y = 0.25 * p.iter().map(|q| q[1]).sum::<f64>();
+                best = (g, gid, x, y);
+            }
+        }
+    }
+    let all = comm.all_gather(&[best.0, best.1 as f64, best.2, best.3]);
+    all.chunks_exact(4)
+        .map(|c| (c[0], c[1] as u64, c[2], c[3]))
+        .fold((0.0, u64::MAX, 0.0, 0.0), |a, b| {
+            if b.0 > a.0 || (b.0 == a.0 && b.1 < a.1) {
+                b
+            } else {
+                a
+            }
+        })
+}
+
+/// The state at one output time.
+#[derive(Clone, Copy, Debug)]
+struct CrackOutput {
+    time: f64,
+    /// Driving boundary temperature difference (heated minus the other surface).
+    dt: f64,
+    /// Largest joint damage.
+    damage: f64,
+    /// The most loaded intact, undamaged joint: (utilisation, joint id, x, y).
+    loaded: (f64, u64, f64, f64),
+    /// Mean temperature rise over the steady one of the same boundary values, minus 1.
+    lag: f64,
+}
+
+/// The first heat step with breakages.
+#[derive(Clone, Debug)]
+struct FirstBreaks {
+    time: f64,
+    /// (joint id, radius, tensile) of every breakage of that step.
+    joints: Vec<(u64, f64, bool)>,
+}
+
+/// Whether tracing of the cracking case is on (`FDEMTM_VERIFY_TRACE` set).
+fn trace() -> bool {
+    std::env::var_os("FDEMTM_VERIFY_TRACE").is_some()
+}
+
+/// A hollow cylinder heated slowly inside (or outside) until the first joints break.
+///
+/// In quasi-static coupling every breakage of one relaxation carries the time of its heat step,
+/// so the order of the breakages inside the step is lost (`all_events` sorts them by joint id).
+/// The initiation site is therefore the most loaded joint at the last output before the first
+/// breakage (the one that reaches the peak first), and it must be among the joints that break.
+fn thermal_cracking(
+    comm: &Comm,
     scene: &Scene,
     spec: &VerifySpec,
     _opts: &VerifyOptions,
 ) -> Result<Vec<Row>, String> {
-    Err(format!(
-        "{}: verify.kind = '{}' is not written yet",
-        scene.file.display(),
-        spec.kind
-    ))
+    let start = Instant::now();
+    let file = scene.file.display();
+    let c = cylinder(scene)?;
+    if scene.fracture.is_none() {
+        return Err(format!(
+            "{file}: thermal_cracking_cylinder needs physics.fracture"
+        ));
+    }
+    if scene
+        .fracture
+        .as_ref()
+        .and_then(|f| f.weibull_modulus)
+        .is_some()
+    {
+        return Err(format!(
+            "{file}: thermal_cracking_cylinder compares with a uniform strength: no Weibull"
+        ));
+    }
+    let heated_inside = match param_str(spec, "heated").as_deref() {
+        Some("inner") => true,
+        Some("outer") => false,
+        _ => {
+            return Err(format!(
+                "{file}: verify.params.heated must be \"inner\" or \"outer\""
+            ))
+        }
+    };
+    let (hot, cold) = if heated_inside {
+        ("inner", "outer")
+    } else {
+        ("outer", "inner")
+    };
+    let f_hot = temperature_on(scene, hot)?;
+    let f_cold = temperature_on(scene, cold)?;
+    if !matches!(f_cold, TimeFunction::Constant(_)) {
+        return Err(format!(
+            "{file}: the '{cold}' surface must be held at a constant temperature"
+        ));
+    }
+    let ft = scene.materials[0]
+        .tensile_strength
+        .ok_or_else(|| format!("{file}: material.tensile_strength needed"))?;
+    let max_distance = param_f64(spec, "max_distance", 1.5)?;
+    let max_excess = param_f64(spec, "max_excess", 0.05)?;
+    let max_lag = param_f64(spec, "max_lag", 0.01)?;
+    let t_crit = cracking_temperature(heated_inside, c.a, c.b, c.m, ft);
+    // only the difference of the surface temperatures stresses the free cylinder
+    let drive = |t: f64| f_hot.at(t) - f_cold.at(t);
+
+    let mut outputs: Vec<CrackOutput> = Vec::new();
+    let mut first: Option<FirstBreaks> = None;
+    let res = run_mech(
+        comm,
+        scene,
+        &Overrides::default(),
+        &mut |time, _, th, mech| {
+            let th: &ThermalProblem = th.ok_or("thermal_cracking_cylinder needs heat")?;
+            let (ti, to) = if heated_inside {
+                (f_hot.at(time), f_cold.at(time))
+            } else {
+                (f_cold.at(time), f_hot.at(time))
+            };
+            // mean temperature rise against the steady profile of the same boundary values: the
+            // hoop stress at a free surface is m (mean rise - surface rise), so this is the
+            // relative shortfall of the driving stress against the steady formula
+            let cold_t = f_cold.at(time);
+            let temps = th.corner_temperatures();
+            let mut s = [0.0; 2];
+            for t in 0..mech.n_tri {
+                let w = area_centroid(mech, t).0.abs() / 3.0;
+                for k in 0..3 {
+                    let i = 3 * t + k;
+                    let r = mech.x0[i].hypot(mech.y0[i]);
+                    s[0] += w * (temps[i] - cold_t);
+                    s[1] += w * (annulus_steady(r, c.a, c.b, ti, to) - cold_t);
+                }
+            }
+            comm.sum_slice(&mut s);
+            let lag = if s[1] != 0.0 { s[0] / s[1] - 1.0 } else { 0.0 };
+            let dmg_local = (0..mech.joints.len())
+                .filter(|&j| (mech.joint_tri[j][0] as usize) < mech.n_tri)
+                .map(|j| mech.state.damage[j])
+                .fold(0.0, f64::max);
+            outputs.push(CrackOutput {
+                time,
+                dt: drive(time),
+                damage: comm.max(dmg_local),
+                loaded: most_loaded_joint(comm, mech),
+                lag,
+            });
+            let ev = all_events(comm, mech);
+            if let Some(e0) = ev.first() {
+                first = Some(FirstBreaks {
+                    time: e0.time,
+                    joints: ev
+                        .iter()
+                        .filter(|e| e.time == e0.time)
+                        .map(|e| (e.joint as u64, e.x.hypot(e.y), e.mode == BreakMode::Tensile))
+                        .collect(),
+                });
+                return Err(STOP.into());
+            }
+            Ok(())
+        },
+    );
+    match res {
+        Ok(_) => {}
+        Err(e) if e == STOP => {}
+        Err(e) => return Err(e),
+    }
+    let wall = start.elapsed().as_secs_f64();
+    if trace() && comm.is_root() {
+        for o in &outputs {
+            eprintln!(
+                "{}: t = {:.4e} s  dT = {:.4} K  damage {:.3e}  most loaded joint {} at r = {:.4} m: {:.5e}  heat lag {:.2e}",
+                scene.name,
+                o.time,
+                o.dt,
+                o.damage,
+                o.loaded.1,
+                o.loaded.2.hypot(o.loaded.3),
+                o.loaded.0,
+                o.lag
+            );
+        }
+        eprintln!(
+            "{}: first breaking step {first:?}; analytic {t_crit:.4} K",
+            scene.name
+        );
+    }
+    let Some(fb) = first else {
+        return Ok(vec![Row::new(
+            &scene.name,
+            "a joint breaks before the end of the run (1 = yes)",
+            0.0,
+            1.0,
+            Check::AtLeast,
+            wall,
+        )]);
+    };
+    let t_break = drive(fb.time);
+    // the last output before the breakage: the most loaded joint is the initiation site, and
+    // the peak temperature follows from its utilisation (stress proportional to the load)
+    let last = outputs
+        .iter()
+        .rev()
+        .find(|o| o.time < fb.time)
+        .copied()
+        .ok_or("no output before the first breakage")?;
+    let (u, gid, x, y) = last.loaded;
+    let r_init = x.hypot(y);
+    let distance = if heated_inside {
+        c.b - r_init
+    } else {
+        r_init - c.a
+    };
+    let broke = fb.joints.iter().find(|j| j.0 == gid);
+    let t_peak = if last.damage == 0.0 && u > 0.0 {
+        last.dt / u
+    } else {
+        f64::NAN
+    };
+    let surface = if heated_inside { "outer" } else { "inner" };
+    Ok(vec![
+        Row::new(
+            &scene.name,
+            &format!("initiation (most loaded joint before breakage): distance from the {surface} surface / h"),
+            distance / c.h,
+            max_distance,
+            Check::AtMost,
+            wall,
+        ),
+        Row::new(
+            &scene.name,
+            &format!(
+                "initiation joint breaks in the first breaking step, tensile (1 = yes; {} breakages)",
+                fb.joints.len()
+            ),
+            broke.is_some_and(|j| j.2) as u8 as f64,
+            1.0,
+            Check::AtLeast,
+            wall,
+        ),
+        Row::new(
+            &scene.name,
+            &format!("breakage temperature {t_break:.3} K vs analytic {t_crit:.3} K (relative)"),
+            (t_break - t_crit).abs() / t_crit,
+            spec.tolerance,
+            Check::AtMost,
+            wall,
+        ),
+        Row::new(
+            &scene.name,
+            &format!("breakage over peak temperature {t_peak:.3} K, minus 1"),
+            t_break / t_peak - 1.0,
+            max_excess,
+            Check::AtMost,
+            wall,
+        ),
+        Row::new(
+            &scene.name,
+            "heat lag before breakage: |mean rise / steady mean rise - 1|",
+            last.lag.abs(),
+            max_lag,
+            Check::AtMost,
+            wall,
+        ),
+    ])
+}
+
+#[cfg(test)]
+mod diag {
+    use crate::comm::Comm;
+    use crate::coupled::assemble_mechanics;
+    use crate::model::distribute;
+
+    /// Relaxation steps per load increment (diagnostic).
+    #[test]
+    #[ignore]
+    fn relaxation_increments() {
+        let comm = Comm::Serial;
+        let path = std::env::var("DIAG_CASE").unwrap();
+        let scene = crate::case::load(std::path::Path::new(&path)).unwrap();
+        let (sub, _) = distribute(&comm, &scene, None).unwrap();
+        let mut mech = assemble_mechanics(&comm, &scene, &sub).unwrap();
+        let limit = mech.stable_time_step(&comm);
+        let dt = 0.5 / 0.85 * limit;
+        let (a, b) = (0.05f64, 0.1f64);
+        let n = mech.n_tri;
+        let tri_r: Vec<f64> = (0..n)
+            .map(|t| {
+                let x = (mech.x0[3 * t] + mech.x0[3 * t + 1] + mech.x0[3 * t + 2]) / 3.0;
+                let y = (mech.y0[3 * t] + mech.y0[3 * t + 1] + mech.y0[3 * t + 2]) / 3.0;
+                x.hypot(y)
+            })
+            .collect();
+        if let Ok(f) = std::env::var("DIAG_DAMP") {
+            mech.settings.damping *= f.parse::<f64>().unwrap();
+        }
+        let tol: f64 = std::env::var("DIAG_TOL")
+            .map(|s| s.parse().unwrap())
+            .unwrap_or(1e-4);
+        println!("damping {:e} dt {:e}", mech.settings.damping, dt);
+        let pred = std::env::var("DIAG_PRED").is_ok();
+        let mut prev: Option<(Vec<f64>, Vec<f64>)> = None;
+        for inc in 1..=6 {
+            let cur = (mech.x.clone(), mech.y.clone());
+            if let (true, Some((px, py))) = (pred, &prev) {
+                for i in 0..3 * n {
+                    mech.x[i] += cur.0[i] - px[i];
+                    mech.y[i] += cur.1[i] - py[i];
+                }
+            }
+            prev = Some(cur);
+            let ti = 2.0 * inc as f64;
+            for t in 0..n {
+                mech.delta_t[t] = ti * (b / tri_r[t]).ln() / (b / a).ln();
+            }
+            let mut k = 0;
+            loop {
+                mech.compute_forces(&comm, 0.0);
+                let r = mech.relative_residual(&comm);
+                if k % 10 == 0 && r <= tol {
+                    break;
+                }
+                mech.advance(dt);
+                k += 1;
+                if k > 100000 {
+                    break;
+                }
+            }
+            println!("inc {inc}: {k} steps");
+        }
+    }
+
+    /// Chronological order of the first breakages under the steady profile scaled step by
+    /// step (diagnostic: the coupled loop stamps all breakages of one relaxation with the same
+    /// time). DIAG_CASE: a cracking case; DIAG_INNER=1 heated inside.
+    #[test]
+    #[ignore]
+    fn first_breakages_in_order() {
+        let comm = Comm::Serial;
+        let path = std::env::var("DIAG_CASE").unwrap();
+        let inner = std::env::var("DIAG_INNER").is_ok();
+        let scene = crate::case::load(std::path::Path::new(&path)).unwrap();
+        let (sub, _) = distribute(&comm, &scene, None).unwrap();
+        let mut mech = assemble_mechanics(&comm, &scene, &sub).unwrap();
+        let tol = scene.mechanics.as_ref().unwrap().residual_tolerance;
+        let dt = 0.5 / 0.85 * mech.stable_time_step(&comm);
+        let (a, b) = (0.05f64, 0.1f64);
+        let n = mech.n_tri;
+        let prof: Vec<f64> = (0..n)
+            .map(|t| {
+                let x = (mech.x0[3 * t] + mech.x0[3 * t + 1] + mech.x0[3 * t + 2]) / 3.0;
+                let y = (mech.y0[3 * t] + mech.y0[3 * t + 1] + mech.y0[3 * t + 2]) / 3.0;
+                let r = x.hypot(y);
+                if inner {
+                    (b / r).ln() / (b / a).ln()
+                } else {
+                    (r / a).ln() / (b / a).ln()
+                }
+            })
+            .collect();
+        let step: f64 = std::env::var("DIAG_STEP")
+            .map(|s| s.parse().unwrap())
+            .unwrap_or(0.25);
+        let from: f64 = std::env::var("DIAG_FROM")
+            .map(|s| s.parse().unwrap())
+            .unwrap_or(10.0);
+        let mut temps: Vec<f64> = (1..=(from as usize)).map(|k| k as f64).collect();
+        let mut t = from;
+        while t < 3.0 * from {
+            t += step;
+            temps.push(t);
+        }
+        let mut onset = None;
+        for ti in temps {
+            for k in 0..n {
+                mech.delta_t[k] = ti * prof[k];
+            }
+            let mut k = 0u64;
+            loop {
+                let before = mech.events.len();
+                mech.compute_forces(&comm, ti);
+                for e in &mech.events[before..] {
+                    println!(
+                        "T = {ti:.3} K iteration {k}: joint {} breaks at r = {:.4} ({:?})",
+                        e.joint,
+                        e.x.hypot(e.y),
+                        e.mode
+                    );
+                }
+                if onset.is_none() {
+                    if let Some(j) = (0..mech.joints.len()).find(|&j| mech.state.damage[j] > 0.0) {
+                        let nd = mech.joints.nodes[j];
+                        let x = 0.25 * nd.iter().map(|&i| mech.x[i as usize]).sum::<f64>();
+                        let y = 0.25 * nd.iter().map(|&i| mech.y[i as usize]).sum::<f64>();
+                        println!(
+                            "T = {ti:.3} K iteration {k}: first damage, joint {} at r = {:.4}",
+                            mech.joint_gid[j],
+                            x.hypot(y)
+                        );
+                        onset = Some(j);
+                    }
+                }
+                if k % 10 == 0 && mech.relative_residual(&comm) <= tol {
+                    break;
+                }
+                if k > 100_000 {
+                    println!("T = {ti:.3}: not converged");
+                    break;
+                }
+                mech.advance(dt);
+                k += 1;
+            }
+            if let Ok(g) = std::env::var("DIAG_JOINT") {
+                let g: u64 = g.parse().unwrap();
+                if let Some(j) = mech.joint_gid.iter().position(|&v| v == g) {
+                    let m = mech.joint_mats[mech.joint_mat[j] as usize];
+                    let p = mech.joints.nodes[j].map(|i| [mech.x[i as usize], mech.y[i as usize]]);
+                    let h = mech.joints.h[j];
+                    let r = crate::mechanics::joint::joint_response(
+                        &m,
+                        h,
+                        mech.joints.orient[j],
+                        mech.state.damage[j],
+                        p,
+                    );
+                    let ot = m.peak_opening(h);
+                    println!(
+                        "T = {ti:.3} K: joint {g} end openings / o_t {:.4} {:.4}, slips / o_t {:.4} {:.4}, damage {:.3}",
+                        r.opening[0] / ot,
+                        r.opening[1] / ot,
+                        r.slip[0] / ot,
+                        r.slip[1] / ot,
+                        mech.state.damage[j]
+                    );
+                }
+            }
+            if !mech.events.is_empty() {
+                println!(
+                    "T = {ti:.3} K: {k} iterations, {} breakages",
+                    mech.events.len()
+                );
+                break;
+            }
+        }
+    }
 }

@@ -127,3 +127,50 @@ interval = 50.0
 "#
     )
 }
+
+/// A small heated, fracturing plate (thermal + mechanics + fracture, quasi-static).
+pub fn cracking_case(out: &str) -> String {
+    format!(
+        r#"name = "crack"
+[physics]
+thermal = true
+mechanics = true
+fracture = true
+[mesh]
+generator = "rectangle"
+width = 0.02
+height = 0.01
+element_size = 0.0025
+[[material]]
+density = 2700.0
+specific_heat = 800.0
+conductivity = 3.0
+young_modulus = 50e9
+poisson_ratio = 0.25
+thermal_expansion = 1e-5
+tensile_strength = 2e6
+cohesion = 5e6
+friction_angle = 30.0
+fracture_energy_mode1 = 5.0
+fracture_energy_mode2 = 20.0
+[thermal]
+scheme = "explicit"
+initial_temperature = 293.15
+[[thermal.boundary]]
+name = "left"
+type = "temperature"
+value = 593.15
+[mechanics]
+plane = "stress"
+max_relaxation_steps = 4000
+[[mechanics.boundary]]
+name = "bottom"
+type = "fixed"
+[time]
+end = 1.0
+[output]
+directory = "{out}"
+interval = 0.5
+"#
+    )
+}
