@@ -99,4 +99,7 @@ pub struct BenchArgs {
     /// Write the results as JSON to this file.
     #[arg(long)]
     pub json: Option<PathBuf>,
+    /// Benchmark the coupled mechanical step (heat + CST + joints + integration) instead.
+    #[arg(long)]
+    pub mechanics: bool,
 }

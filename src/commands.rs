@@ -15,6 +15,9 @@ pub fn dispatch(comm: &Comm, cmd: &Command) -> Result<(), String> {
         Command::Verify(a) => verify_cmd(comm, a),
         Command::Mesh(a) => mesh(comm, a),
         Command::Partition(a) => partition_cmd(comm, a),
+        Command::Bench(a) if a.mechanics => {
+            fdemtm::bench::run_mechanics(comm, a.triangles, a.steps, a.json.as_deref()).map(|_| ())
+        }
         Command::Bench(a) => fdemtm::bench::run(
             comm,
             a.triangles,

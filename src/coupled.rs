@@ -255,7 +255,7 @@ pub fn mode_code(m: BreakMode) -> f64 {
 }
 
 /// Sets the triangles' temperature rise from the heat solution (mean of the corners).
-fn thermal_load(mech: &mut MechanicalProblem, thermal: &ThermalProblem, t0: f64) {
+pub fn thermal_load(mech: &mut MechanicalProblem, thermal: &ThermalProblem, t0: f64) {
     for (t, d) in mech.delta_t.iter_mut().enumerate() {
         let c = &thermal.corner_tnode[3 * t..3 * t + 3];
         let s: f64 = c.iter().map(|&i| thermal.temperature[i as usize]).sum();
@@ -263,12 +263,30 @@ fn thermal_load(mech: &mut MechanicalProblem, thermal: &ThermalProblem, t0: f64)
     }
 }
 
-/// Watches the mechanical energy: stops on NaN or on kinetic energy that explodes.
+/// Watches the mechanical energy: stops on NaN, or when the energy balance breaks down: the
+/// stored energy (kinetic + elastic + joints) plus the energy damped out, minus the work of
+/// loads and supports and the energy at the start, exceeds ten times the scale of everything
+/// that could have supplied energy (that work, the damped energy, the largest strain energy
+/// the thermal load can store when fully restrained, the energy at the start). A stable run
+/// stays within that (fracture only loses energy); an unstable step violates it by orders.
 struct EnergyGuard {
-    last_kinetic: f64,
+    initial: Option<f64>,
 }
 
 impl EnergyGuard {
+    /// Upper bound of the strain energy the thermal load can store: the fully restrained
+    /// energy `A (beta dT)^2 / (2 (lambda_2d + mu))`, doubled, summed (global).
+    fn thermal_bound(comm: &Comm, mech: &MechanicalProblem) -> f64 {
+        let local: f64 = (0..mech.n_tri)
+            .map(|t| {
+                let m = &mech.mats[mech.tri_mat[t] as usize];
+                let s = m.beta * mech.delta_t[t];
+                mech.geom.area[t] * s * s / (m.lambda_2d + m.mu)
+            })
+            .sum();
+        comm.sum(local)
+    }
+
     fn check(
         &mut self,
         comm: &Comm,
@@ -278,18 +296,24 @@ impl EnergyGuard {
         limit: f64,
     ) -> Result<(), RunFailure> {
         let e = mech.energies(comm);
-        let vals = [e.kinetic, e.elastic, e.joint, e.external_work];
+        let vals = [e.kinetic, e.elastic, e.joint, e.external_work, e.damping];
         let bad = !vals.iter().all(|v| v.is_finite())
             || comm.any(!mech.x.iter().chain(&mech.y).all(|v| v.is_finite()));
-        let scale = e.elastic.abs() + e.joint.abs() + e.external_work.abs() + 1e-30;
-        let exploding = e.kinetic > 1e3 * scale && e.kinetic > 10.0 * self.last_kinetic;
-        self.last_kinetic = e.kinetic;
+        let stored = e.kinetic + e.elastic + e.joint;
+        let initial = *self.initial.get_or_insert(stored);
+        let supplied = e.external_work.abs()
+            + e.damping.abs()
+            + Self::thermal_bound(comm, mech)
+            + initial.abs();
+        let imbalance = (stored + e.damping - e.external_work - initial).abs();
+        let exploding = imbalance > 10.0 * supplied && imbalance > 0.0;
         if bad || exploding {
             return Err(RunFailure {
                 msg: format!(
                     "stopped at t = {time:.6e} s: the mechanical energy {} (kinetic {:.3e} J/m, \
-                     elastic {:.3e}, joints {:.3e}, external work {:.3e}); time step {dt:.3e} s, \
-                     stable limit {limit:.3e} s. The output up to the last output time is kept.",
+                     elastic {:.3e}, joints {:.3e}; supplied at most {:.3e}); time step \
+                     {dt:.3e} s, stable limit {limit:.3e} s. The output up to the last output \
+                     time is kept.",
                     if bad {
                         "became NaN or infinite"
                     } else {
@@ -298,7 +322,7 @@ impl EnergyGuard {
                     e.kinetic,
                     e.elastic,
                     e.joint,
-                    e.external_work
+                    supplied
                 ),
                 keep_output: true,
             });
@@ -387,7 +411,7 @@ pub fn run_coupled(
         thermal_load(&mut mech, th, t0);
     }
     let times = output_times(scene, &[]);
-    let mut guard = EnergyGuard { last_kinetic: 0.0 };
+    let mut guard = EnergyGuard { initial: None };
     // joints broken since the thermal topology was last rebuilt (this rank's view)
     let mut broke = 0usize;
     let mut ledger = HeatLedger::default();
@@ -463,6 +487,9 @@ pub fn run_coupled(
     } else {
         mech.compute_forces(comm, time);
     }
+    // the energy at the start, the baseline of the energy guard
+    let e0 = mech.energies(comm);
+    guard.initial = Some(e0.kinetic + e0.elastic + e0.joint - e0.external_work + e0.damping);
     let mut next = 0;
     while next < times.len() && times[next] <= 0.0 {
         observer(0.0, thermal.as_ref(), &mut mech)?;

@@ -133,3 +133,64 @@ fn partition_file_that_does_not_match() {
     );
     assert!(files_in(&d.path().join("out")).is_empty());
 }
+
+/// A mechanics case (heat + mechanics + fracture) for the material checks.
+fn mech_case() -> String {
+    cracking_case("out")
+}
+
+#[test]
+fn bad_mechanical_materials_are_refused_before_any_step() {
+    for (from, to, needles) in [
+        (
+            "young_modulus = 50e9",
+            "young_modulus = -50e9",
+            vec!["`young_modulus`", "must be positive"],
+        ),
+        (
+            "poisson_ratio = 0.25",
+            "poisson_ratio = 0.5",
+            vec!["`poisson_ratio`", "(-1, 0.5)"],
+        ),
+        (
+            "poisson_ratio = 0.25",
+            "poisson_ratio = -1.2",
+            vec!["`poisson_ratio`", "(-1, 0.5)"],
+        ),
+        (
+            "density = 2700.0",
+            "density = 0.0",
+            vec!["`density`", "must be positive"],
+        ),
+        (
+            "tensile_strength = 2e6\n",
+            "",
+            vec!["`tensile_strength`", "missing", "fracture"],
+        ),
+        (
+            "fracture_energy_mode1 = 5.0\n",
+            "",
+            vec!["`fracture_energy_mode1`", "missing"],
+        ),
+        (
+            "friction_angle = 30.0",
+            "friction_angle = 95.0",
+            vec!["`friction_angle`", "[0, 90)"],
+        ),
+        (
+            "plane = \"stress\"",
+            "plane = \"membrane\"",
+            vec!["`plane`", "unknown plane mode"],
+        ),
+    ] {
+        let t = mech_case().replace(from, to);
+        assert_ne!(t, mech_case(), "replacement of {from:?} did not apply");
+        expect_failure(&t, &needles);
+    }
+}
+
+#[test]
+fn mechanical_time_step_above_the_limit_is_refused() {
+    let t = mech_case().replace("[mechanics]\n", "[mechanics]\ntime_step = 1e-3\n");
+    expect_failure(&t, &["mechanics.time_step", "above the stable limit"]);
+}

@@ -6,8 +6,26 @@
 //!
 //! Reaches other ranks only through `comm::Halo` (forward positions) and `Comm` reductions.
 
-use super::cst::{triangle_energies, triangle_forces, Coords, CstGeometry, Forces, TriangleFields};
-use super::joint::{joint_contributions, joint_energies, BreakEvent, JointGeometry, JointState};
+use super::cst::{
+    cst_response, triangle_energies, triangle_forces, Coords, CstGeometry, Forces, TriangleFields,
+};
+use super::joint::{joint_energies, joint_response, BreakEvent, JointGeometry, JointState};
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// Triangles per rayon task.
+const CHUNK: usize = 2048;
+
+/// Wall time spent in each phase of the mechanical step (s), for benchmarks.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct MechanicalTimers {
+    pub exchange: f64,
+    pub triangles: f64,
+    pub joints: f64,
+    /// Force assembly in fixed order, residual and reactions.
+    pub assembly: f64,
+    pub integration: f64,
+}
 use super::material::{Assignment, ElasticConstants, JointMaterial};
 use crate::comm::{Comm, Halo};
 use crate::subdomain::Subdomain;
@@ -79,6 +97,8 @@ pub struct MechanicalProblem {
     pub joint_tri: Vec<[u32; 2]>,
     pub joint_gid: Vec<u64>,
     contrib: Vec<[f64; 8]>,
+    just_broke: Vec<Option<BreakEvent>>,
+    pub timers: MechanicalTimers,
     int_fx: Vec<f64>,
     int_fy: Vec<f64>,
     /// Temperature rise above the stress-free temperature, per owned triangle.
@@ -182,6 +202,8 @@ impl MechanicalProblem {
             joint_tri: sub.joint_tri.clone(),
             joint_gid: sub.joint_gid.clone(),
             contrib: vec![[0.0; 8]; nj],
+            just_broke: vec![None; nj],
+            timers: MechanicalTimers::default(),
             int_fx: vec![0.0; 3 * n],
             int_fy: vec![0.0; 3 * n],
             delta_t: vec![0.0; n],
@@ -260,17 +282,22 @@ impl MechanicalProblem {
     }
 
     /// The largest stable step of the central difference (without safety), global minimum:
-    /// about `0.85 h / sqrt(max(M, p) / rho)` (h: smallest altitude, M: P-wave modulus,
-    /// p: largest joint penalty), the factor measured on a jointed pair; damping adds
-    /// `mu dt / m < 2`.
+    /// `0.85 h / sqrt((M + p) / rho)` (h: smallest altitude, M: P-wave modulus, p: largest
+    /// joint penalty); damping adds `mu dt / m < 2`.
     pub fn stable_time_step(&self, comm: &Comm) -> f64 {
         let penalty = self
             .joint_mats
             .iter()
             .map(|m| m.normal_penalty.max(m.tangential_penalty))
             .fold(0.0, f64::max);
-        let mats = Assignment::indexed(&self.mats, &self.tri_mat).expect("materials");
-        let mut dt = super::integrate::stable_time_step(&self.geom, mats, penalty, 0.85);
+        // the element's and the joints' stiffness add at a node: sqrt((M + p) / rho)
+        // (measured: 0.73-0.90 of the true limit 2 / omega_max on the verification meshes)
+        let mut dt = (0..self.n_tri)
+            .map(|t| {
+                let m = &self.mats[self.tri_mat[t] as usize];
+                0.85 * self.geom.size[t] / ((m.wave_modulus() + penalty) / m.density).sqrt()
+            })
+            .fold(f64::INFINITY, f64::min);
         let mu = self.settings.damping;
         if mu > 0.0 {
             let mmin = self.mass.iter().copied().fold(f64::INFINITY, f64::min);
@@ -292,39 +319,83 @@ impl MechanicalProblem {
         self.forward_positions(comm);
         self.fx.copy_from_slice(&self.ext_fx);
         self.fy.copy_from_slice(&self.ext_fy);
-        let mats = Assignment::indexed(&self.mats, &self.tri_mat).expect("materials");
-        // internal forces: first the triangles', into separate slots to measure them
+        let t_cst = Instant::now();
+        // internal forces: first the triangles', into separate slots to measure them. Each
+        // triangle writes only its own three nodes: parallel over triangles.
         let mut ifx = std::mem::take(&mut self.int_fx);
         let mut ify = std::mem::take(&mut self.int_fy);
-        ifx.iter_mut().for_each(|v| *v = 0.0);
-        ify.iter_mut().for_each(|v| *v = 0.0);
-        triangle_forces(
-            &self.geom,
-            mats,
-            Coords {
-                x: &self.x[..3 * n],
-                y: &self.y[..3 * n],
-            },
-            Some(&self.delta_t),
-            Forces {
-                fx: &mut ifx,
-                fy: &mut ify,
-            },
-            None,
-        );
+        {
+            let (geom, mats, tri_mat, dtemp) =
+                (&self.geom, &self.mats, &self.tri_mat, &self.delta_t);
+            let (x, y) = (&self.x, &self.y);
+            ifx.par_chunks_mut(3 * CHUNK)
+                .zip(ify.par_chunks_mut(3 * CHUNK))
+                .enumerate()
+                .for_each(|(ci, (fx, fy))| {
+                    let t0 = ci * CHUNK;
+                    for k in 0..fx.len() / 3 {
+                        let t = t0 + k;
+                        let xs = [x[3 * t], x[3 * t + 1], x[3 * t + 2]];
+                        let ys = [y[3 * t], y[3 * t + 1], y[3 * t + 2]];
+                        let r = cst_response(
+                            &geom.inv0[t],
+                            geom.area[t],
+                            &mats[tri_mat[t] as usize],
+                            xs,
+                            ys,
+                            dtemp[t],
+                        );
+                        for c in 0..3 {
+                            fx[3 * k + c] = r.force[c][0];
+                            fy[3 * k + c] = r.force[c][1];
+                        }
+                    }
+                });
+        }
+        let t_joint = Instant::now();
+        self.timers.triangles += (t_joint - t_cst).as_secs_f64();
+        // joints: each writes its own contribution slot and state; parallel over joints,
+        // breakages collected afterwards in joint order
+        {
+            let (geom, jm, jmat) = (&self.joints, &self.joint_mats, &self.joint_mat);
+            let (x, y) = (&self.x, &self.y);
+            self.contrib
+                .par_iter_mut()
+                .zip(self.state.damage.par_iter_mut())
+                .zip(self.state.broken.par_iter_mut())
+                .zip(self.just_broke.par_iter_mut())
+                .with_min_len(CHUNK)
+                .enumerate()
+                .for_each(|(j, (((c, d), b), jb))| {
+                    *jb = None;
+                    if *b {
+                        *c = [0.0; 8];
+                        return;
+                    }
+                    let n = &geom.nodes[j];
+                    let p = n.map(|i| [x[i as usize], y[i as usize]]);
+                    let r = joint_response(&jm[jmat[j] as usize], geom.h[j], geom.orient[j], *d, p);
+                    *d = r.damage;
+                    *c = r.force;
+                    if let Some((mode, d1, d2)) = r.broke {
+                        *b = true;
+                        *jb = Some(BreakEvent {
+                            joint: j,
+                            time,
+                            x: 0.25 * (p[0][0] + p[1][0] + p[2][0] + p[3][0]),
+                            y: 0.25 * (p[0][1] + p[1][1] + p[2][1] + p[3][1]),
+                            mode,
+                            d_mode1: d1,
+                            d_mode2: d2,
+                        });
+                    }
+                });
+        }
         self.step_events.clear();
-        joint_contributions(
-            &self.joints,
-            Assignment::indexed(&self.joint_mats, &self.joint_mat).expect("joint materials"),
-            Coords {
-                x: &self.x,
-                y: &self.y,
-            },
-            &mut self.state,
-            time,
-            &mut self.contrib,
-            &mut self.step_events,
-        );
+        self.step_events
+            .extend(self.just_broke.iter().filter_map(|e| *e));
+        let t_asm = Instant::now();
+        self.timers.joints += (t_asm - t_joint).as_secs_f64();
         // force scale of the residual: internal forces, but also the loads (external and
         // thermal), which do not vanish at a stress-free equilibrium (free expansion)
         let mut fmax = 0.0f64;
@@ -402,12 +473,14 @@ impl MechanicalProblem {
             }
         }
         self.residual = [rmax, fmax];
+        self.timers.assembly += t_asm.elapsed().as_secs_f64();
         broke
     }
 
     /// One damped central-difference step of `dt` with the forces of `compute_forces`:
     /// `v += (f - mu v) dt / m`, `x += v dt`; prescribed components move at their velocity.
     pub fn advance(&mut self, dt: f64) {
+        let t0 = Instant::now();
         let mu = self.settings.damping;
         let mut work = 0.0;
         let mut damp = 0.0;
@@ -446,6 +519,7 @@ impl MechanicalProblem {
         }
         self.energy.external_work += work;
         self.energy.damping += damp;
+        self.timers.integration += t0.elapsed().as_secs_f64();
     }
 
     /// Global relative residual: largest unbalanced free-node force over the largest internal

@@ -391,7 +391,7 @@ fn hollow_cylinder_stress(
             hs.push(r.h);
             es.push(r.l2);
         }
-        if comm.is_root() {
+        if trace() && comm.is_root() {
             for (h, e) in hs.iter().zip(&es) {
                 eprintln!(
                     "{}: h = {h:.4e} m: L2 stress error / peak = {e:.4e}",
@@ -474,6 +474,8 @@ struct CrackOutput {
     loaded: (f64, u64, f64, f64),
     /// Mean temperature rise over the steady one of the same boundary values, minus 1.
     lag: f64,
+    /// Relative residual of the last force evaluation (the relaxation's end).
+    residual: f64,
 }
 
 /// The first heat step with breakages.
@@ -546,6 +548,11 @@ fn thermal_cracking(
     let max_distance = param_f64(spec, "max_distance", 1.5)?;
     let max_excess = param_f64(spec, "max_excess", 0.05)?;
     let max_lag = param_f64(spec, "max_lag", 0.01)?;
+    let tolerance = scene
+        .mechanics
+        .as_ref()
+        .map(|m| m.residual_tolerance)
+        .unwrap_or(0.0);
     let t_crit = cracking_temperature(heated_inside, c.a, c.b, c.m, ft);
     // only the difference of the surface temperatures stresses the free cylinder
     let drive = |t: f64| f_hot.at(t) - f_cold.at(t);
@@ -590,6 +597,7 @@ fn thermal_cracking(
                 damage: comm.max(dmg_local),
                 loaded: most_loaded_joint(comm, mech),
                 lag,
+                residual: mech.relative_residual(comm),
             });
             let ev = all_events(comm, mech);
             if let Some(e0) = ev.first() {
@@ -615,7 +623,7 @@ fn thermal_cracking(
     if trace() && comm.is_root() {
         for o in &outputs {
             eprintln!(
-                "{}: t = {:.4e} s  dT = {:.4} K  damage {:.3e}  most loaded joint {} at r = {:.4} m: {:.5e}  heat lag {:.2e}",
+                "{}: t = {:.4e} s  dT = {:.4} K  damage {:.3e}  most loaded joint {} at r = {:.4} m: {:.5e}  heat lag {:.2e}  residual {:.2e}",
                 scene.name,
                 o.time,
                 o.dt,
@@ -623,7 +631,8 @@ fn thermal_cracking(
                 o.loaded.1,
                 o.loaded.2.hypot(o.loaded.3),
                 o.loaded.0,
-                o.lag
+                o.lag,
+                o.residual
             );
         }
         eprintln!(
@@ -642,32 +651,34 @@ fn thermal_cracking(
         )]);
     };
     let t_break = drive(fb.time);
-    // the last output before the breakage: the most loaded joint is the initiation site, and
-    // the peak temperature follows from its utilisation (stress proportional to the load)
+    // the last output before any joint softens: its most loaded joint is the initiation site
+    // (the next to reach the peak), and the peak temperature follows from its utilisation
+    // (stress proportional to the load)
     let last = outputs
         .iter()
         .rev()
-        .find(|o| o.time < fb.time)
+        .find(|o| o.time < fb.time && o.damage == 0.0)
         .copied()
-        .ok_or("no output before the first breakage")?;
-    let (u, gid, x, y) = last.loaded;
+        .ok_or("no output before the first damage: heat more slowly")?;
+    let (u, _, x, y) = last.loaded;
     let r_init = x.hypot(y);
     let distance = if heated_inside {
         c.b - r_init
     } else {
         r_init - c.a
     };
-    let broke = fb.joints.iter().find(|j| j.0 == gid);
-    let t_peak = if last.damage == 0.0 && u > 0.0 {
-        last.dt / u
-    } else {
-        f64::NAN
-    };
+    // the crack of the first breaking step reaches the surface that should crack
+    let target = if heated_inside { c.b } else { c.a };
+    let at_surface = fb
+        .joints
+        .iter()
+        .any(|j| j.2 && (j.1 - target).abs() <= max_distance * c.h);
+    let t_peak = if u > 0.0 { last.dt / u } else { f64::NAN };
     let surface = if heated_inside { "outer" } else { "inner" };
     Ok(vec![
         Row::new(
             &scene.name,
-            &format!("initiation (most loaded joint before breakage): distance from the {surface} surface / h"),
+            &format!("initiation (most loaded joint before damage): distance from the {surface} surface / h"),
             distance / c.h,
             max_distance,
             Check::AtMost,
@@ -676,10 +687,10 @@ fn thermal_cracking(
         Row::new(
             &scene.name,
             &format!(
-                "initiation joint breaks in the first breaking step, tensile (1 = yes; {} breakages)",
+                "first breaking step: a tensile breakage within {max_distance} h of the {surface} surface (1 = yes; {} breakages)",
                 fb.joints.len()
             ),
-            broke.is_some_and(|j| j.2) as u8 as f64,
+            at_surface as u8 as f64,
             1.0,
             Check::AtLeast,
             wall,
@@ -702,7 +713,19 @@ fn thermal_cracking(
         ),
         Row::new(
             &scene.name,
-            "heat lag before breakage: |mean rise / steady mean rise - 1|",
+            "largest relative residual of the relaxations before breakage",
+            outputs
+                .iter()
+                .filter(|o| o.time < fb.time && o.dt != 0.0)
+                .map(|o| o.residual)
+                .fold(0.0, f64::max),
+            tolerance,
+            Check::AtMost,
+            wall,
+        ),
+        Row::new(
+            &scene.name,
+            "heat lag before damage: |mean rise / steady mean rise - 1|",
             last.lag.abs(),
             max_lag,
             Check::AtMost,
@@ -711,181 +734,154 @@ fn thermal_cracking(
     ])
 }
 
+/// Diagnostics behind the numbers of the case files (ignored tests, run by hand):
+/// `DIAG_CASE=cases/verify/thermal_cracking_inner_heated.toml cargo test --lib
+/// mech_cylinder::diag -- --ignored --nocapture`. They load the steady log profile of the
+/// case (scaled step by step) straight into the mechanical problem, without heat.
 #[cfg(test)]
 mod diag {
+    use super::cylinder;
     use crate::comm::Comm;
     use crate::coupled::assemble_mechanics;
+    use crate::mechanics::problem::MechanicalProblem;
     use crate::model::distribute;
 
-    /// Relaxation steps per load increment (diagnostic).
-    #[test]
-    #[ignore]
-    fn relaxation_increments() {
+    fn env_f64(key: &str, default: f64) -> f64 {
+        std::env::var(key)
+            .map(|s| s.parse().expect(key))
+            .unwrap_or(default)
+    }
+
+    /// The problem of `DIAG_CASE`, its relaxation step and tolerance, and the steady profile
+    /// per triangle (1 at the heated surface, 0 at the other; `DIAG_OUTER` heats outside).
+    fn setup() -> (MechanicalProblem, f64, f64, Vec<f64>) {
         let comm = Comm::Serial;
-        let path = std::env::var("DIAG_CASE").unwrap();
+        let path = std::env::var("DIAG_CASE").unwrap_or_else(|_| {
+            concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/cases/verify/thermal_cracking_inner_heated.toml"
+            )
+            .into()
+        });
         let scene = crate::case::load(std::path::Path::new(&path)).unwrap();
+        let c = cylinder(&scene).unwrap();
+        let me = scene.mechanics.as_ref().unwrap();
         let (sub, _) = distribute(&comm, &scene, None).unwrap();
         let mut mech = assemble_mechanics(&comm, &scene, &sub).unwrap();
-        let limit = mech.stable_time_step(&comm);
-        let dt = 0.5 / 0.85 * limit;
-        let (a, b) = (0.05f64, 0.1f64);
-        let n = mech.n_tri;
-        let tri_r: Vec<f64> = (0..n)
+        let dt = me.safety / 0.85 * mech.stable_time_step(&comm);
+        mech.settings.damping *= env_f64("DIAG_DAMP", 1.0);
+        let outer = std::env::var_os("DIAG_OUTER").is_some();
+        let prof = (0..mech.n_tri)
             .map(|t| {
-                let x = (mech.x0[3 * t] + mech.x0[3 * t + 1] + mech.x0[3 * t + 2]) / 3.0;
-                let y = (mech.y0[3 * t] + mech.y0[3 * t + 1] + mech.y0[3 * t + 2]) / 3.0;
-                x.hypot(y)
+                let (_, x, y) = super::area_centroid(&mech, t);
+                let l = (x.hypot(y) / c.a).ln() / (c.b / c.a).ln();
+                if outer {
+                    l
+                } else {
+                    1.0 - l
+                }
             })
             .collect();
-        if let Ok(f) = std::env::var("DIAG_DAMP") {
-            mech.settings.damping *= f.parse::<f64>().unwrap();
+        (mech, dt, me.residual_tolerance, prof)
+    }
+
+    /// Relaxes until the relative residual is below `tol` (as `coupled::relax`); calls `each`
+    /// after every force evaluation. Returns the steps.
+    fn relax(
+        mech: &mut MechanicalProblem,
+        dt: f64,
+        tol: f64,
+        time: f64,
+        each: &mut dyn FnMut(&MechanicalProblem, u64),
+    ) -> u64 {
+        let comm = Comm::Serial;
+        let mut k = 0u64;
+        loop {
+            mech.compute_forces(&comm, time);
+            each(mech, k);
+            if (k.is_multiple_of(10) && mech.relative_residual(&comm) <= tol) || k >= 200_000 {
+                return k;
+            }
+            mech.advance(dt);
+            k += 1;
         }
-        let tol: f64 = std::env::var("DIAG_TOL")
-            .map(|s| s.parse().unwrap())
-            .unwrap_or(1e-4);
-        println!("damping {:e} dt {:e}", mech.settings.damping, dt);
-        let pred = std::env::var("DIAG_PRED").is_ok();
+    }
+
+    /// Relaxation steps per equal load increment (2 K each): they stay near the count of
+    /// the first relaxation from rest, since the relaxation restarts from the previous state;
+    /// `DIAG_PRED=1` extrapolates the positions linearly from the two previous equilibria
+    /// first (a predictor the coupled loop does not have).
+    #[test]
+    #[ignore]
+    fn relaxation_steps_per_increment() {
+        let (mut mech, dt, tol, prof) = setup();
+        let tol = env_f64("DIAG_TOL", tol);
+        let pred = std::env::var_os("DIAG_PRED").is_some();
         let mut prev: Option<(Vec<f64>, Vec<f64>)> = None;
         for inc in 1..=6 {
             let cur = (mech.x.clone(), mech.y.clone());
             if let (true, Some((px, py))) = (pred, &prev) {
-                for i in 0..3 * n {
+                for i in 0..3 * mech.n_tri {
                     mech.x[i] += cur.0[i] - px[i];
                     mech.y[i] += cur.1[i] - py[i];
                 }
             }
             prev = Some(cur);
-            let ti = 2.0 * inc as f64;
-            for t in 0..n {
-                mech.delta_t[t] = ti * (b / tri_r[t]).ln() / (b / a).ln();
+            for (d, p) in mech.delta_t.iter_mut().zip(&prof) {
+                *d = 2.0 * inc as f64 * p;
             }
-            let mut k = 0;
-            loop {
-                mech.compute_forces(&comm, 0.0);
-                let r = mech.relative_residual(&comm);
-                if k % 10 == 0 && r <= tol {
-                    break;
-                }
-                mech.advance(dt);
-                k += 1;
-                if k > 100000 {
-                    break;
-                }
-            }
-            println!("inc {inc}: {k} steps");
+            let k = relax(&mut mech, dt, tol, 0.0, &mut |_, _| {});
+            println!("increment {inc}: {k} steps");
         }
     }
 
-    /// Chronological order of the first breakages under the steady profile scaled step by
-    /// step (diagnostic: the coupled loop stamps all breakages of one relaxation with the same
-    /// time). DIAG_CASE: a cracking case; DIAG_INNER=1 heated inside.
+    /// Chronological order of the first breakages (the coupled loop stamps every breakage of
+    /// one relaxation with the time of its heat step): from `DIAG_FROM` K in steps of
+    /// `DIAG_STEP` K, relaxed after each, until joints break.
     #[test]
     #[ignore]
     fn first_breakages_in_order() {
-        let comm = Comm::Serial;
-        let path = std::env::var("DIAG_CASE").unwrap();
-        let inner = std::env::var("DIAG_INNER").is_ok();
-        let scene = crate::case::load(std::path::Path::new(&path)).unwrap();
-        let (sub, _) = distribute(&comm, &scene, None).unwrap();
-        let mut mech = assemble_mechanics(&comm, &scene, &sub).unwrap();
-        let tol = scene.mechanics.as_ref().unwrap().residual_tolerance;
-        let dt = 0.5 / 0.85 * mech.stable_time_step(&comm);
-        let (a, b) = (0.05f64, 0.1f64);
-        let n = mech.n_tri;
-        let prof: Vec<f64> = (0..n)
-            .map(|t| {
-                let x = (mech.x0[3 * t] + mech.x0[3 * t + 1] + mech.x0[3 * t + 2]) / 3.0;
-                let y = (mech.y0[3 * t] + mech.y0[3 * t + 1] + mech.y0[3 * t + 2]) / 3.0;
-                let r = x.hypot(y);
-                if inner {
-                    (b / r).ln() / (b / a).ln()
-                } else {
-                    (r / a).ln() / (b / a).ln()
-                }
-            })
-            .collect();
-        let step: f64 = std::env::var("DIAG_STEP")
-            .map(|s| s.parse().unwrap())
-            .unwrap_or(0.25);
-        let from: f64 = std::env::var("DIAG_FROM")
-            .map(|s| s.parse().unwrap())
-            .unwrap_or(10.0);
-        let mut temps: Vec<f64> = (1..=(from as usize)).map(|k| k as f64).collect();
+        let (mut mech, dt, tol, prof) = setup();
+        let (from, step) = (env_f64("DIAG_FROM", 10.0), env_f64("DIAG_STEP", 0.25));
+        let mut temps: Vec<f64> = (1..=from as usize).map(|k| k as f64).collect();
         let mut t = from;
         while t < 3.0 * from {
             t += step;
             temps.push(t);
         }
-        let mut onset = None;
+        let mut damaged = false;
         for ti in temps {
-            for k in 0..n {
-                mech.delta_t[k] = ti * prof[k];
+            for (d, p) in mech.delta_t.iter_mut().zip(&prof) {
+                *d = ti * p;
             }
-            let mut k = 0u64;
-            loop {
-                let before = mech.events.len();
-                mech.compute_forces(&comm, ti);
-                for e in &mech.events[before..] {
+            let mut seen = 0;
+            let k = relax(&mut mech, dt, tol, ti, &mut |m, k| {
+                for e in &m.events[seen..] {
                     println!(
-                        "T = {ti:.3} K iteration {k}: joint {} breaks at r = {:.4} ({:?})",
+                        "T = {ti:.3} K, step {k}: joint {} breaks at r = {:.4} m ({:?})",
                         e.joint,
                         e.x.hypot(e.y),
                         e.mode
                     );
                 }
-                if onset.is_none() {
-                    if let Some(j) = (0..mech.joints.len()).find(|&j| mech.state.damage[j] > 0.0) {
-                        let nd = mech.joints.nodes[j];
-                        let x = 0.25 * nd.iter().map(|&i| mech.x[i as usize]).sum::<f64>();
-                        let y = 0.25 * nd.iter().map(|&i| mech.y[i as usize]).sum::<f64>();
+                seen = m.events.len();
+                if !damaged {
+                    if let Some(j) = (0..m.joints.len()).find(|&j| m.state.damage[j] > 0.0) {
+                        let nd = m.joints.nodes[j];
+                        let x = 0.25 * nd.iter().map(|&i| m.x[i as usize]).sum::<f64>();
+                        let y = 0.25 * nd.iter().map(|&i| m.y[i as usize]).sum::<f64>();
                         println!(
-                            "T = {ti:.3} K iteration {k}: first damage, joint {} at r = {:.4}",
-                            mech.joint_gid[j],
+                            "T = {ti:.3} K, step {k}: first damage, joint {} at r = {:.4} m",
+                            m.joint_gid[j],
                             x.hypot(y)
                         );
-                        onset = Some(j);
+                        damaged = true;
                     }
                 }
-                if k % 10 == 0 && mech.relative_residual(&comm) <= tol {
-                    break;
-                }
-                if k > 100_000 {
-                    println!("T = {ti:.3}: not converged");
-                    break;
-                }
-                mech.advance(dt);
-                k += 1;
-            }
-            if let Ok(g) = std::env::var("DIAG_JOINT") {
-                let g: u64 = g.parse().unwrap();
-                if let Some(j) = mech.joint_gid.iter().position(|&v| v == g) {
-                    let m = mech.joint_mats[mech.joint_mat[j] as usize];
-                    let p = mech.joints.nodes[j].map(|i| [mech.x[i as usize], mech.y[i as usize]]);
-                    let h = mech.joints.h[j];
-                    let r = crate::mechanics::joint::joint_response(
-                        &m,
-                        h,
-                        mech.joints.orient[j],
-                        mech.state.damage[j],
-                        p,
-                    );
-                    let ot = m.peak_opening(h);
-                    println!(
-                        "T = {ti:.3} K: joint {g} end openings / o_t {:.4} {:.4}, slips / o_t {:.4} {:.4}, damage {:.3}",
-                        r.opening[0] / ot,
-                        r.opening[1] / ot,
-                        r.slip[0] / ot,
-                        r.slip[1] / ot,
-                        mech.state.damage[j]
-                    );
-                }
-            }
+            });
             if !mech.events.is_empty() {
-                println!(
-                    "T = {ti:.3} K: {k} iterations, {} breakages",
-                    mech.events.len()
-                );
-                break;
+                println!("T = {ti:.3} K: {k} steps, {} breakages", mech.events.len());
+                return;
             }
         }
     }

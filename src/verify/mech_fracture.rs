@@ -827,10 +827,13 @@ fn stability(
 
     // (c) far above without the check: the energy guard stops the run
     let start = Instant::now();
-    let c = stability_run(comm, scene, far * estimate, steps, false);
+    let c = stability_run(comm, scene, far * estimate, sharp_steps, false);
     rows.push(Row::new(
         case,
-        &format!("(c) dt = {far} x estimate unchecked, stopped by the energy guard (1 = yes)"),
+        &format!(
+            "(c) dt = {far} x estimate unchecked, {sharp_steps} steps: stopped by the energy guard \
+             (1 = yes)"
+        ),
         c.stopped() as u8 as f64,
         1.0,
         Check::AtLeast,
@@ -881,6 +884,25 @@ mod tests {
         let s: Vec<(f64, f64)> = (0..=10).map(|i| (i as f64, 10.0 - i as f64)).collect();
         assert!((work_from(&s, 0) - 50.0).abs() < 1e-12);
         assert!((work_from(&s, 5) - 12.5).abs() < 1e-12);
+    }
+
+    /// The joint cases (fast) pass on a serial communicator.
+    #[test]
+    fn joint_cases_pass() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/verify");
+        for name in [
+            "joint_separation_mode1",
+            "joint_separation_mode2",
+            "joint_separation_block",
+        ] {
+            let scene = crate::case::load(&dir.join(format!("{name}.toml"))).expect("case");
+            let spec = scene.verify.clone().expect("verify table");
+            let rows = run(&Comm::Serial, &scene, &spec, &VerifyOptions::default()).expect(name);
+            assert_eq!(rows.len(), 4, "{name}");
+            for r in &rows {
+                assert!(r.pass, "{name}: {r:?}");
+            }
+        }
     }
 
     #[test]

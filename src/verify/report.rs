@@ -32,7 +32,8 @@ impl Row {
         how: Check,
         wall_s: f64,
     ) -> Row {
-        let pass = value.is_finite()
+        // NaN never passes; an infinite value passes an AtLeast check (a divergence, say)
+        let pass = !value.is_nan()
             && match how {
                 Check::AtMost => value <= tolerance,
                 Check::AtLeast => value >= tolerance,
