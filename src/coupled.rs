@@ -332,7 +332,8 @@ impl EnergyGuard {
 }
 
 /// Damped explicit steps until the global relative residual is below the tolerance. Returns
-/// the steps taken and whether it converged.
+/// the steps taken and whether it converged; counts the joints that broke into `broke`.
+#[allow(clippy::too_many_arguments)]
 fn relax(
     comm: &Comm,
     mech: &mut MechanicalProblem,
@@ -546,9 +547,9 @@ pub fn run_coupled(
         summary.steps += 1;
         // 4. fracture bookkeeping: unbind the thermal nodes across newly broken joints
         let check_now = me.coupling == Coupling::QuasiStatic || summary.steps.is_multiple_of(100);
-        if thermal.is_some() && check_now && comm.any(broke > 0) {
+        let rebuild = thermal.is_some() && check_now && comm.any(broke > 0);
+        if let (true, Some(th)) = (rebuild, thermal.as_mut()) {
             broke = 0;
-            let th = thermal.as_mut().expect("thermal");
             let new_sub = rebuild_after_breakage(comm, info, &mech.broken_owned())?;
             let old = th.corner_temperatures();
             let mut p = assemble(comm, scene, &new_sub)?;

@@ -85,6 +85,8 @@ pub struct MechanicalProblem {
     pub ext_fy: Vec<f64>,
     /// Boundary of every owned node with a prescribed velocity (for reactions), else MAX.
     pub node_boundary: Vec<u32>,
+    /// The owned nodes with a prescribed velocity, ascending.
+    supported: Vec<u32>,
     pub geom: CstGeometry,
     pub mats: Vec<ElasticConstants>,
     pub tri_mat: Vec<u32>,
@@ -191,6 +193,7 @@ impl MechanicalProblem {
             ext_fx: vec![0.0; 3 * n],
             ext_fy: vec![0.0; 3 * n],
             node_boundary: vec![u32::MAX; 3 * n],
+            supported: Vec::new(),
             geom,
             mats: elastic.to_vec(),
             tri_mat,
@@ -261,6 +264,9 @@ impl MechanicalProblem {
                 }
             }
         }
+        p.supported = (0..3 * n as u32)
+            .filter(|&i| p.node_boundary[i as usize] != u32::MAX)
+            .collect();
         // initial stress: the nodal forces of a uniform stress s on each triangle,
         // f_k = -1/2 s . n_k L_k (as the heat flux), balanced inside, applied at boundaries
         let s = settings.initial_stress;
@@ -308,8 +314,10 @@ impl MechanicalProblem {
 
     /// Forward phase: positions of ghost triangles' nodes from their owners.
     pub fn forward_positions(&mut self, comm: &Comm) {
+        let t = Instant::now();
         self.halo
             .forward_fields(comm, &mut [&mut self.x, &mut self.y]);
+        self.timers.exchange += t.elapsed().as_secs_f64();
     }
 
     /// Computes node forces at the current positions (forward positions first); returns the
@@ -398,45 +406,54 @@ impl MechanicalProblem {
         self.timers.joints += (t_asm - t_joint).as_secs_f64();
         // force scale of the residual: internal forces, but also the loads (external and
         // thermal), which do not vanish at a stress-free equilibrium (free expansion)
-        let mut fmax = 0.0f64;
-        for t in 0..n {
-            let m = &self.mats[self.tri_mat[t] as usize];
-            let thermal = 0.5 * (m.beta * self.delta_t[t]).abs() * (2.0 * self.geom.area[t]).sqrt();
-            fmax = fmax
-                .max(thermal)
-                .max(self.ext_fx[3 * t].abs())
-                .max(self.ext_fy[3 * t].abs())
-                .max(self.ext_fx[3 * t + 1].abs())
-                .max(self.ext_fy[3 * t + 1].abs())
-                .max(self.ext_fx[3 * t + 2].abs())
-                .max(self.ext_fy[3 * t + 2].abs());
-        }
-        for t in 0..n {
-            for k in 0..3 {
-                let i = 3 * t + k;
-                fmax = fmax.max(ifx[i].abs()).max(ify[i].abs());
-                self.fx[i] += ifx[i];
-                self.fy[i] += ify[i];
-            }
-            for e in 0..3 {
-                let j = self.tri_edge_joint[t][e];
-                if j == u32::MAX {
-                    continue;
-                }
-                let j = j as usize;
-                let side = if self.joint_tri[j][0] as usize == t {
-                    0
-                } else {
-                    1
-                };
-                let c = &self.contrib[j];
-                for k in [2 * side, 2 * side + 1] {
-                    let node = self.joints.nodes[j][k] as usize;
-                    self.fx[node] += c[2 * k];
-                    self.fy[node] += c[2 * k + 1];
-                }
-            }
-        }
+        let fmax = {
+            let (mats, tri_mat, dtemp, area) = (&self.mats, &self.tri_mat, &self.delta_t, &self.geom.area);
+            let (ext_fx, ext_fy) = (&self.ext_fx, &self.ext_fy);
+            let (tej, jtri, jnodes, contrib) =
+                (&self.tri_edge_joint, &self.joint_tri, &self.joints.nodes, &self.contrib);
+            let (ifx, ify) = (&ifx, &ify);
+            // per triangle: its CST force, then the joints on its edges 0, 1, 2 (a fixed
+            // order); each triangle writes only its own nodes. Maxima are exact in any order.
+            self.fx
+                .par_chunks_mut(3 * CHUNK)
+                .zip(self.fy.par_chunks_mut(3 * CHUNK))
+                .enumerate()
+                .map(|(ci, (fx, fy))| {
+                    let t0 = ci * CHUNK;
+                    let mut fmax = 0.0f64;
+                    for k in 0..fx.len() / 3 {
+                        let t = t0 + k;
+                        let m = &mats[tri_mat[t] as usize];
+                        let thermal = 0.5 * (m.beta * dtemp[t]).abs() * (2.0 * area[t]).sqrt();
+                        fmax = fmax.max(thermal);
+                        for c in 0..3 {
+                            let i = 3 * t + c;
+                            fmax = fmax
+                                .max(ext_fx[i].abs())
+                                .max(ext_fy[i].abs())
+                                .max(ifx[i].abs())
+                                .max(ify[i].abs());
+                            fx[3 * k + c] += ifx[i];
+                            fy[3 * k + c] += ify[i];
+                        }
+                        for &j in &tej[t] {
+                            if j == u32::MAX {
+                                continue;
+                            }
+                            let j = j as usize;
+                            let side = if jtri[j][0] as usize == t { 0 } else { 1 };
+                            let cj = &contrib[j];
+                            for q in [2 * side, 2 * side + 1] {
+                                let node = jnodes[j][q] as usize - 3 * t0;
+                                fx[node] += cj[2 * q];
+                                fy[node] += cj[2 * q + 1];
+                            }
+                        }
+                    }
+                    fmax
+                })
+                .reduce(|| 0.0, f64::max)
+        };
         self.int_fx = ifx;
         self.int_fy = ify;
         let broke = self.step_events.len();
@@ -447,21 +464,30 @@ impl MechanicalProblem {
                 self.events.push(ev);
             }
         }
-        // residual and reactions
-        let mut rmax = 0.0f64;
+        // residual (exact maximum, any order) and reactions (boundary nodes, in node order)
+        let (fxa, fya, vxf, vyf) = (&self.fx, &self.fy, &self.vx_fixed, &self.vy_fixed);
+        let rmax = (0..3 * n)
+            .into_par_iter()
+            .with_min_len(3 * CHUNK)
+            .map(|i| {
+                let mut r = 0.0f64;
+                if vxf[i].is_nan() {
+                    r = r.max(fxa[i].abs());
+                }
+                if vyf[i].is_nan() {
+                    r = r.max(fya[i].abs());
+                }
+                r
+            })
+            .reduce(|| 0.0, f64::max);
         for r in self.reaction.iter_mut() {
             *r = [0.0; 2];
         }
-        for i in 0..3 * n {
+        for &i in &self.supported {
+            let i = i as usize;
             let (fxv, fyv) = (self.fx[i], self.fy[i]);
-            if self.vx_fixed[i].is_nan() {
-                rmax = rmax.max(fxv.abs());
-            }
-            if self.vy_fixed[i].is_nan() {
-                rmax = rmax.max(fyv.abs());
-            }
             let b = self.node_boundary[i];
-            if b != u32::MAX {
+            {
                 // the support supplies minus the net force on fixed components
                 let r = &mut self.reaction[b as usize];
                 if !self.vx_fixed[i].is_nan() {

@@ -1,14 +1,22 @@
 //! Hollow-cylinder mechanics verification cases (reference sheet 2.4):
 //!
 //! - `hollow_cylinder_stress`: steady radial conduction in an annulus with free surfaces; the
-//!   triangle stresses, rotated into (r, theta) at the centroid, against Timoshenko's closed
-//!   form in three thin bands (inner surface, mid-wall, outer surface), and the observed order
-//!   in h of the area-weighted L2 stress error.
-//! - `thermal_cracking_cylinder`: the inner (or outer) surface heated slowly; the first joint
-//!   breakage must lie at the opposite surface, at the boundary temperature where the steady
-//!   hoop stress there reaches the tensile strength.
+//!   triangle stresses, rotated into (r, theta) at the centroid, averaged over the triangles
+//!   whose centroid lies in a thin band (inner surface, mid-wall, outer surface; width
+//!   `verify.params.band` element sizes) against Timoshenko's closed form averaged over the
+//!   same centroids, relative to the peak hoop stress; and the observed order in h of the
+//!   area-weighted L2 error of (sigma_r, sigma_theta).
+//! - `thermal_cracking_cylinder`: the inner (`verify.params.heated = "inner"`) or outer surface
+//!   heated slowly until the first joints break (the run stops there). Checks: the joint that
+//!   reaches the peak first and a breakage of the first breaking step lie at the opposite
+//!   surface; the heated-surface temperature of that step is within `tolerance` of the one
+//!   where the steady analytic hoop stress there reaches the tensile strength; the breakage
+//!   follows the peak closely; the relaxations before it converged; the heat field is
+//!   quasi-steady.
 //!
-//! Analytic formulas (with unit tests) live in `mech_cylinder_analytic.rs`.
+//! Analytic formulas (with unit tests) live in `mech_cylinder_analytic.rs`; ignored tests in
+//! `diag` reproduce the studies behind the case files. `FDEMTM_VERIFY_TRACE=1` prints the
+//! state at every output of the cracking case and the L2 errors of the stress study.
 
 #[path = "mech_cylinder_analytic.rs"]
 pub mod analytic;
@@ -17,7 +25,7 @@ use super::analytic::{annulus_steady, observed_order};
 use super::mech_common::{all_events, run_mech};
 use super::report::{Check, Row};
 use super::VerifyOptions;
-use crate::case::{Coupling, MeshSource, Scene, VerifySpec};
+use crate::case::{Coupling, MeshSource, Scene, Scheme, VerifySpec};
 use crate::comm::Comm;
 use crate::io::{plot_profiles, Series, SeriesStyle};
 use crate::mechanics::joint::{joint_response, BreakMode};
@@ -199,6 +207,12 @@ fn stress_run(
     keep_points: bool,
 ) -> Result<StressResult, String> {
     let c = cylinder(scene)?;
+    if scene.thermal.as_ref().map(|t| t.scheme) != Some(Scheme::Steady) {
+        return Err(format!(
+            "{}: hollow_cylinder_stress needs the steady thermal scheme",
+            scene.file.display()
+        ));
+    }
     let ti = temperature_on(scene, "inner")?;
     let to = temperature_on(scene, "outer")?;
     let (TimeFunction::Constant(ti), TimeFunction::Constant(to)) = (ti, to) else {
@@ -494,9 +508,13 @@ fn trace() -> bool {
 /// A hollow cylinder heated slowly inside (or outside) until the first joints break.
 ///
 /// In quasi-static coupling every breakage of one relaxation carries the time of its heat step,
-/// so the order of the breakages inside the step is lost (`all_events` sorts them by joint id).
-/// The initiation site is therefore the most loaded joint at the last output before the first
-/// breakage (the one that reaches the peak first), and it must be among the joints that break.
+/// so the order of the breakages inside the step is lost (`all_events` sorts them by joint id:
+/// its first event is merely the lowest id, which in the inner-heated case lies at the inner
+/// surface although the crack starts outside, see `diag::first_breakages_in_order`). The
+/// initiation site is therefore the most loaded joint at the last output before any damage
+/// (the next to reach the peak), and the crack of the first breaking step must reach the
+/// surface too. The peak temperature is that output's temperature over that joint's
+/// utilisation (stress proportional to the load before the peak).
 fn thermal_cracking(
     comm: &Comm,
     scene: &Scene,
