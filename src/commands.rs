@@ -350,7 +350,7 @@ fn run_mechanics(
             .output
             .directory
             .join(format!("{}_cracks.csv", scene.output.prefix));
-        let mut text = String::from("time_s,x_m,y_m,mode,joint\n");
+        let mut text = String::from("time_s,step,x_m,y_m,mode,joint\n");
         for e in &s.crack_events {
             let mode = match e.mode {
                 fdemtm::mechanics::joint::BreakMode::Tensile => "I",
@@ -358,8 +358,8 @@ fn run_mechanics(
                 fdemtm::mechanics::joint::BreakMode::Mixed => "mixed",
             };
             text += &format!(
-                "{:.9e},{:.9e},{:.9e},{mode},{}\n",
-                e.time, e.x, e.y, e.joint
+                "{:.9e},{},{:.9e},{:.9e},{mode},{}\n",
+                e.time, e.step, e.x, e.y, e.joint
             );
         }
         write_bytes_atomic(&csv, text.as_bytes()).map_err(|e| e.to_string())?;

@@ -207,7 +207,7 @@ pub fn assemble_mechanics(
     Ok(p)
 }
 
-/// All ranks' crack events so far, sorted by (time, joint), on every rank.
+/// All ranks' crack events so far, sorted by (time, mechanical step, joint), on every rank.
 pub fn gather_events(comm: &Comm, mech: &MechanicalProblem) -> Vec<BreakEvent> {
     let local: Vec<f64> = mech
         .events
@@ -221,15 +221,17 @@ pub fn gather_events(comm: &Comm, mech: &MechanicalProblem) -> Vec<BreakEvent> {
                 mode_code(e.mode),
                 e.d_mode1,
                 e.d_mode2,
+                e.step as f64,
             ]
         })
         .collect();
     let all = comm.all_gather(&local);
     let mut v: Vec<BreakEvent> = all
-        .chunks_exact(7)
+        .chunks_exact(8)
         .map(|c| BreakEvent {
             joint: c[0] as usize,
             time: c[1],
+            step: c[7] as u64,
             x: c[2],
             y: c[3],
             mode: match c[4] as u8 {
@@ -241,7 +243,12 @@ pub fn gather_events(comm: &Comm, mech: &MechanicalProblem) -> Vec<BreakEvent> {
             d_mode2: c[6],
         })
         .collect();
-    v.sort_by(|a, b| a.time.total_cmp(&b.time).then(a.joint.cmp(&b.joint)));
+    v.sort_by(|a, b| {
+        a.time
+            .total_cmp(&b.time)
+            .then(a.step.cmp(&b.step))
+            .then(a.joint.cmp(&b.joint))
+    });
     v
 }
 

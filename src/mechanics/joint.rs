@@ -197,6 +197,9 @@ pub enum BreakMode {
 pub struct BreakEvent {
     pub joint: usize,
     pub time: f64,
+    /// Mechanical step count at breakage (orders breakages within one relaxation, whose
+    /// events share the heat step's time); 0 where the caller does not count steps.
+    pub step: u64,
     /// Midpoint of the joint's four nodes at breakage (m).
     pub x: f64,
     pub y: f64,
@@ -385,6 +388,7 @@ fn step_joint(
         events.push(BreakEvent {
             joint: j,
             time,
+            step: 0,
             x: 0.25 * (p[0][0] + p[1][0] + p[2][0] + p[3][0]),
             y: 0.25 * (p[0][1] + p[1][1] + p[2][1] + p[3][1]),
             mode,

@@ -100,6 +100,8 @@ pub struct MechanicalProblem {
     pub joint_gid: Vec<u64>,
     contrib: Vec<[f64; 8]>,
     just_broke: Vec<Option<BreakEvent>>,
+    /// Mechanical steps taken (relaxation included): the order of crack events.
+    pub steps: u64,
     pub timers: MechanicalTimers,
     int_fx: Vec<f64>,
     int_fy: Vec<f64>,
@@ -206,6 +208,7 @@ impl MechanicalProblem {
             joint_gid: sub.joint_gid.clone(),
             contrib: vec![[0.0; 8]; nj],
             just_broke: vec![None; nj],
+            steps: 0,
             timers: MechanicalTimers::default(),
             int_fx: vec![0.0; 3 * n],
             int_fy: vec![0.0; 3 * n],
@@ -324,6 +327,7 @@ impl MechanicalProblem {
     /// number of joints that broke. Breakages of owned joints are recorded as events.
     pub fn compute_forces(&mut self, comm: &Comm, time: f64) -> usize {
         let n = self.n_tri;
+        let step = self.steps;
         self.forward_positions(comm);
         self.fx.copy_from_slice(&self.ext_fx);
         self.fy.copy_from_slice(&self.ext_fy);
@@ -390,6 +394,7 @@ impl MechanicalProblem {
                         *jb = Some(BreakEvent {
                             joint: j,
                             time,
+                            step,
                             x: 0.25 * (p[0][0] + p[1][0] + p[2][0] + p[3][0]),
                             y: 0.25 * (p[0][1] + p[1][1] + p[2][1] + p[3][1]),
                             mode,
@@ -407,10 +412,15 @@ impl MechanicalProblem {
         // force scale of the residual: internal forces, but also the loads (external and
         // thermal), which do not vanish at a stress-free equilibrium (free expansion)
         let fmax = {
-            let (mats, tri_mat, dtemp, area) = (&self.mats, &self.tri_mat, &self.delta_t, &self.geom.area);
+            let (mats, tri_mat, dtemp, area) =
+                (&self.mats, &self.tri_mat, &self.delta_t, &self.geom.area);
             let (ext_fx, ext_fy) = (&self.ext_fx, &self.ext_fy);
-            let (tej, jtri, jnodes, contrib) =
-                (&self.tri_edge_joint, &self.joint_tri, &self.joints.nodes, &self.contrib);
+            let (tej, jtri, jnodes, contrib) = (
+                &self.tri_edge_joint,
+                &self.joint_tri,
+                &self.joints.nodes,
+                &self.contrib,
+            );
             let (ifx, ify) = (&ifx, &ify);
             // per triangle: its CST force, then the joints on its edges 0, 1, 2 (a fixed
             // order); each triangle writes only its own nodes. Maxima are exact in any order.
@@ -507,6 +517,7 @@ impl MechanicalProblem {
     /// `v += (f - mu v) dt / m`, `x += v dt`; prescribed components move at their velocity.
     pub fn advance(&mut self, dt: f64) {
         let t0 = Instant::now();
+        self.steps += 1;
         let mu = self.settings.damping;
         let mut work = 0.0;
         let mut damp = 0.0;
