@@ -11,7 +11,7 @@ use crate::mechanics::joint::{BreakEvent, BreakMode};
 use crate::mechanics::material::{ElasticConstants, JointMaterial};
 use crate::mechanics::problem::{MechanicalEnergy, MechanicalProblem, MechanicalSettings};
 use crate::model::{rebuild_after_breakage, ModelInfo};
-use crate::solver::{assemble, output_times, Overrides};
+use crate::solver::{assemble, output_times, progress_bar, thermal_time_step, theta_of, Overrides};
 use crate::subdomain::Subdomain;
 use crate::thermal::problem::ThermalProblem;
 use crate::thermal::solve::{HeatLedger, SolverSettings, ThetaWork};
@@ -424,7 +424,6 @@ pub fn run_coupled(
     let mut broke = 0usize;
     let mut ledger = HeatLedger::default();
     let mut work = ThetaWork::default();
-    let _ = progress;
 
     // the thermal step (quasi-static) or the shared step (dynamic)
     let (mut dt, theta) = match (me.coupling, &scene.thermal, thermal.as_mut()) {
@@ -446,39 +445,22 @@ pub fn run_coupled(
                     thermal_load(&mut mech, th, t0);
                     f64::INFINITY
                 }
-                Scheme::Explicit => {
-                    let lim = th.stable_time_step(comm);
-                    let case_step = if overrides.automatic_step {
-                        None
-                    } else {
-                        ts.time_step
-                    };
-                    match overrides.time_step.or(case_step) {
-                        Some(d) if d > lim => {
-                            return Err(format!(
-                                "{}: thermal.time_step = {d:e} s is above the explicit stable \
-                                 limit {lim:.6e} s",
-                                scene.file.display()
-                            )
-                            .into())
-                        }
-                        Some(d) => d,
-                        None => ts.safety * lim,
-                    }
-                }
-                _ => overrides.time_step.or(ts.time_step).ok_or_else(|| {
-                    format!(
-                        "{}: thermal.time_step is required for the {} scheme",
-                        scene.file.display(),
-                        ts.scheme.name()
-                    )
-                })?,
+                _ => thermal_time_step(comm, scene, ts, ts.scheme, overrides, th)?.0,
             };
             (dt, theta_of(ts.scheme))
         }
         (_, ts, _) => (dt_m, ts.as_ref().map(|t| theta_of(t.scheme)).unwrap_or(0.0)),
     };
     summary.thermal_time_step = if thermal.is_some() { dt } else { 0.0 };
+    let bar = progress_bar(
+        comm,
+        progress,
+        if dt.is_finite() {
+            (scene.end_time / dt).ceil() as u64
+        } else {
+            0
+        },
+    );
     let settings = scene.thermal.as_ref().map(|t| SolverSettings {
         tolerance: t.tolerance,
         max_iterations: t.max_iterations,
@@ -552,6 +534,9 @@ pub fn run_coupled(
             }
         }
         summary.steps += 1;
+        if let Some(b) = &bar {
+            b.inc(1);
+        }
         // 4. fracture bookkeeping: unbind the thermal nodes across newly broken joints
         let check_now = me.coupling == Coupling::QuasiStatic || summary.steps.is_multiple_of(100);
         let rebuild = thermal.is_some() && check_now && comm.any(broke > 0);
@@ -583,20 +568,15 @@ pub fn run_coupled(
             next += 1;
         }
     }
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
     summary.end_time = time;
     summary.energy = mech.energies(comm);
     summary.broken_joints = comm.sum_u64(mech.broken_owned().len() as u64);
     summary.crack_events = gather_events(comm, &mech);
     summary.wall_s = start.elapsed().as_secs_f64();
     Ok(summary)
-}
-
-fn theta_of(s: Scheme) -> f64 {
-    match s {
-        Scheme::BackwardEuler => 1.0,
-        Scheme::CrankNicolson => 0.5,
-        _ => 0.0,
-    }
 }
 
 #[cfg(test)]

@@ -86,6 +86,59 @@ pub fn output_times(scene: &Scene, extra: &[f64]) -> Vec<f64> {
     t
 }
 
+/// The theta of a scheme: 1 backward Euler, 1/2 Crank-Nicolson, 0 explicit (and steady).
+pub fn theta_of(s: Scheme) -> f64 {
+    match s {
+        Scheme::BackwardEuler => 1.0,
+        Scheme::CrankNicolson => 0.5,
+        _ => 0.0,
+    }
+}
+
+/// The heat step of a transient scheme and, for the explicit one, its stable limit: the
+/// requested step (overrides, then the case) refused above the limit, or `safety` times the
+/// limit; implicit schemes need a requested step. Collective.
+pub fn thermal_time_step(
+    comm: &Comm,
+    scene: &Scene,
+    th: &ThermalSetup,
+    scheme: Scheme,
+    overrides: &Overrides,
+    p: &mut ThermalProblem,
+) -> Result<(f64, Option<f64>), String> {
+    match scheme {
+        Scheme::Explicit => {
+            let limit = p.stable_time_step(comm);
+            let case_step = if overrides.automatic_step {
+                None
+            } else {
+                th.time_step
+            };
+            match overrides.time_step.or(case_step) {
+                Some(dt) if dt > limit => Err(format!(
+                    "{}: thermal.time_step = {dt:e} s is above the explicit stable limit \
+                     {limit:.6e} s of this mesh: use at most that, a smaller step, or an \
+                     implicit scheme",
+                    scene.file.display()
+                )),
+                Some(dt) => Ok((dt, Some(limit))),
+                None => Ok((th.safety * limit, Some(limit))),
+            }
+        }
+        _ => overrides
+            .time_step
+            .or(th.time_step)
+            .map(|dt| (dt, None))
+            .ok_or_else(|| {
+                format!(
+                    "{}: thermal.time_step is required for the {} scheme",
+                    scene.file.display(),
+                    scheme.name()
+                )
+            }),
+    }
+}
+
 /// Runs the thermal part of a scene on this rank's subdomain (collective).
 pub fn run_thermal(
     comm: &Comm,
@@ -131,42 +184,10 @@ pub fn run_thermal(
         return Ok((summary, p));
     }
 
-    let dt = match scheme {
-        Scheme::Explicit => {
-            let limit = p.stable_time_step(comm);
-            summary.stable_limit = Some(limit);
-            let case_step = if overrides.automatic_step {
-                None
-            } else {
-                th.time_step
-            };
-            match overrides.time_step.or(case_step) {
-                Some(dt) if dt > limit => {
-                    return Err(format!(
-                        "{}: thermal.time_step = {dt:e} s is above the explicit stable limit \
-                         {limit:.6e} s of this mesh: use at most that, a smaller step, or an \
-                         implicit scheme",
-                        scene.file.display()
-                    ))
-                }
-                Some(dt) => dt,
-                None => th.safety * limit,
-            }
-        }
-        _ => overrides.time_step.or(th.time_step).ok_or_else(|| {
-            format!(
-                "{}: thermal.time_step is required for the {} scheme",
-                scene.file.display(),
-                scheme.name()
-            )
-        })?,
-    };
+    let (dt, limit) = thermal_time_step(comm, scene, th, scheme, overrides, &mut p)?;
+    summary.stable_limit = limit;
     summary.time_step = dt;
-    let theta = match scheme {
-        Scheme::BackwardEuler => 1.0,
-        Scheme::CrankNicolson => 0.5,
-        _ => 0.0,
-    };
+    let theta = theta_of(scheme);
     let times = output_times(scene, extra_times);
     let end = scene.end_time;
     let n_est = (end / dt).ceil() as u64;
@@ -242,7 +263,8 @@ fn finish_stats(summary: &mut RunSummary, p: &ThermalProblem, comm: &Comm) {
     summary.halo_seconds = comm.max(p.halo.stats.seconds);
 }
 
-fn progress_bar(comm: &Comm, wanted: bool, n: u64) -> Option<indicatif::ProgressBar> {
+/// A progress bar on rank 0 when stderr is a terminal and the run is long enough.
+pub fn progress_bar(comm: &Comm, wanted: bool, n: u64) -> Option<indicatif::ProgressBar> {
     use std::io::IsTerminal;
     if !wanted || !comm.is_root() || !std::io::stderr().is_terminal() || n < 100 {
         return None;
