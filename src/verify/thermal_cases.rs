@@ -76,7 +76,8 @@ fn fixed_value(scene: &Scene, boundary: &str) -> Result<f64, String> {
         })
 }
 
-fn with_size(scene: &Scene, h: f64) -> Scene {
+/// The scene with a generated mesh of element size `h` (convergence studies).
+pub(super) fn with_size(scene: &Scene, h: f64) -> Scene {
     let mut s = scene.clone();
     if let MeshSource::Generated { element_size, .. } = &mut s.mesh {
         *element_size = h;
