@@ -137,7 +137,6 @@ fn temperature_on(scene: &Scene, name: &str) -> Result<TimeFunction, String> {
         })
 }
 
-
 fn param_f64(spec: &VerifySpec, key: &str, default: f64) -> Result<f64, String> {
     match spec.params.as_ref().and_then(|p| p.get(key)) {
         None => Ok(default),
@@ -393,7 +392,12 @@ fn hollow_cylinder_stress(
             let r = if (h - c.h).abs() <= 1e-12 * c.h {
                 r0.clone()
             } else {
-                stress_run(comm, &super::thermal_cases::with_size(scene, h), band, false)?
+                stress_run(
+                    comm,
+                    &super::thermal_cases::with_size(scene, h),
+                    band,
+                    false,
+                )?
             };
             hs.push(r.h);
             es.push(r.l2);

@@ -8,6 +8,7 @@ pub mod mech_common;
 pub mod mech_cylinder;
 pub mod mech_elastic;
 pub mod mech_fracture;
+pub mod mech_loads;
 pub mod report;
 pub mod thermal_cases;
 
@@ -70,6 +71,7 @@ pub fn run_case(comm: &Comm, scene: &Scene, opts: &VerifyOptions) -> Result<Vec<
         "hollow_cylinder_stress" | "thermal_cracking_cylinder" => {
             mech_cylinder::run(comm, scene, spec, opts)
         }
+        "gravity_column" | "pressure_block" => mech_loads::run(comm, scene, spec, opts),
         "joint_separation" | "brazilian_disk" | "stability" => {
             mech_fracture::run(comm, scene, spec, opts)
         }
