@@ -75,7 +75,7 @@ def check_counts(xdmf, n_points, n_cells, n_steps, errors):
 
 
 def check_smoke(xdmf, errors):
-    """The analytic content written by examples/io_smoke.rs."""
+    """The analytic content written by src/bin/io_smoke.rs."""
     with h5py.File(h5_of(xdmf), "r") as f:
         n = int(f.attrs["n_triangles"])
         pts = f["mesh/points"][()]
@@ -144,7 +144,7 @@ def main():
     p.add_argument("--points", type=int, required=True, help="expected points (3 x triangles)")
     p.add_argument("--cells", type=int, required=True, help="expected triangles")
     p.add_argument("--steps", type=int, required=True, help="expected time steps")
-    p.add_argument("--smoke", action="store_true", help="check the io_smoke example's values")
+    p.add_argument("--smoke", action="store_true", help="check the io_smoke binary's values")
     p.add_argument("--same-as", type=pathlib.Path, nargs="*", default=[],
                    help="other XDMF files whose HDF5 data must be identical")
     args = p.parse_args()

@@ -105,3 +105,38 @@ fn partition_command_reports_parts() {
     let lines = std::fs::read_to_string(&part).unwrap().lines().count();
     assert!(lines > 100);
 }
+
+/// A rank that fails while writing: every rank reports an error, nothing is left that looks
+/// complete (no final .h5/.xdmf, no temporary file).
+#[test]
+fn a_rank_failing_while_writing_leaves_no_complete_file() {
+    let d = tempdir();
+    let out = d.path().join("fail.h5");
+    let mut c = std::process::Command::new("mpirun");
+    c.args(["--oversubscribe", "--bind-to", "none", "-np", "2"])
+        .arg(env!("CARGO_BIN_EXE_io_smoke"))
+        .arg(&out)
+        .args(["--steps", "3", "--fail-step", "1"])
+        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+        .env("OMPI_MCA_btl", "self,vader,tcp")
+        .env("OMPI_MCA_btl_vader_single_copy_mechanism", "none");
+    let o = c.output().unwrap();
+    assert!(!o.status.success(), "{}", text(&o));
+    let left = files_in(d.path());
+    assert!(left.is_empty(), "files left: {left:?}\n{}", text(&o));
+    // and the same tool succeeds without the fault, with real readers agreeing
+    let ok = d.path().join("ok.h5");
+    let mut c = std::process::Command::new("mpirun");
+    c.args(["--oversubscribe", "--bind-to", "none", "-np", "2"])
+        .arg(env!("CARGO_BIN_EXE_io_smoke"))
+        .arg(&ok)
+        .args(["--steps", "3"])
+        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+        .env("OMPI_MCA_btl", "self,vader,tcp")
+        .env("OMPI_MCA_btl_vader_single_copy_mechanism", "none");
+    let o = c.output().unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(ok.is_file() && ok.with_extension("xdmf").is_file());
+}

@@ -8,7 +8,7 @@
 //! io_smoke <out.h5> [--squares M] [--steps K] [--owner mixed|cyclic|blocks|skip-last]
 //!          [--strategy auto|direct|redistribute] [--plot] [--time] [--fail-step K]
 //!          [--broken-partition]
-//! mpirun -np 2 target/debug/examples/io_smoke out/np2.h5
+//! mpirun -np 2 target/debug/io_smoke out/np2.h5   (a check that parallel HDF5 works on a cluster)
 //! ```
 //!
 //! `--broken-partition`: the last rank claims triangle 0 instead of its own first one (same
