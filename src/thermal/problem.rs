@@ -105,8 +105,7 @@ impl ThermalProblem {
         }
         let n_owned = sub.n_owned_tnodes;
         let nt = sub.n_tnodes();
-        let mut halo = Halo::new(sub.neighbours.clone());
-        let mut recv_buf = vec![0.0; halo.reverse_recv_total()];
+        let halo = Halo::new(sub.neighbours.clone());
         // capacities and diagonals are summed onto nodes in `finish_setup` (they need the
         // neighbours' corners)
         let mut diag_corner = vec![0.0; 3 * n];
@@ -137,8 +136,14 @@ impl ThermalProblem {
                 *flag = true;
             }
         }
+        // initial temperature of owned nodes from the region of their lowest corner (always
+        // a local corner, by the ownership rule)
         let mut temperature = vec![0.0; nt];
-        let mut p = ThermalProblem {
+        for (i, t) in temperature.iter_mut().enumerate().take(n_owned) {
+            let tri = (sub.slot_src[sub.slot_ptr[i] as usize] / 3) as usize;
+            *t = initial[sub.tri_region[tri] as usize];
+        }
+        ThermalProblem {
             n_triangles: n,
             n_owned,
             corner_tnode: sub.corner_tnode.clone(),
@@ -151,30 +156,18 @@ impl ThermalProblem {
             gap_corner: sub.gap_corner.clone(),
             gap_partner: sub.gap_partner.clone(),
             gap_coef,
-            capacity: Vec::new(),
+            // per corner until `finish_setup` sums them onto the nodes
+            capacity: cap_corner,
             q_node: Vec::new(),
-            diag_k: Vec::new(),
+            diag_k: diag_corner,
             fixed,
             is_fixed,
-            temperature: Vec::new(),
-            halo: Halo::default(),
+            temperature,
+            recv_buf: vec![0.0; halo.reverse_recv_total()],
+            halo,
             corner_buf: vec![0.0; 3 * n],
-            recv_buf: Vec::new(),
             node_buf: vec![0.0; n_owned],
-        };
-        // initial temperature of owned nodes from the region of their lowest corner
-        for (i, t) in temperature.iter_mut().enumerate().take(n_owned) {
-            let src = p.slot_src[p.slot_ptr[i] as usize];
-            // the lowest corner of an owned node is always local (ownership rule)
-            let tri = (src / 3) as usize;
-            *t = initial[sub.tri_region[tri] as usize];
         }
-        std::mem::swap(&mut p.halo, &mut halo);
-        std::mem::swap(&mut p.recv_buf, &mut recv_buf);
-        p.temperature = temperature;
-        p.capacity = cap_corner;
-        p.diag_k = diag_corner;
-        p
     }
 
     /// Finishes set-up collectively: sums capacities and diagonals onto owned nodes (a reverse
