@@ -11,7 +11,9 @@ use crate::mechanics::joint::{BreakEvent, BreakMode};
 use crate::mechanics::material::{ElasticConstants, JointMaterial};
 use crate::mechanics::problem::{MechanicalEnergy, MechanicalProblem, MechanicalSettings};
 use crate::model::{rebuild_after_breakage, ModelInfo};
-use crate::solver::{assemble, output_times, progress_bar, thermal_time_step, theta_of, Overrides};
+use crate::solver::{
+    assemble, output_times, progress_bar, step_towards, thermal_time_step, theta_of, Overrides,
+};
 use crate::subdomain::Subdomain;
 use crate::thermal::problem::ThermalProblem;
 use crate::thermal::solve::{HeatLedger, SolverSettings, ThetaWork};
@@ -72,11 +74,7 @@ pub type CoupledObserver<'a> =
 /// on any rank count).
 fn mean_size(comm: &Comm, sub: &Subdomain) -> f64 {
     let areas: Vec<f64> = (0..sub.n_triangles())
-        .map(|t| {
-            let p = &sub.node_xy[3 * t..3 * t + 3];
-            0.5 * ((p[1][0] - p[0][0]) * (p[2][1] - p[0][1])
-                - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]))
-        })
+        .map(|t| sub.triangle_area(t))
         .collect();
     // partition-independent, so that the damping is the same on any rank count
     let a = comm.sum_exact(&areas);
@@ -488,11 +486,7 @@ pub fn run_coupled(
     }
     while next < times.len() {
         let target = times[next];
-        let step = if target - time < dt * (1.0 + 1e-9) {
-            target - time
-        } else {
-            dt
-        };
+        let (step, reaches_target) = step_towards(time, target, dt);
         // 1. heat
         if let (Some(th), Some(st)) = (thermal.as_mut(), settings) {
             if theta == 0.0 {
@@ -510,11 +504,7 @@ pub fn run_coupled(
             // 2. thermal load
             thermal_load(&mut mech, th, t0);
         }
-        time = if step == target - time {
-            target
-        } else {
-            time + step
-        };
+        time = if reaches_target { target } else { time + step };
         // 3. mechanics
         match me.coupling {
             Coupling::QuasiStatic => {

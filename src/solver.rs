@@ -139,6 +139,17 @@ pub fn thermal_time_step(
     }
 }
 
+/// The next step from `time` towards the output time `target` with the step `dt`: the last
+/// step before an output is shortened to land on it exactly (no step shorter than `1e-9 dt`
+/// is left over). Returns the step and whether it reaches the target.
+pub fn step_towards(time: f64, target: f64, dt: f64) -> (f64, bool) {
+    if target - time < dt * (1.0 + 1e-9) {
+        (target - time, true)
+    } else {
+        (dt, false)
+    }
+}
+
 /// Runs the thermal part of a scene on this rank's subdomain (collective).
 pub fn run_thermal(
     comm: &Comm,
@@ -206,11 +217,7 @@ pub fn run_thermal(
     }
     while next < times.len() {
         let target = times[next];
-        let step = if target - time < dt * (1.0 + 1e-9) {
-            target - time
-        } else {
-            dt
-        };
+        let (step, reaches_target) = step_towards(time, target, dt);
         if scheme == Scheme::Explicit {
             p.explicit_step(comm, time, step, &mut ledger);
         } else {
@@ -224,11 +231,7 @@ pub fn run_thermal(
                 ));
             }
         }
-        time = if step == target - time {
-            target
-        } else {
-            time + step
-        };
+        time = if reaches_target { target } else { time + step };
         summary.steps += 1;
         if let Some(b) = &bar {
             b.inc(1);

@@ -85,6 +85,12 @@ impl Subdomain {
     pub fn n_tnodes(&self) -> usize {
         self.tnode_gid.len()
     }
+    /// Initial area of owned triangle `t` (m^2, positive: triangles are counter-clockwise).
+    pub fn triangle_area(&self, t: usize) -> f64 {
+        let p = &self.node_xy[3 * t..3 * t + 3];
+        0.5 * ((p[1][0] - p[0][0]) * (p[2][1] - p[0][1])
+            - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]))
+    }
 }
 
 /// Global corner groups: for every thermal node (by global id) the corners bound to it.

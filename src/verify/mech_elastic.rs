@@ -262,16 +262,11 @@ fn with_plane(scene: &Scene, plane: PlaneMode) -> Scene {
 // ---------------------------------------------------------------------------------------------
 // measurements (all global)
 
-fn tri_area(sub: &Subdomain, t: usize) -> f64 {
-    let p = &sub.node_xy[3 * t..3 * t + 3];
-    0.5 * ((p[1][0] - p[0][0]) * (p[2][1] - p[0][1]) - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]))
-}
-
 /// Area-weighted mean of a per-triangle field.
 fn area_mean(comm: &Comm, sub: &Subdomain, f: &[f64]) -> f64 {
     let mut s = [0.0, 0.0];
     for (t, v) in f.iter().enumerate().take(sub.n_triangles()) {
-        let a = tri_area(sub, t);
+        let a = sub.triangle_area(t);
         s[0] += a * v;
         s[1] += a;
     }
@@ -388,7 +383,7 @@ fn run_and_measure(
                     unb = unb.max(mech.fy[i].abs());
                 }
             }
-            let area: f64 = comm.sum((0..n).map(|t| tri_area(sub, t)).sum());
+            let area: f64 = comm.sum((0..n).map(|t| sub.triangle_area(t)).sum());
             let mut disp = Vec::new();
             for name in bnames {
                 disp.push(boundary_mean_displacement(

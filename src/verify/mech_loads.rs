@@ -52,9 +52,7 @@ pub fn run(
         cells = (0..sub.n_triangles())
             .map(|t| {
                 let p = &sub.node_xy[3 * t..3 * t + 3];
-                let a = 0.5
-                    * ((p[1][0] - p[0][0]) * (p[2][1] - p[0][1])
-                        - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]));
+                let a = sub.triangle_area(t);
                 [
                     (p[0][1] + p[1][1] + p[2][1]) / 3.0,
                     a,

@@ -28,9 +28,7 @@ fn errors(comm: &Comm, sub: &Subdomain, temps: &[f64], exact: &dyn Fn(f64, f64) 
     let (mut num, mut den, mut max) = (0.0, 0.0, 0.0f64);
     for t in 0..sub.n_triangles() {
         let p = &sub.node_xy[3 * t..3 * t + 3];
-        let area = 0.5
-            * ((p[1][0] - p[0][0]) * (p[2][1] - p[0][1])
-                - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]));
+        let area = sub.triangle_area(t);
         for k in 0..3 {
             let e = exact(p[k][0], p[k][1]);
             let d = temps[3 * t + k] - e;
@@ -51,10 +49,7 @@ fn errors(comm: &Comm, sub: &Subdomain, temps: &[f64], exact: &dyn Fn(f64, f64) 
 fn mesh_h(comm: &Comm, sub: &Subdomain) -> f64 {
     let mut a = 0.0;
     for t in 0..sub.n_triangles() {
-        let p = &sub.node_xy[3 * t..3 * t + 3];
-        a += 0.5
-            * ((p[1][0] - p[0][0]) * (p[2][1] - p[0][1])
-                - (p[2][0] - p[0][0]) * (p[1][1] - p[0][1]));
+        a += sub.triangle_area(t);
     }
     let a = comm.sum(a);
     (4.0 * a / (3f64.sqrt() * sub.n_triangles_global as f64)).sqrt()
