@@ -395,5 +395,21 @@ fn run_mechanics(
             s.wall_s
         ),
     );
+    if let Some(c) = &s.contact {
+        say(
+            comm,
+            format!(
+                "contact: {} triangles in contact search ({:.1}% of all), {} candidate rebuilds, \
+                 {} candidate pairs, {} touching, {} contact ghosts; contact work {:.4e} J/m",
+                c.participants,
+                100.0 * c.share,
+                c.rebuilds,
+                c.pairs,
+                c.touching,
+                c.ghosts,
+                c.work
+            ),
+        );
+    }
     Ok(())
 }

@@ -7,6 +7,8 @@
 
 use crate::case::{Coupling, MechanicsSetup, Scene, Scheme};
 use crate::comm::Comm;
+use crate::contact::narrow::ContactLaw;
+use crate::contact::set::ContactSettings;
 use crate::mechanics::joint::{BreakEvent, BreakMode};
 use crate::mechanics::material::{ElasticConstants, JointMaterial};
 use crate::mechanics::problem::{MechanicalEnergy, MechanicalProblem, MechanicalSettings};
@@ -41,6 +43,25 @@ pub struct CoupledSummary {
     pub outputs: usize,
     /// Every crack event of the run (global, sorted by time).
     pub crack_events: Vec<BreakEvent>,
+    /// Contact (None when it does not run).
+    pub contact: Option<ContactSummary>,
+}
+
+/// Contact statistics of a run (global).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ContactSummary {
+    /// Triangles in contact search at the end, and their share of all triangles.
+    pub participants: u64,
+    pub share: f64,
+    /// Candidate rebuilds (borders + broad phase).
+    pub rebuilds: u64,
+    /// Candidate pairs and touching pairs at the end.
+    pub pairs: u64,
+    pub touching: u64,
+    /// Contact ghosts (participants held by a second rank) at the end.
+    pub ghosts: u64,
+    /// Work of the contact forces (J/m).
+    pub work: f64,
 }
 
 /// A failed or stopped run: the message, and whether the output written so far is complete
@@ -169,10 +190,51 @@ pub fn assemble_mechanics(
                 .fold(0.0, f64::max)
         }
     };
+    let contact = match &scene.contact {
+        None => None,
+        Some(c) => {
+            let penalty = c.penalty.unwrap_or_else(|| {
+                bound
+                    .joints
+                    .iter()
+                    .map(|j| j.normal_penalty)
+                    .fold(0.0, f64::max)
+            });
+            let friction = c.friction.unwrap_or_else(|| {
+                let angles: Vec<f64> = scene
+                    .materials
+                    .iter()
+                    .filter_map(|m| m.friction_angle)
+                    .collect();
+                if angles.is_empty() {
+                    0.0
+                } else {
+                    angles
+                        .iter()
+                        .fold(f64::INFINITY, |a, &b| a.min(b))
+                        .to_radians()
+                        .tan()
+                }
+            });
+            let (lo, hi) = extent(comm, sub);
+            Some(ContactSettings {
+                law: ContactLaw {
+                    penalty,
+                    tangential_penalty: c.tangential_penalty.unwrap_or(penalty),
+                    friction,
+                    damping_ratio: c.damping_ratio,
+                },
+                buffer: c.buffer * h,
+                domain: [lo[0], lo[1], hi[0], hi[1]],
+                max_extent: c.max_extent,
+            })
+        }
+    };
     let settings = MechanicalSettings {
         damping,
         gravity: me.gravity,
         initial_stress: me.initial_stress,
+        contact,
     };
     let mut p = MechanicalProblem::new(
         sub,
@@ -181,6 +243,23 @@ pub fn assemble_mechanics(
         &bound.mech_conditions,
         settings,
     )?;
+    // pre-existing cracks: their joints start broken (no crack event)
+    if let Some(f) = &scene.fracture {
+        for j in 0..p.joints.len() {
+            let nd = p.joints.nodes[j];
+            let at = |i: u32| [p.x0[i as usize], p.y0[i as usize]];
+            if f.pre_cracks.iter().any(|c| c.covers(at(nd[0]), at(nd[1]))) {
+                p.state.broken[j] = true;
+            }
+        }
+    }
+    for t in 0..p.n_tri {
+        let v = bound.initial_velocity[sub.tri_region[t] as usize];
+        for c in 0..3 {
+            p.vx[3 * t + c] = v[0];
+            p.vy[3 * t + c] = v[1];
+        }
+    }
     if let Some(w) = scene
         .fracture
         .as_ref()
@@ -301,16 +380,24 @@ impl EnergyGuard {
         limit: f64,
     ) -> Result<(), RunFailure> {
         let e = mech.energies(comm);
-        let vals = [e.kinetic, e.elastic, e.joint, e.external_work, e.damping];
+        let vals = [
+            e.kinetic,
+            e.elastic,
+            e.joint,
+            e.external_work,
+            e.damping,
+            e.contact_work,
+        ];
         let bad = !vals.iter().all(|v| v.is_finite())
             || comm.any(!mech.x.iter().chain(&mech.y).all(|v| v.is_finite()));
         let stored = e.kinetic + e.elastic + e.joint;
         let initial = *self.initial.get_or_insert(stored);
         let supplied = e.external_work.abs()
             + e.damping.abs()
+            + e.contact_work.abs()
             + Self::thermal_bound(comm, mech)
             + initial.abs();
-        let imbalance = (stored + e.damping - e.external_work - initial).abs();
+        let imbalance = (stored + e.damping - e.external_work - e.contact_work - initial).abs();
         let exploding = imbalance > 10.0 * supplied && imbalance > 0.0;
         if bad || exploding {
             return Err(RunFailure {
@@ -336,6 +423,80 @@ impl EnergyGuard {
     }
 }
 
+/// Heat through contacts: each gap entry conducts with the contact conductance where its
+/// crack faces are pressed together (they overlap: opening < 0 at its end), else with the gap
+/// conductance (collective).
+fn update_crack_closure(comm: &Comm, th: &mut ThermalProblem, mech: &MechanicalProblem) {
+    if th.contact_conductance == th.gap_conductance {
+        return;
+    }
+    let closed: Vec<bool> = th
+        .gap_joint
+        .iter()
+        .zip(&th.gap_end)
+        .map(|(&j, &e)| mech.joint_end_opening(j as usize, e as usize) < 0.0)
+        .collect();
+    th.set_crack_closure(comm, &closed);
+}
+
+/// Stops the run when contact found a fragment beyond the allowed region (every rank sees
+/// the same failure).
+fn contact_check(mech: &MechanicalProblem, time: f64) -> Result<(), RunFailure> {
+    match mech.contact.as_ref().and_then(|c| c.failure.as_ref()) {
+        Some(msg) => Err(RunFailure {
+            msg: format!(
+                "stopped at t = {time:.6e} s: {msg}. The output up to the last output time is \
+                 kept."
+            ),
+            keep_output: true,
+        }),
+        None => Ok(()),
+    }
+}
+
+/// Refuses a contact penalty that makes the mechanical step tiny, or a dynamic run that
+/// would take an unreasonable number of steps, with the numbers and what to change.
+fn check_step_cost(
+    comm: &Comm,
+    scene: &Scene,
+    mech: &MechanicalProblem,
+    limit: f64,
+    dt: f64,
+) -> Result<(), RunFailure> {
+    let pc = mech.contact_penalty();
+    if pc > 0.0 {
+        let without = mech.stable_time_step_for(comm, 0.0);
+        let ratio = without / limit;
+        if ratio > 10.0 {
+            let e = mech.mats.iter().map(|m| m.young).fold(0.0, f64::max);
+            return Err(format!(
+                "{}: the contact penalty {pc:.3e} Pa ({:.0} x the largest Young modulus) makes \
+                 the stable mechanical step {limit:.3e} s, {ratio:.0} times below the \
+                 {without:.3e} s the elements and joints need: lower contact.penalty (10-100 E \
+                 is the usual range; penetration scales as stress x element size / penalty)",
+                scene.file.display(),
+                pc / e
+            )
+            .into());
+        }
+    }
+    let me = scene.mechanics.as_ref().expect("mechanics");
+    if me.coupling == Coupling::Dynamic {
+        let steps = scene.end_time / dt;
+        if steps > 2e9 {
+            return Err(format!(
+                "{}: a dynamic run to {:e} s with a mechanical step of {dt:.3e} s would take \
+                 {steps:.2e} steps: shorten time.end, coarsen the mesh, or use the \
+                 quasi_static coupling",
+                scene.file.display(),
+                scene.end_time
+            )
+            .into());
+        }
+    }
+    Ok(())
+}
+
 /// Damped explicit steps until the global relative residual is below the tolerance. Returns
 /// the steps taken and whether it converged; counts the joints that broke into `broke`.
 #[allow(clippy::too_many_arguments)]
@@ -352,6 +513,7 @@ fn relax(
     let mut k = 0u64;
     loop {
         *broke += mech.compute_forces(comm, time);
+        contact_check(mech, time)?;
         if k.is_multiple_of(10) && mech.relative_residual(comm) <= me.residual_tolerance {
             return Ok((k, true));
         }
@@ -399,6 +561,7 @@ pub fn run_coupled(
         Some(dt) => dt,
         None => me.safety / 0.85 * limit,
     };
+    check_step_cost(comm, scene, &mech, limit, dt_m)?;
     let mut thermal = match &scene.thermal {
         Some(_) => Some(assemble(comm, scene, sub)?),
         None => None,
@@ -477,7 +640,8 @@ pub fn run_coupled(
     }
     // the energy at the start, the baseline of the energy guard
     let e0 = mech.energies(comm);
-    guard.initial = Some(e0.kinetic + e0.elastic + e0.joint - e0.external_work + e0.damping);
+    guard.initial =
+        Some(e0.kinetic + e0.elastic + e0.joint - e0.external_work + e0.damping - e0.contact_work);
     let mut next = 0;
     while next < times.len() && times[next] <= 0.0 {
         observer(0.0, thermal.as_ref(), &mut mech)?;
@@ -517,6 +681,7 @@ pub fn run_coupled(
             Coupling::Dynamic => {
                 mech.advance(step);
                 broke += mech.compute_forces(comm, time);
+                contact_check(&mech, time)?;
                 summary.mechanical_steps += 1;
                 if summary.mechanical_steps.is_multiple_of(200) {
                     guard.check(comm, &mut mech, time, step, limit)?;
@@ -550,6 +715,10 @@ pub fn run_coupled(
             *th = p;
             summary.thermal_rebuilds += 1;
         }
+        // heat through the crack faces that touch now
+        if let Some(th) = thermal.as_mut() {
+            update_crack_closure(comm, th, &mech);
+        }
         // 5. output
         if time >= target {
             guard.check(comm, &mut mech, time, step, limit)?;
@@ -565,6 +734,18 @@ pub fn run_coupled(
     summary.energy = mech.energies(comm);
     summary.broken_joints = comm.sum_u64(mech.broken_owned().len() as u64);
     summary.crack_events = gather_events(comm, &mech);
+    summary.contact = mech.contact.as_ref().map(|c| {
+        let participants = comm.sum_u64(c.participants.len() as u64);
+        ContactSummary {
+            participants,
+            share: participants as f64 / sub.n_triangles_global as f64,
+            rebuilds: comm.max_u64(c.stats.rebuilds),
+            pairs: comm.sum_u64(c.stats.pairs as u64),
+            touching: comm.sum_u64(c.stats.touching as u64),
+            ghosts: comm.sum_u64(c.stats.ghosts as u64),
+            work: summary.energy.contact_work,
+        }
+    });
     summary.wall_s = start.elapsed().as_secs_f64();
     Ok(summary)
 }

@@ -5,6 +5,7 @@
 pub mod bench;
 pub mod case;
 pub mod comm;
+pub mod contact;
 pub mod coupled;
 pub mod io;
 pub mod mechanics;

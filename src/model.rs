@@ -110,6 +110,36 @@ pub fn read_partition(path: &Path, fdem: &FdemMesh, n_parts: u32) -> Result<Vec<
     Ok(part)
 }
 
+/// The joints that start broken: those on a pre-crack of the scene. A pre-crack that lies on
+/// no joint is an error (it must follow mesh edges).
+pub fn pre_broken_joints(scene: &Scene, fdem: &FdemMesh) -> Result<Vec<bool>, String> {
+    let cracks: &[crate::case::PreCrackTable] =
+        scene.fracture.as_ref().map_or(&[], |f| &f.pre_cracks);
+    let mut broken = vec![false; fdem.joints.len()];
+    for (k, c) in cracks.iter().enumerate() {
+        let mut hit = false;
+        for (j, joint) in fdem.joints.iter().enumerate() {
+            let [a0, a1, _, _] = joint.nodes();
+            let p = |i: u32| [fdem.node_x[i as usize], fdem.node_y[i as usize]];
+            if c.covers(p(a0), p(a1)) {
+                broken[j] = true;
+                hit = true;
+            }
+        }
+        if !hit {
+            return Err(format!(
+                "{}: fracture.pre_crack {} (from {:?} to {:?}) lies on no joint: a pre-crack must \
+                 run along interior mesh edges",
+                scene.file.display(),
+                k + 1,
+                c.from,
+                c.to
+            ));
+        }
+    }
+    Ok(broken)
+}
+
 /// Corner groups of the initial node binding (every joint intact).
 pub fn initial_groups(fdem: &FdemMesh) -> CornerGroups {
     let intact = vec![true; fdem.joints.len()];
@@ -149,13 +179,19 @@ pub fn distribute(
                 Some(p) => read_partition(p, &g.fdem, n_ranks)?,
                 None => partition(&g.fdem, n_ranks)?,
             };
-            Ok((g, part))
+            let broken = pre_broken_joints(scene, &g.fdem)?;
+            Ok((g, part, broken))
         })();
         let failed = built.is_err();
         broadcast_status(comm, failed);
-        let (g, part) = built?;
-        let groups = initial_groups(&g.fdem);
-        let own = send_subdomains(comm, &g.fdem, &part, &groups, &[]);
+        let (g, part, broken) = built?;
+        let own = if broken.iter().any(|&b| b) {
+            let intact: Vec<bool> = broken.iter().map(|b| !b).collect();
+            let groups = CornerGroups::new(bind_nodes(g.fdem.n_nodes(), &g.fdem.joints, &intact));
+            send_subdomains(comm, &g.fdem, &part, &groups, &broken)
+        } else {
+            send_subdomains(comm, &g.fdem, &part, &initial_groups(&g.fdem), &[])
+        };
         let info = ModelInfo {
             quality: g.quality.clone(),
             n_triangles: g.fdem.n_triangles(),

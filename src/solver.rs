@@ -66,6 +66,9 @@ pub fn assemble(comm: &Comm, scene: &Scene, sub: &Subdomain) -> Result<ThermalPr
         &bound.initial,
         gap,
     );
+    if let Some(h) = scene.contact.as_ref().and_then(|c| c.conductance) {
+        p.contact_conductance = h;
+    }
     p.finish_setup(comm, 0.0);
     Ok(p)
 }

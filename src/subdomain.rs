@@ -73,6 +73,10 @@ pub struct Subdomain {
     pub gap_corner: Vec<u32>,
     pub gap_partner: Vec<u32>,
     pub gap_half_length: Vec<f64>,
+    /// The local joint of each gap entry and the joint end (0: nodes a0/b0, 1: a1/b1) its
+    /// corner sits at: whether the crack is closed there decides its conductance.
+    pub gap_joint: Vec<u32>,
+    pub gap_end: Vec<u8>,
     /// Halo lists for node positions of ghost triangles (forward only: joints on cut edges
     /// are computed by both ranks from the same inputs, each keeping its own side's forces).
     pub mech_neighbours: Vec<Neighbour>,
@@ -154,7 +158,7 @@ pub fn build_subdomain(
     let n_tri = fdem.n_triangles();
     let part_of_corner = |c: u64| part[(c / 3) as usize];
     // gap pairs of broken joints: (corner, coincident corner across the crack, half length)
-    let mut all_gaps: Vec<(u32, u32, f64)> = Vec::new();
+    let mut all_gaps: Vec<(u32, u32, f64, u64, u8)> = Vec::new();
     for (j, joint) in fdem.joints.iter().enumerate() {
         if !broken.get(j).copied().unwrap_or(false) {
             continue;
@@ -163,13 +167,13 @@ pub fn build_subdomain(
         let half = 0.5
             * (fdem.node_x[a1 as usize] - fdem.node_x[a0 as usize])
                 .hypot(fdem.node_y[a1 as usize] - fdem.node_y[a0 as usize]);
-        for (c, p) in [(a0, b0), (a1, b1), (b0, a0), (b1, a1)] {
-            all_gaps.push((c, p, half));
+        for (c, p, end) in [(a0, b0, 0), (a1, b1, 1), (b0, a0, 0), (b1, a1, 1)] {
+            all_gaps.push((c, p, half, j as u64, end));
         }
     }
     // ranks that need a thermal node only as a gap partner
     let mut gap_needers: std::collections::HashMap<u64, Vec<u32>> = Default::default();
-    for &(c, p, _) in &all_gaps {
+    for &(c, p, ..) in &all_gaps {
         let g = groups.tnode_of_corner[p as usize];
         if part_of_corner(g) == rank && part_of_corner(c as u64) != rank {
             gap_needers
@@ -241,12 +245,12 @@ pub fn build_subdomain(
             }
         }
     }
-    let my_gaps: Vec<(u32, u32, f64)> = all_gaps
+    let my_gaps: Vec<(u32, u32, f64, u64, u8)> = all_gaps
         .iter()
         .copied()
-        .filter(|&(c, _, _)| part_of_corner(c as u64) == rank)
+        .filter(|&(c, ..)| part_of_corner(c as u64) == rank)
         .collect();
-    for &(_, p, _) in &my_gaps {
+    for &(_, p, ..) in &my_gaps {
         let g = groups.tnode_of_corner[p as usize];
         if part_of_corner(g) != rank {
             ghosts.push(g);
@@ -377,13 +381,22 @@ pub fn build_subdomain(
     let mech = build_mechanics_lists(fdem, part, rank, &tri_gid, &local_of);
     let gap_corner: Vec<u32> = my_gaps
         .iter()
-        .map(|&(c, _, _)| 3 * local_of((c / 3) as u64) + c % 3)
+        .map(|&(c, ..)| 3 * local_of((c / 3) as u64) + c % 3)
         .collect();
     let gap_partner: Vec<u32> = my_gaps
         .iter()
-        .map(|&(_, p, _)| local_tnode[&groups.tnode_of_corner[p as usize]])
+        .map(|&(_, p, ..)| local_tnode[&groups.tnode_of_corner[p as usize]])
         .collect();
     let gap_half_length: Vec<f64> = my_gaps.iter().map(|g| g.2).collect();
+    let gap_joint: Vec<u32> = my_gaps
+        .iter()
+        .map(|g| {
+            mech.joint_gid
+                .binary_search(&g.3)
+                .expect("a broken joint touches the gap corner's triangle") as u32
+        })
+        .collect();
+    let gap_end: Vec<u8> = my_gaps.iter().map(|g| g.4).collect();
 
     Subdomain {
         rank,
@@ -416,6 +429,8 @@ pub fn build_subdomain(
         gap_corner,
         gap_partner,
         gap_half_length,
+        gap_joint,
+        gap_end,
     }
 }
 
@@ -593,6 +608,9 @@ impl Subdomain {
         e.u32s(&self.gap_corner);
         e.u32s(&self.gap_partner);
         e.f64s(&self.gap_half_length);
+        e.u32s(&self.gap_joint);
+        let ends: Vec<u32> = self.gap_end.iter().map(|&k| k as u32).collect();
+        e.u32s(&ends);
         e.u64(self.mech_neighbours.len() as u64);
         for n in &self.mech_neighbours {
             e.u32s(&[n.rank]);
@@ -663,6 +681,8 @@ impl Subdomain {
         let gap_corner = d.u32s()?;
         let gap_partner = d.u32s()?;
         let gap_half_length = d.f64s()?;
+        let gap_joint = d.u32s()?;
+        let gap_end = d.u32s()?.iter().map(|&k| k as u8).collect();
         let nm = d.u64()? as usize;
         let mut mech_neighbours = Vec::with_capacity(nm.min(1 << 16));
         for _ in 0..nm {
@@ -678,6 +698,8 @@ impl Subdomain {
             gap_corner,
             gap_partner,
             gap_half_length,
+            gap_joint,
+            gap_end,
             ghost_tri_gid,
             ghost_node_xy,
             ghost_tri_region,

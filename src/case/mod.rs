@@ -3,10 +3,12 @@
 //! names the file, the line where it can, and the key. SI units throughout (see `UNITS.md`).
 //! No solving and no output here.
 
+mod contact;
 mod mechanics;
 mod scene;
 mod schema;
 
+pub use contact::ContactSetup;
 pub use mechanics::{Coupling, MechanicsSetup};
 pub use scene::{load, load_str, CaseError, MeshSource, OutputSetup, Scene, Scheme, ThermalSetup};
-pub use schema::{FractureTable, PatchTable, VerifySpec};
+pub use schema::{FractureTable, PatchTable, PreCrackTable, VerifySpec};

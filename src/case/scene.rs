@@ -109,6 +109,8 @@ pub struct Scene {
     pub mechanics: Option<MechanicsSetup>,
     /// Present when joints may break.
     pub fracture: Option<FractureTable>,
+    /// Present when contact runs.
+    pub contact: Option<super::contact::ContactSetup>,
     pub end_time: f64,
     pub output: OutputSetup,
     pub verify: Option<VerifySpec>,
@@ -146,13 +148,6 @@ pub fn load_str(text: &str, path: &Path) -> Result<Scene, CaseError> {
     });
     let dir = path.parent().unwrap_or(Path::new("."));
 
-    // physics: contact is reserved for later work
-    if raw.physics.contact || raw.contact.is_some() {
-        return Err(v.err(
-            "contact",
-            "contact is not available in this version of fdemtm yet (reserved)",
-        ));
-    }
     let phys = raw.physics.clone();
     if !phys.thermal && !phys.mechanics {
         return Err(v.err(
@@ -180,6 +175,7 @@ pub fn load_str(text: &str, path: &Path) -> Result<Scene, CaseError> {
             ));
         }
     }
+    let contact = super::contact::setup(&v, &raw, phys.thermal && phys.fracture)?;
     if raw.fracture.is_some() && !phys.fracture {
         return Err(v.err(
             "fracture",
@@ -233,7 +229,20 @@ pub fn load_str(text: &str, path: &Path) -> Result<Scene, CaseError> {
             .unwrap_or(super::schema::FractureTable {
                 weibull_modulus: None,
                 seed: 1,
+                pre_cracks: Vec::new(),
             });
+        for c in &f.pre_cracks {
+            let l = (c.to[0] - c.from[0]).hypot(c.to[1] - c.from[1]);
+            if !(l > 0.0 && l.is_finite()) {
+                return Err(v.err(
+                    "pre_crack",
+                    &format!(
+                        "a pre-crack needs two distinct finite end points, got from = {:?}, to = {:?}",
+                        c.from, c.to
+                    ),
+                ));
+            }
+        }
         if let Some(m) = f.weibull_modulus {
             v.positive("weibull_modulus", m)?;
         }
@@ -270,6 +279,7 @@ pub fn load_str(text: &str, path: &Path) -> Result<Scene, CaseError> {
         thermal,
         mechanics,
         fracture,
+        contact,
         end_time,
         output,
         verify: raw.verify.clone(),
@@ -338,6 +348,8 @@ pub struct BoundScene {
     /// Mechanics (empty when it does not run): per region.
     pub elastic: Vec<ElasticConstants>,
     pub joints: Vec<JointMaterial>,
+    /// Initial velocity per region (m/s).
+    pub initial_velocity: Vec<[f64; 2]>,
     pub mech_conditions: Vec<Option<MechanicalCondition>>,
 }
 
@@ -413,6 +425,7 @@ impl Scene {
             conditions: vec![None; boundary_names.len()],
             elastic: Vec::new(),
             joints: Vec::new(),
+            initial_velocity: Vec::new(),
             mech_conditions: vec![None; boundary_names.len()],
         };
         if let Some(th) = &self.thermal {
@@ -439,6 +452,8 @@ impl Scene {
                 };
                 let c = em.constants(me.plane).map_err(|e| v.err("material", &e))?;
                 b.elastic.push(c);
+                b.initial_velocity
+                    .push(m.initial_velocity.unwrap_or([0.0; 2]));
                 let pn = m.normal_penalty.unwrap_or(100.0 * em.young);
                 let pt = m.tangential_penalty.unwrap_or(pn);
                 let jm = if self.fracture.is_some() {

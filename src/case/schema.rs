@@ -17,8 +17,7 @@ pub struct CaseFile {
     pub thermal: Option<ThermalTable>,
     pub mechanics: Option<MechanicsTable>,
     pub fracture: Option<FractureTable>,
-    /// Reserved for the contact work.
-    pub contact: Option<toml::Table>,
+    pub contact: Option<ContactTable>,
     pub time: Option<TimeTable>,
     #[serde(default)]
     pub output: OutputTable,
@@ -113,6 +112,8 @@ pub struct MaterialTable {
     pub fracture_energy_mode2: Option<f64>,
     pub normal_penalty: Option<f64>,
     pub tangential_penalty: Option<f64>,
+    /// Initial velocity of the region's nodes [vx, vy] (m/s), default at rest.
+    pub initial_velocity: Option<[f64; 2]>,
 }
 
 fn star() -> String {
@@ -296,8 +297,70 @@ pub struct FractureTable {
     /// Seed of the strength distribution (default 1). Same seed, same joints.
     #[serde(default = "one")]
     pub seed: u64,
+    /// Pre-existing cracks: straight segments along mesh edges whose joints start broken
+    /// (natural fractures, notches, saw cuts).
+    #[serde(rename = "pre_crack", default)]
+    pub pre_cracks: Vec<PreCrackTable>,
+}
+
+/// A pre-existing crack from `from` to `to` (m): every joint whose edge lies on it starts
+/// broken.
+#[derive(Deserialize, Debug, Clone, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PreCrackTable {
+    pub from: [f64; 2],
+    pub to: [f64; 2],
+}
+
+impl PreCrackTable {
+    /// Whether the edge `a`-`b` lies on the segment (within 1e-9 of its length).
+    pub fn covers(&self, a: [f64; 2], b: [f64; 2]) -> bool {
+        let (dx, dy) = (self.to[0] - self.from[0], self.to[1] - self.from[1]);
+        let l2 = dx * dx + dy * dy;
+        let tol = 1e-9 * l2.sqrt();
+        [a, b].iter().all(|p| {
+            let (px, py) = (p[0] - self.from[0], p[1] - self.from[1]);
+            let along = (px * dx + py * dy) / l2;
+            let off = (px * dy - py * dx).abs() / l2.sqrt();
+            off <= tol && (-1e-9..=1.0 + 1e-9).contains(&along)
+        })
+    }
 }
 
 fn one() -> u64 {
     1
+}
+
+/// Contact between fragments and bodies (used when `physics.contact` is on).
+#[derive(Deserialize, Debug, Clone, Default)]
+#[serde(deny_unknown_fields)]
+pub struct ContactTable {
+    /// Normal contact penalty p (Pa): contact stress `p phi` (default: the largest joint
+    /// normal penalty of the materials, itself 100 E by default).
+    pub penalty: Option<f64>,
+    /// Tangential (stick) penalty (Pa), default the normal penalty.
+    pub tangential_penalty: Option<f64>,
+    /// Coulomb friction coefficient (default: tan of the smallest material friction angle,
+    /// 0 where no material gives one).
+    pub friction: Option<f64>,
+    /// Normal contact damping as a fraction of critical per pair (default 0).
+    #[serde(default)]
+    pub damping_ratio: f64,
+    /// Candidate buffer (skin) as a fraction of the mean element size (default 0.3):
+    /// candidates are rebuilt when a node has moved half of it.
+    #[serde(default = "contact_buffer")]
+    pub buffer: f64,
+    /// Heat conductance of closed crack faces, W/(m^2 K) (default: the gap conductance).
+    pub conductance: Option<f64>,
+    /// A fragment more than this many domain sizes outside the initial domain stops the run
+    /// (default 10).
+    #[serde(default = "contact_extent")]
+    pub max_extent: f64,
+}
+
+fn contact_buffer() -> f64 {
+    0.3
+}
+fn contact_extent() -> f64 {
+    10.0
 }

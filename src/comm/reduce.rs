@@ -119,14 +119,7 @@ impl Comm {
                 if c.rank() == 0 {
                     let mut counts = vec![0i32; c.size() as usize];
                     root.gather_into_root(&n, &mut counts[..]);
-                    let displs: Vec<i32> = counts
-                        .iter()
-                        .scan(0, |acc, &x| {
-                            let d = *acc;
-                            *acc += x;
-                            Some(d)
-                        })
-                        .collect();
+                    let displs = displacements(&counts);
                     let total: i32 = counts.iter().sum();
                     let mut all = vec![0.0f64; total as usize];
                     let mut part = PartitionMut::new(&mut all[..], &counts[..], &displs[..]);
@@ -156,9 +149,49 @@ impl Comm {
             }
         }
     }
+    /// Borders phase: every rank sends `send[r]` to rank `r` and receives what every rank sent
+    /// it (`result[r]` from rank `r`). Collective; used when ghost lists change (contact
+    /// candidates across ranks), never per step.
+    pub fn all_to_all_v(&self, send: &[Vec<f64>]) -> Vec<Vec<f64>> {
+        match self {
+            Comm::Serial => vec![send.first().cloned().unwrap_or_default()],
+            Comm::Mpi(c) => {
+                let n = c.size() as usize;
+                assert_eq!(send.len(), n, "all_to_all_v: one message per rank");
+                let counts: Vec<i32> = send.iter().map(|m| m.len() as i32).collect();
+                let mut recv_counts = vec![0i32; n];
+                c.all_to_all_into(&counts[..], &mut recv_counts[..]);
+                let flat: Vec<f64> = send.iter().flatten().copied().collect();
+                let sd = displacements(&counts);
+                let rd = displacements(&recv_counts);
+                let total: i32 = recv_counts.iter().sum();
+                let mut all = vec![0.0f64; total as usize];
+                {
+                    let sp = mpi::datatype::Partition::new(&flat[..], &counts[..], &sd[..]);
+                    let mut rp = PartitionMut::new(&mut all[..], &recv_counts[..], &rd[..]);
+                    c.all_to_all_varcount_into(&sp, &mut rp);
+                }
+                (0..n)
+                    .map(|r| all[rd[r] as usize..(rd[r] + recv_counts[r]) as usize].to_vec())
+                    .collect()
+            }
+        }
+    }
     pub fn barrier(&self) {
         if let Comm::Mpi(c) = self {
             c.barrier();
         }
     }
+}
+
+/// Exclusive prefix sums of message counts: where each rank's part starts.
+fn displacements(counts: &[i32]) -> Vec<i32> {
+    counts
+        .iter()
+        .scan(0, |acc, &x| {
+            let d = *acc;
+            *acc += x;
+            Some(d)
+        })
+        .collect()
 }

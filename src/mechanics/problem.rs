@@ -22,12 +22,15 @@ pub struct MechanicalTimers {
     pub exchange: f64,
     pub triangles: f64,
     pub joints: f64,
+    /// Contact detection, exchange and pair forces.
+    pub contact: f64,
     /// Force assembly in fixed order, residual and reactions.
     pub assembly: f64,
     pub integration: f64,
 }
 use super::material::{Assignment, ElasticConstants, JointMaterial};
 use crate::comm::{Comm, Halo};
+use crate::contact::set::{ContactSet, ContactSettings, MechanicsView, NodeState};
 use crate::subdomain::Subdomain;
 
 /// A mechanical condition on a named boundary.
@@ -49,6 +52,8 @@ pub struct MechanicalSettings {
     pub gravity: [f64; 2],
     /// Initial stress `[sxx, syy, sxy]` (Pa), applied as the stress-free state's offset.
     pub initial_stress: [f64; 3],
+    /// Contact between triangles (None: no contact search).
+    pub contact: Option<ContactSettings>,
 }
 
 /// Energies of the mechanical state (J per m of thickness), global.
@@ -61,6 +66,9 @@ pub struct MechanicalEnergy {
     pub external_work: f64,
     /// Dissipated by damping so far.
     pub damping: f64,
+    /// Work of the contact forces so far (minus the energy stored in contact overlaps and
+    /// lost to friction and contact damping).
+    pub contact_work: f64,
 }
 
 /// The assembled mechanical problem of a subdomain.
@@ -71,12 +79,24 @@ pub struct MechanicalProblem {
     pub y0: Vec<f64>,
     pub x: Vec<f64>,
     pub y: Vec<f64>,
-    /// Velocities, forces and masses of owned nodes.
+    /// Velocities of owned nodes (entries of ghosts are filled only for contact ghosts).
     pub vx: Vec<f64>,
     pub vy: Vec<f64>,
     pub fx: Vec<f64>,
     pub fy: Vec<f64>,
+    /// Forces and masses of owned nodes.
     pub mass: Vec<f64>,
+    /// Contact forces on owned nodes (part of `fx`, `fy`), for the contact work.
+    pub cfx: Vec<f64>,
+    pub cfy: Vec<f64>,
+    /// Global ids of owned then joint-ghost triangles.
+    pub tri_gid: Vec<u64>,
+    /// Contact set (None when contact does not run).
+    pub contact: Option<ContactSet>,
+    /// Node entries of owned and joint-ghost triangles (contact ghosts follow).
+    base_len: usize,
+    /// The last step taken (for the friction increment).
+    last_dt: f64,
     /// Prescribed velocity per owned node component (NaN: free).
     pub vx_fixed: Vec<f64>,
     pub vy_fixed: Vec<f64>,
@@ -179,14 +199,26 @@ impl MechanicalProblem {
             &y0,
         )?;
         let nj = joints.len();
+        let n_nodes = x0.len();
         let mut p = MechanicalProblem {
             n_tri: n,
             x: x0.clone(),
             y: y0.clone(),
             x0,
             y0,
-            vx: vec![0.0; 3 * n],
-            vy: vec![0.0; 3 * n],
+            vx: vec![0.0; n_nodes],
+            vy: vec![0.0; n_nodes],
+            cfx: vec![0.0; 3 * n],
+            cfy: vec![0.0; 3 * n],
+            tri_gid: sub
+                .tri_gid
+                .iter()
+                .chain(&sub.ghost_tri_gid)
+                .copied()
+                .collect(),
+            contact: settings.contact.map(|c| ContactSet::new(c, n)),
+            base_len: n_nodes,
+            last_dt: 0.0,
             fx: vec![0.0; 3 * n],
             fy: vec![0.0; 3 * n],
             mass,
@@ -294,13 +326,21 @@ impl MechanicalProblem {
     /// `0.85 h / sqrt((M + p) / rho)` (h: smallest altitude, M: P-wave modulus, p: largest
     /// joint penalty); damping adds `mu dt / m < 2`.
     pub fn stable_time_step(&self, comm: &Comm) -> f64 {
+        self.stable_time_step_for(comm, self.contact_penalty())
+    }
+
+    /// The stable step for a given contact penalty (0: as without contact), global minimum.
+    pub fn stable_time_step_for(&self, comm: &Comm, contact_penalty: f64) -> f64 {
         let penalty = self
             .joint_mats
             .iter()
             .map(|m| m.normal_penalty.max(m.tangential_penalty))
             .fold(0.0, f64::max);
         // the element's and the joints' stiffness add at a node: sqrt((M + p) / rho)
-        // (measured: 0.73-0.90 of the true limit 2 / omega_max on the verification meshes)
+        // (measured: 0.73-0.90 of the true limit 2 / omega_max on the verification meshes);
+        // a contact is about three times stiffer than a joint of the same penalty (the
+        // potential rises over a third of the altitude)
+        let penalty = penalty + 3.0 * contact_penalty;
         let mut dt = (0..self.n_tri)
             .map(|t| {
                 let m = &self.mats[self.tri_mat[t] as usize];
@@ -313,6 +353,13 @@ impl MechanicalProblem {
             dt = dt.min(2.0 * mmin / mu);
         }
         comm.min(dt)
+    }
+
+    /// The largest contact penalty (Pa), 0 without contact.
+    pub fn contact_penalty(&self) -> f64 {
+        self.settings
+            .contact
+            .map_or(0.0, |c| c.law.penalty.max(c.law.tangential_penalty))
     }
 
     /// Forward phase: positions of ghost triangles' nodes from their owners.
@@ -407,8 +454,52 @@ impl MechanicalProblem {
         self.step_events.clear();
         self.step_events
             .extend(self.just_broke.iter().filter_map(|e| *e));
+        let t_contact = Instant::now();
+        self.timers.joints += (t_contact - t_joint).as_secs_f64();
+        if let Some(cs) = self.contact.as_mut() {
+            if !self.step_events.is_empty() {
+                cs.invalidate();
+            }
+            let view = MechanicsView {
+                n_tri: n,
+                tri_gid: &self.tri_gid,
+                mass: &self.geom.mass,
+                size: &self.geom.size,
+                tri_edge_joint: &self.tri_edge_joint,
+                joint_tri: &self.joint_tri,
+                broken: &self.state.broken,
+                x0: &self.x0,
+                y0: &self.y0,
+            };
+            let state = NodeState {
+                x: &mut self.x,
+                y: &mut self.y,
+                vx: &mut self.vx,
+                vy: &mut self.vy,
+                base: self.base_len,
+            };
+            cs.evaluate(comm, &view, state, self.last_dt);
+            // contact forces per owned node, each triangle in ascending partner gid
+            let cs = cs.sources();
+            self.cfx
+                .par_chunks_mut(3 * CHUNK)
+                .zip(self.cfy.par_chunks_mut(3 * CHUNK))
+                .enumerate()
+                .for_each(|(ci, (fx, fy))| {
+                    let t0 = ci * CHUNK;
+                    for k in 0..fx.len() / 3 {
+                        let t = t0 + k;
+                        let f = cs.triangle_forces(t);
+                        for c in 0..3 {
+                            fx[3 * k + c] = f[2 * c];
+                            fy[3 * k + c] = f[2 * c + 1];
+                        }
+                    }
+                });
+        }
         let t_asm = Instant::now();
-        self.timers.joints += (t_asm - t_joint).as_secs_f64();
+        self.timers.contact += (t_asm - t_contact).as_secs_f64();
+        let with_contact = self.contact.is_some();
         // force scale of the residual: internal forces, but also the loads (external and
         // thermal), which do not vanish at a stress-free equilibrium (free expansion)
         let fmax = {
@@ -422,6 +513,7 @@ impl MechanicalProblem {
                 &self.contrib,
             );
             let (ifx, ify) = (&ifx, &ify);
+            let (cfx, cfy) = (&self.cfx, &self.cfy);
             // per triangle: its CST force, then the joints on its edges 0, 1, 2 (a fixed
             // order); each triangle writes only its own nodes. Maxima are exact in any order.
             self.fx
@@ -457,6 +549,14 @@ impl MechanicalProblem {
                                 let node = jnodes[j][q] as usize - 3 * t0;
                                 fx[node] += cj[2 * q];
                                 fy[node] += cj[2 * q + 1];
+                            }
+                        }
+                        if with_contact {
+                            for c in 0..3 {
+                                let i = 3 * t + c;
+                                fmax = fmax.max(cfx[i].abs()).max(cfy[i].abs());
+                                fx[3 * k + c] += cfx[i];
+                                fy[3 * k + c] += cfy[i];
                             }
                         }
                     }
@@ -519,17 +619,20 @@ impl MechanicalProblem {
         let t0 = Instant::now();
         self.steps += 1;
         let mu = self.settings.damping;
+        self.last_dt = dt;
         let mut work = 0.0;
         let mut damp = 0.0;
+        let mut cwork = 0.0;
         for i in 0..3 * self.n_tri {
             let m = self.mass[i];
-            for (v, f, fixed, x, ext) in [
+            for (v, f, fixed, x, ext, fc) in [
                 (
                     &mut self.vx[i],
                     self.fx[i],
                     self.vx_fixed[i],
                     &mut self.x[i],
                     self.ext_fx[i],
+                    self.cfx[i],
                 ),
                 (
                     &mut self.vy[i],
@@ -537,6 +640,7 @@ impl MechanicalProblem {
                     self.vy_fixed[i],
                     &mut self.y[i],
                     self.ext_fy[i],
+                    self.cfy[i],
                 ),
             ] {
                 if fixed.is_nan() {
@@ -545,17 +649,20 @@ impl MechanicalProblem {
                     let vm = 0.5 * (v_old + *v);
                     work += ext * vm * dt;
                     damp += mu * vm * vm * dt;
+                    cwork += fc * vm * dt;
                 } else {
                     *v = fixed;
                     // load plus support reaction (minus the net force) equals minus the
                     // internal force; its work on the prescribed motion
                     work -= (f - ext) * fixed * dt;
+                    cwork += fc * fixed * dt;
                 }
                 *x += *v * dt;
             }
         }
         self.energy.external_work += work;
         self.energy.damping += damp;
+        self.energy.contact_work += cwork;
         self.timers.integration += t0.elapsed().as_secs_f64();
     }
 
@@ -616,7 +723,14 @@ impl MechanicalProblem {
         let ke: f64 = (0..3 * n)
             .map(|i| 0.5 * self.mass[i] * (self.vx[i].powi(2) + self.vy[i].powi(2)))
             .sum();
-        let mut s = [ke, el, je, self.energy.external_work, self.energy.damping];
+        let mut s = [
+            ke,
+            el,
+            je,
+            self.energy.external_work,
+            self.energy.damping,
+            self.energy.contact_work,
+        ];
         comm.sum_slice(&mut s);
         MechanicalEnergy {
             kinetic: s[0],
@@ -624,6 +738,7 @@ impl MechanicalProblem {
             joint: s[2],
             external_work: s[3],
             damping: s[4],
+            contact_work: s[5],
         }
     }
 
@@ -681,6 +796,20 @@ impl MechanicalProblem {
                     .fold(0.0, f64::max)
             })
             .collect()
+    }
+
+    /// Normal opening (m) of local joint `j` at end `end` (0: nodes a0/b0, 1: a1/b1) at the
+    /// current positions: positive apart, negative where the faces overlap (touch).
+    pub fn joint_end_opening(&self, j: usize, end: usize) -> f64 {
+        let nd = self.joints.nodes[j].map(|i| i as usize);
+        let (dx, dy) = (self.x[nd[1]] - self.x[nd[0]], self.y[nd[1]] - self.y[nd[0]]);
+        let len = dx.hypot(dy);
+        if len <= 0.0 {
+            return 0.0;
+        }
+        // side a's edge runs counter-clockwise: its outward normal is (dy, -dx) / len
+        let (a, b) = (nd[end], nd[2 + end]);
+        ((self.x[b] - self.x[a]) * dy - (self.y[b] - self.y[a]) * dx) / len
     }
 
     /// Displacements of owned nodes.

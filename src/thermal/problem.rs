@@ -35,6 +35,13 @@ pub struct ThermalProblem {
     pub gap_corner: Vec<u32>,
     pub gap_partner: Vec<u32>,
     pub gap_coef: Vec<f64>,
+    /// Half length of each gap entry's joint, its joint and end (see `Subdomain`), and the
+    /// conductances of open and closed (touching) crack faces, W/(m^2 K).
+    pub gap_half_length: Vec<f64>,
+    pub gap_joint: Vec<u32>,
+    pub gap_end: Vec<u8>,
+    pub gap_conductance: f64,
+    pub contact_conductance: f64,
     /// Lumped capacity per owned thermal node (J/K).
     pub capacity: Vec<f64>,
     /// Lumped heat input `q` summed onto owned thermal nodes (W).
@@ -156,6 +163,11 @@ impl ThermalProblem {
             gap_corner: sub.gap_corner.clone(),
             gap_partner: sub.gap_partner.clone(),
             gap_coef,
+            gap_half_length: sub.gap_half_length.clone(),
+            gap_joint: sub.gap_joint.clone(),
+            gap_end: sub.gap_end.clone(),
+            gap_conductance,
+            contact_conductance: gap_conductance,
             // per corner until `finish_setup` sums them onto the nodes
             capacity: cap_corner,
             q_node: Vec::new(),
@@ -184,6 +196,30 @@ impl ThermalProblem {
             self.temperature[*i as usize] = f.at(t0);
         }
         self.halo.forward(comm, &mut self.temperature, 1);
+    }
+
+    /// Sets the conductance of every gap entry from whether its crack faces touch there
+    /// (`closed[k]`: contact conductance, else the gap conductance) and re-assembles the
+    /// diagonal (collective).
+    pub fn set_crack_closure(&mut self, comm: &Comm, closed: &[bool]) {
+        for (k, c) in self.gap_coef.iter_mut().enumerate() {
+            let h = if closed[k] {
+                self.contact_conductance
+            } else {
+                self.gap_conductance
+            };
+            *c = h * self.gap_half_length[k];
+        }
+        let mut diag_corner = vec![0.0; 3 * self.n_triangles];
+        for t in 0..self.n_triangles {
+            for c in 0..3 {
+                diag_corner[3 * t + c] = self.ke[t][c] + self.hl[3 * t + c];
+            }
+        }
+        for (&c, &k) in self.gap_corner.iter().zip(&self.gap_coef) {
+            diag_corner[c as usize] += k;
+        }
+        self.diag_k = self.gather(comm, &diag_corner);
     }
 
     /// Reverse-sums per-corner values onto owned nodes in slot order.
@@ -281,8 +317,10 @@ impl ThermalProblem {
                 g[3 * t + c] = rows[c] + self.hl[3 * t + c];
             }
         }
-        for (&c, &k) in self.gap_corner.iter().zip(&self.gap_coef) {
-            g[c as usize] += 2.0 * k;
+        // the bound holds whether the crack faces touch or not
+        let hmax = self.gap_conductance.max(self.contact_conductance);
+        for (&c, &l) in self.gap_corner.iter().zip(&self.gap_half_length) {
+            g[c as usize] += 2.0 * hmax * l;
         }
         let row = self.gather(comm, &g);
         let local = row

@@ -1,7 +1,8 @@
 //! Shared pieces of the mechanics verification cases: run a coupled scene and observe the
 //! state at every output time, gather the crack events, find boundaries by name.
 
-use crate::case::Scene;
+use super::report::{Check, Row};
+use crate::case::{Scene, VerifySpec};
 use crate::comm::Comm;
 use crate::coupled::run_coupled;
 use crate::mechanics::joint::BreakEvent;
@@ -48,4 +49,40 @@ pub fn boundary(sub: &Subdomain, name: &str) -> Result<usize, String> {
 /// All ranks' crack events so far, sorted by (time, joint), on every rank.
 pub fn all_events(comm: &Comm, mech: &MechanicalProblem) -> Vec<BreakEvent> {
     crate::coupled::gather_events(comm, mech)
+}
+
+/// A `[verify.params]` value.
+pub fn param<'a>(spec: &'a VerifySpec, key: &str) -> Option<&'a toml::Value> {
+    spec.params.as_ref().and_then(|p| p.get(key))
+}
+
+/// A numeric `[verify.params]` value, or `default` when absent.
+pub fn param_f64(scene: &Scene, spec: &VerifySpec, key: &str, default: f64) -> Result<f64, String> {
+    match param(spec, key) {
+        None => Ok(default),
+        Some(v) => v
+            .as_float()
+            .or_else(|| v.as_integer().map(|i| i as f64))
+            .ok_or_else(|| {
+                format!(
+                    "{}: verify.params.{key} must be a number, got {v}",
+                    scene.file.display()
+                )
+            }),
+    }
+}
+
+/// The row that fails a case whose relaxations did not all reach the tolerance.
+pub fn unconverged_row(case: &str, summary: &crate::coupled::CoupledSummary, wall: f64) -> Row {
+    Row::new(
+        case,
+        &format!(
+            "relaxations not converged ({} mechanical steps)",
+            summary.mechanical_steps
+        ),
+        summary.unconverged_relaxations as f64,
+        0.0,
+        Check::AtMost,
+        wall,
+    )
 }

@@ -13,7 +13,7 @@
 //!   `2 / omega_max` (power iteration on the linearised mass-scaled stiffness) against
 //!   `MechanicalProblem::stable_time_step`.
 
-use super::mech_common::{all_events, boundary, run_mech};
+use super::mech_common::{all_events, boundary, param, param_f64, run_mech};
 use super::report::{Check, Row};
 use super::VerifyOptions;
 use crate::case::{MeshSource, Scene, VerifySpec};
@@ -48,25 +48,6 @@ pub fn run(
 
 // ---------------------------------------------------------------------------------------------
 // parameters
-
-fn param<'a>(spec: &'a VerifySpec, key: &str) -> Option<&'a toml::Value> {
-    spec.params.as_ref().and_then(|p| p.get(key))
-}
-
-fn param_f64(scene: &Scene, spec: &VerifySpec, key: &str, default: f64) -> Result<f64, String> {
-    match param(spec, key) {
-        None => Ok(default),
-        Some(v) => v
-            .as_float()
-            .or_else(|| v.as_integer().map(|i| i as f64))
-            .ok_or_else(|| {
-                format!(
-                    "{}: verify.params.{key} must be a number, got {v}",
-                    scene.file.display()
-                )
-            }),
-    }
-}
 
 fn param_str(scene: &Scene, spec: &VerifySpec, key: &str, default: &str) -> Result<String, String> {
     match param(spec, key) {

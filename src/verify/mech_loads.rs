@@ -10,7 +10,7 @@
 //! Both relax to equilibrium through the quasi-static loop (a uniform, trivial heat problem
 //! switches it on: no thermal load).
 
-use super::mech_common::run_mech;
+use super::mech_common::{run_mech, unconverged_row};
 use super::report::{Check, Row};
 use super::VerifyOptions;
 use crate::case::{Scene, VerifySpec};
@@ -46,7 +46,6 @@ pub fn run(
     };
     // centroid y and stresses of every owned triangle at the last output
     let mut cells: Vec<[f64; 4]> = Vec::new();
-    let mut unconverged = 0u64;
     let (_, summary) = run_mech(comm, scene, &Overrides::default(), &mut |_, sub, _, m| {
         m.update_fields();
         cells = (0..sub.n_triangles())
@@ -63,7 +62,6 @@ pub fn run(
             .collect();
         Ok(())
     })?;
-    unconverged += summary.unconverged_relaxations;
     let wall = start.elapsed().as_secs_f64();
     let case = &scene.name;
     let mut rows = Vec::new();
@@ -147,16 +145,6 @@ pub fn run(
             ))
         }
     }
-    rows.push(Row::new(
-        case,
-        &format!(
-            "relaxations not converged ({} mechanical steps)",
-            summary.mechanical_steps
-        ),
-        unconverged as f64,
-        0.0,
-        Check::AtMost,
-        wall,
-    ));
+    rows.push(unconverged_row(case, &summary, wall));
     Ok(rows)
 }

@@ -5,6 +5,7 @@
 
 pub mod analytic;
 pub mod mech_common;
+pub mod mech_contact;
 pub mod mech_cylinder;
 pub mod mech_elastic;
 pub mod mech_fracture;
@@ -74,6 +75,10 @@ pub fn run_case(comm: &Comm, scene: &Scene, opts: &VerifyOptions) -> Result<Vec<
         "gravity_column" | "pressure_block" => mech_loads::run(comm, scene, spec, opts),
         "joint_separation" | "brazilian_disk" | "stability" => {
             mech_fracture::run(comm, scene, spec, opts)
+        }
+        "contact_collision" | "contact_incline" | "contact_stack" | "contact_brazilian"
+        | "contact_heat" => {
+            mech_contact::run(comm, scene, spec, opts)
         }
         other => Err(format!(
             "{}: verify.kind = '{other}' is unknown (steady_strip, steady_annulus, transient_strip)",

@@ -1,0 +1,659 @@
+//! The contact set of a subdomain: which owned triangles take part in contact search
+//! (participants: those with a free boundary edge or a broken joint), the contact ghosts
+//! (other ranks' participants within reach), the candidate pairs with their friction history,
+//! and one contact force evaluation per mechanical step.
+//!
+//! Phases (LAMMPS's Verlet-list pattern, communication through `comm` only):
+//! - **borders** (`rebuild`, collective, only when a participant node has moved more than
+//!   half the buffer since the last rebuild, or joints broke): every rank publishes the box of
+//!   its participants; each rank sends the participants that reach another rank's box; the
+//!   broad phase finds candidate pairs among owned participants and contact ghosts; a pair is
+//!   kept by the rank that owns its lower-gid triangle (found once, owned once); the owner
+//!   tells the other triangle's rank which contributions it will send.
+//! - **forward** (every step): positions and velocities of contact ghosts from their owners.
+//! - **narrow phase** (every step): the pair kernel, parallel over pairs, each pair writing its
+//!   own slots.
+//! - **reverse** (every step): contributions for triangles owned elsewhere go to their owners.
+//!
+//! Reproducibility: a pair is evaluated with its lower-gid triangle first, from forwarded
+//! (identical) inputs; an owned triangle sums its contact contributions in ascending partner
+//! gid. Candidate sets may differ between rank counts only by pairs that do not touch, which
+//! contribute zero and carry no history, so forces do not depend on the partition.
+
+use super::broad::{triangle_box, BroadPhase};
+use super::narrow::{pair_response, ContactLaw, ContactTriangle};
+use crate::comm::{Comm, Halo, Neighbour};
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// Contact settings of a run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContactSettings {
+    pub law: ContactLaw,
+    /// Candidate buffer (m): pairs whose boxes come within it are candidates; candidates are
+    /// rebuilt when a participant node has moved half of it.
+    pub buffer: f64,
+    /// Initial domain box `[xmin, ymin, xmax, ymax]` and how many domain sizes outside it a
+    /// fragment may go before the run stops.
+    pub domain: [f64; 4],
+    pub max_extent: f64,
+}
+
+/// Counters and timers of the contact phases.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ContactStats {
+    pub rebuilds: u64,
+    /// Local sizes after the last rebuild.
+    pub participants: usize,
+    pub ghosts: usize,
+    pub pairs: usize,
+    /// Pairs touching at the last evaluation (local).
+    pub touching: usize,
+    /// Wall time (s): rebuilds (borders + broad phase), forward/reverse, pair forces.
+    pub detection: f64,
+    pub exchange: f64,
+    pub forces: f64,
+    /// Box tests of the broad phase, summed over rebuilds.
+    pub box_tests: u64,
+}
+
+/// What the contact set needs to know of the mechanical problem.
+pub struct MechanicsView<'a> {
+    /// Owned triangles.
+    pub n_tri: usize,
+    /// Global ids of owned triangles (ascending) and of the joint ghosts after them.
+    pub tri_gid: &'a [u64],
+    /// Mass and element size of owned triangles.
+    pub mass: &'a [f64],
+    pub size: &'a [f64],
+    pub tri_edge_joint: &'a [[u32; 3]],
+    pub joint_tri: &'a [[u32; 2]],
+    pub broken: &'a [bool],
+    /// Initial node coordinates of owned triangles (3 per triangle).
+    pub x0: &'a [f64],
+    pub y0: &'a [f64],
+}
+
+impl MechanicsView<'_> {
+    /// Per corner of owned triangle `t`: its initial position and whether every joint of the
+    /// triangle at that corner is intact (the corner is still bound to its neighbours there).
+    fn corners(&self, t: usize) -> [([f64; 2], bool); 3] {
+        let j = self.tri_edge_joint[t];
+        let intact = |e: usize| j[e] == u32::MAX || !self.broken[j[e] as usize];
+        std::array::from_fn(|c| {
+            (
+                [self.x0[3 * t + c], self.y0[3 * t + c]],
+                intact(c) && intact((c + 2) % 3),
+            )
+        })
+    }
+}
+
+/// Node state arrays of the mechanical problem (owned, joint ghosts, then contact ghosts;
+/// 3 entries per triangle). Contact ghosts are appended after `base` entries.
+pub struct NodeState<'a> {
+    pub x: &'a mut Vec<f64>,
+    pub y: &'a mut Vec<f64>,
+    pub vx: &'a mut Vec<f64>,
+    pub vy: &'a mut Vec<f64>,
+    pub base: usize,
+}
+
+/// Read-only view of the contact contributions to owned triangles.
+pub struct ContactSources<'a> {
+    ptr: &'a [u32],
+    src: &'a [u32],
+    contrib: &'a [f64],
+    recv: &'a [f64],
+    n_slots: usize,
+}
+
+impl ContactSources<'_> {
+    /// Sum of the contact forces on the three nodes of owned triangle `t`, its sources added
+    /// in ascending partner gid: `[fx0, fy0, fx1, fy1, fx2, fy2]`.
+    pub fn triangle_forces(&self, t: usize) -> [f64; 6] {
+        let mut f = [0.0; 6];
+        for &s in &self.src[self.ptr[t] as usize..self.ptr[t + 1] as usize] {
+            let s = s as usize;
+            let c = if s < self.n_slots {
+                &self.contrib[6 * s..6 * s + 6]
+            } else {
+                &self.recv[6 * (s - self.n_slots)..6 * (s - self.n_slots) + 6]
+            };
+            for q in 0..6 {
+                f[q] += c[q];
+            }
+        }
+        f
+    }
+}
+
+/// The contact set of a subdomain.
+pub struct ContactSet {
+    pub settings: ContactSettings,
+    /// Owned participant triangles, ascending.
+    pub participants: Vec<u32>,
+    /// Participants must be recomputed and candidates rebuilt (start, joints broke).
+    dirty: bool,
+    /// Participant node positions at the last rebuild.
+    ref_xy: Vec<[f64; 2]>,
+    /// Contact ghosts: global id, owner rank, mass, size; local triangle `first_ghost + k`.
+    pub ghost_gid: Vec<u64>,
+    ghost_rank: Vec<u32>,
+    ghost_mass: Vec<f64>,
+    ghost_size: Vec<f64>,
+    /// Initial corner positions and bound flags of contact ghosts (as `MechanicsView::corners`).
+    ghost_corners: Vec<[([f64; 2], bool); 3]>,
+    first_ghost: usize,
+    /// Candidate pairs: local triangles (lower gid first), their gids, friction history.
+    pub pairs: Vec<[u32; 2]>,
+    pub pair_gid: Vec<[u64; 2]>,
+    pub history: Vec<[f64; 2]>,
+    pub touching: Vec<bool>,
+    /// Per pair the forces on the nodes of its two triangles: 12 values (slot `2p`: a's
+    /// three nodes, slot `2p + 1`: b's).
+    contrib: Vec<f64>,
+    /// Per owned triangle its contribution sources in ascending partner gid (CSR): `s < 2
+    /// pairs` is a local slot, otherwise receive entry `s - 2 pairs`.
+    pub src_ptr: Vec<u32>,
+    pub src: Vec<u32>,
+    recv: Vec<f64>,
+    halo: Halo,
+    broad: BroadPhase,
+    boxes: Vec<[f64; 4]>,
+    found: Vec<[u32; 2]>,
+    /// Set when a fragment left the allowed region (the run must stop).
+    pub failure: Option<String>,
+    pub stats: ContactStats,
+}
+
+impl ContactSet {
+    pub fn new(settings: ContactSettings, n_tri: usize) -> ContactSet {
+        ContactSet {
+            settings,
+            participants: Vec::new(),
+            dirty: true,
+            ref_xy: Vec::new(),
+            ghost_gid: Vec::new(),
+            ghost_rank: Vec::new(),
+            ghost_mass: Vec::new(),
+            ghost_size: Vec::new(),
+            ghost_corners: Vec::new(),
+            first_ghost: 0,
+            pairs: Vec::new(),
+            pair_gid: Vec::new(),
+            history: Vec::new(),
+            touching: Vec::new(),
+            contrib: Vec::new(),
+            src_ptr: vec![0; n_tri + 1],
+            src: Vec::new(),
+            recv: Vec::new(),
+            halo: Halo::new(Vec::new()),
+            broad: BroadPhase::new(),
+            boxes: Vec::new(),
+            found: Vec::new(),
+            failure: None,
+            stats: ContactStats::default(),
+        }
+    }
+
+    /// Marks the participants and candidates out of date (joints broke).
+    pub fn invalidate(&mut self) {
+        self.dirty = true;
+    }
+
+    /// The contributions of the last evaluation, for assembly (shareable across threads).
+    pub fn sources(&self) -> ContactSources<'_> {
+        ContactSources {
+            ptr: &self.src_ptr,
+            src: &self.src,
+            contrib: &self.contrib,
+            recv: &self.recv,
+            n_slots: 2 * self.pairs.len(),
+        }
+    }
+
+    /// Evaluates every candidate pair at the current state (collective: may rebuild, and
+    /// always runs the forward and reverse phases). `dt`: the step of the friction
+    /// increment. Afterwards owned triangles find their contributions through `src`.
+    pub fn evaluate(&mut self, comm: &Comm, m: &MechanicsView, s: NodeState, dt: f64) {
+        // rebuild when a node moved half the buffer, or joints broke (one global max)
+        let t0 = Instant::now();
+        let moved = if self.dirty {
+            f64::INFINITY
+        } else {
+            let mut d = 0.0f64;
+            for (k, &t) in self.participants.iter().enumerate() {
+                for c in 0..3 {
+                    let i = 3 * t as usize + c;
+                    let r = self.ref_xy[3 * k + c];
+                    d = d.max((s.x[i] - r[0]).hypot(s.y[i] - r[1]));
+                }
+            }
+            if d.is_nan() {
+                f64::INFINITY
+            } else {
+                d
+            }
+        };
+        let rebuild = comm.max(moved) > 0.5 * self.settings.buffer;
+        self.stats.detection += t0.elapsed().as_secs_f64();
+        let NodeState { x, y, vx, vy, base } = s;
+        if rebuild {
+            let t = Instant::now();
+            self.rebuild(comm, m, x, y, vx, vy, base);
+            self.stats.detection += t.elapsed().as_secs_f64();
+        } else {
+            let t = Instant::now();
+            self.halo.forward_fields(comm, &mut [x, y, vx, vy]);
+            self.stats.exchange += t.elapsed().as_secs_f64();
+        }
+        // narrow phase: each pair writes its own slots and history
+        let t1 = Instant::now();
+        let n = m.n_tri;
+        let law = self.settings.law;
+        let (gm, gs, fg) = (&self.ghost_mass, &self.ghost_size, self.first_ghost);
+        let tri = |t: u32| -> ContactTriangle {
+            let t = t as usize;
+            let i = 3 * t;
+            let (mass, size) = if t < n {
+                (m.mass[t], m.size[t])
+            } else {
+                (gm[t - fg], gs[t - fg])
+            };
+            ContactTriangle {
+                x: [x[i], x[i + 1], x[i + 2]],
+                y: [y[i], y[i + 1], y[i + 2]],
+                vx: [vx[i], vx[i + 1], vx[i + 2]],
+                vy: [vy[i], vy[i + 1], vy[i + 2]],
+                mass,
+                size,
+            }
+        };
+        self.contrib.resize(12 * self.pairs.len(), 0.0);
+        self.contrib
+            .par_chunks_mut(12)
+            .zip(self.history.par_iter_mut())
+            .zip(self.touching.par_iter_mut())
+            .zip(self.pairs.par_iter())
+            .with_min_len(256)
+            .for_each(|(((c, h), touch), &[a, b])| {
+                let r = pair_response(&law, &tri(a), &tri(b), *h, dt);
+                for (k, f) in r.force.iter().enumerate() {
+                    c[2 * k] = f[0];
+                    c[2 * k + 1] = f[1];
+                }
+                *h = r.tangential;
+                *touch = r.touching;
+            });
+        self.stats.touching = self.touching.iter().filter(|&&t| t).count();
+        self.stats.forces += t1.elapsed().as_secs_f64();
+        let t2 = Instant::now();
+        self.halo.reverse(comm, &self.contrib, &mut self.recv, 6);
+        self.stats.exchange += t2.elapsed().as_secs_f64();
+    }
+
+    /// The total contact force on pair `p`'s first (lower-gid) triangle at the last
+    /// evaluation; its partner gets minus this.
+    pub fn pair_force(&self, p: usize) -> [f64; 2] {
+        let c = &self.contrib[12 * p..12 * p + 6];
+        [c[0] + c[2] + c[4], c[1] + c[3] + c[5]]
+    }
+
+    /// The deepest interpenetration (m) among this rank's touching pairs at positions `x`,
+    /// `y` (the node arrays the set was evaluated on): for every vertex of one triangle inside
+    /// the other, its distance to the other's nearest edge.
+    pub fn max_penetration(&self, x: &[f64], y: &[f64]) -> f64 {
+        let mut worst = 0.0f64;
+        for (k, &[a, b]) in self.pairs.iter().enumerate() {
+            if !self.touching[k] {
+                continue;
+            }
+            for (p, q) in [(a, b), (b, a)] {
+                let (p, q) = (3 * p as usize, 3 * q as usize);
+                for v in p..p + 3 {
+                    // distance inside q: the smallest signed distance to q's edges
+                    let mut depth = f64::INFINITY;
+                    for e in 0..3 {
+                        let (i, j) = (q + e, q + (e + 1) % 3);
+                        let (dx, dy) = (x[j] - x[i], y[j] - y[i]);
+                        let len = dx.hypot(dy);
+                        if len <= 0.0 {
+                            depth = f64::NEG_INFINITY;
+                            break;
+                        }
+                        // inward normal of a counter-clockwise edge: (-dy, dx) / len
+                        let d = (-(x[v] - x[i]) * dy + (y[v] - y[i]) * dx) / len;
+                        depth = depth.min(d);
+                    }
+                    worst = worst.max(depth);
+                }
+            }
+        }
+        worst
+    }
+
+    /// Borders phase and broad phase (collective).
+    #[allow(clippy::too_many_arguments)]
+    fn rebuild(
+        &mut self,
+        comm: &Comm,
+        m: &MechanicsView,
+        x: &mut Vec<f64>,
+        y: &mut Vec<f64>,
+        vx: &mut Vec<f64>,
+        vy: &mut Vec<f64>,
+        base: usize,
+    ) {
+        let n = m.n_tri;
+        let me = comm.rank();
+        let nr = comm.size();
+        self.stats.rebuilds += 1;
+        if self.dirty {
+            self.participants = (0..n as u32)
+                .filter(|&t| {
+                    m.tri_edge_joint[t as usize]
+                        .iter()
+                        .any(|&j| j == u32::MAX || m.broken[j as usize])
+                })
+                .collect();
+            self.dirty = false;
+        }
+        // fragments flying off, or positions gone bad: the run stops (every rank knows why)
+        let set = &self.settings;
+        let d = set.domain;
+        let reach = set.max_extent * (d[2] - d[0]).max(d[3] - d[1]);
+        let allowed = [d[0] - reach, d[1] - reach, d[2] + reach, d[3] + reach];
+        let mut offender: Vec<f64> = Vec::new();
+        for &t in &self.participants {
+            let i = 3 * t as usize;
+            let (cx, cy) = (
+                (x[i] + x[i + 1] + x[i + 2]) / 3.0,
+                (y[i] + y[i + 1] + y[i + 2]) / 3.0,
+            );
+            let inside =
+                cx >= allowed[0] && cx <= allowed[2] && cy >= allowed[1] && cy <= allowed[3];
+            if !inside {
+                offender = vec![m.tri_gid[t as usize] as f64, cx, cy];
+                break;
+            }
+        }
+        let all = comm.all_gather(&offender);
+        if let Some(o) = all.chunks_exact(3).next() {
+            self.failure = Some(if o[1].is_finite() && o[2].is_finite() {
+                format!(
+                    "triangle {} reached ({:.4e}, {:.4e}) m, more than contact.max_extent = {} \
+                     domain sizes outside the initial domain [{:.4e}, {:.4e}] x [{:.4e}, \
+                     {:.4e}] m: fragments are flying apart beyond what the scene models (check \
+                     the loads, the time step and the contact penalty; raise \
+                     contact.max_extent if this is intended)",
+                    o[0] as u64, o[1], o[2], set.max_extent, d[0], d[2], d[1], d[3]
+                )
+            } else {
+                format!(
+                    "the position of triangle {} is no longer finite: the mechanics diverged \
+                     (time step above the stable limit, or a contact penalty too stiff for it)",
+                    o[0] as u64
+                )
+            });
+            self.pairs.clear();
+            self.pair_gid.clear();
+            self.history.clear();
+            self.touching.clear();
+            self.src_ptr.iter_mut().for_each(|p| *p = 0);
+            self.src.clear();
+            self.halo = Halo::new(Vec::new());
+            return;
+        }
+
+        // boxes of owned participants, and the rank's box
+        let margin = 0.5 * set.buffer;
+        let np = self.participants.len();
+        self.boxes.clear();
+        let mut rank_box = [
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+        ];
+        for &t in &self.participants {
+            let i = 3 * t as usize;
+            let b = triangle_box(
+                [x[i], x[i + 1], x[i + 2]],
+                [y[i], y[i + 1], y[i + 2]],
+                margin,
+            );
+            for k in 0..2 {
+                rank_box[k] = rank_box[k].min(b[k]);
+                rank_box[k + 2] = rank_box[k + 2].max(b[k + 2]);
+            }
+            self.boxes.push(b);
+        }
+        let rank_boxes = comm.all_gather(&rank_box);
+        let overlaps =
+            |a: &[f64], b: &[f64]| a[0] <= b[2] && b[0] <= a[2] && a[1] <= b[3] && b[1] <= a[3];
+        // borders: participants reaching another rank's box go there as contact ghosts
+        // (gid, mass, size, 3 x, 3 y, 3 vx, 3 vy, 3 x (initial x, initial y, bound))
+        let mut sends: Vec<Vec<f64>> = vec![Vec::new(); nr];
+        let mut send_tris: Vec<Vec<u32>> = vec![Vec::new(); nr];
+        for r in 0..nr {
+            if r == me || !overlaps(&rank_boxes[4 * r..4 * r + 4], &rank_box) {
+                continue;
+            }
+            for (k, &t) in self.participants.iter().enumerate() {
+                if overlaps(&self.boxes[k], &rank_boxes[4 * r..4 * r + 4]) {
+                    let i = 3 * t as usize;
+                    let msg = &mut sends[r];
+                    msg.push(m.tri_gid[t as usize] as f64);
+                    msg.push(m.mass[t as usize]);
+                    msg.push(m.size[t as usize]);
+                    for v in [&*x, &*y, &*vx, &*vy] {
+                        msg.extend_from_slice(&v[i..i + 3]);
+                    }
+                    for (p, bound) in m.corners(t as usize) {
+                        msg.extend_from_slice(&[p[0], p[1], bound as u8 as f64]);
+                    }
+                    send_tris[r].push(t);
+                }
+            }
+        }
+        let received = comm.all_to_all_v(&sends);
+        self.ghost_gid.clear();
+        self.ghost_rank.clear();
+        self.ghost_mass.clear();
+        self.ghost_size.clear();
+        self.ghost_corners.clear();
+        self.first_ghost = base / 3;
+        for v in [&mut *x, &mut *y, &mut *vx, &mut *vy] {
+            v.truncate(base);
+        }
+        let mut recv_tris: Vec<Vec<u32>> = vec![Vec::new(); nr];
+        for (r, msg) in received.iter().enumerate() {
+            if r == me {
+                continue;
+            }
+            for rec in msg.chunks_exact(24) {
+                recv_tris[r].push((self.first_ghost + self.ghost_gid.len()) as u32);
+                self.ghost_gid.push(rec[0] as u64);
+                self.ghost_rank.push(r as u32);
+                self.ghost_mass.push(rec[1]);
+                self.ghost_size.push(rec[2]);
+                x.extend_from_slice(&rec[3..6]);
+                y.extend_from_slice(&rec[6..9]);
+                vx.extend_from_slice(&rec[9..12]);
+                vy.extend_from_slice(&rec[12..15]);
+                self.ghost_corners.push(std::array::from_fn(|c| {
+                    let q = &rec[15 + 3 * c..18 + 3 * c];
+                    ([q[0], q[1]], q[2] != 0.0)
+                }));
+            }
+        }
+        for k in 0..self.ghost_gid.len() {
+            let i = 3 * (self.first_ghost + k);
+            self.boxes.push(triangle_box(
+                [x[i], x[i + 1], x[i + 2]],
+                [y[i], y[i + 1], y[i + 2]],
+                margin,
+            ));
+        }
+        // broad phase over owned participants (items < np) and contact ghosts
+        let local_of_item = |i: u32| -> u32 {
+            if (i as usize) < np {
+                self.participants[i as usize]
+            } else {
+                (self.first_ghost + i as usize - np) as u32
+            }
+        };
+        let gid_of_item = |i: u32| -> u64 {
+            if (i as usize) < np {
+                m.tri_gid[self.participants[i as usize] as usize]
+            } else {
+                self.ghost_gid[i as usize - np]
+            }
+        };
+        match self.broad.find_pairs(&self.boxes, &mut self.found) {
+            Ok(st) => self.stats.box_tests += st.tested,
+            Err(e) => {
+                self.failure = Some(format!("contact detection failed: {e}"));
+                self.found.clear();
+            }
+        }
+        // bonded pairs do not contact: neighbours across an intact joint, and triangles that
+        // share a vertex where all their joints are intact (a chain of intact joints around
+        // the vertex binds them; once one of them has a broken joint there they may meet)
+        let corners_of = |t: u32| -> [([f64; 2], bool); 3] {
+            if (t as usize) < n {
+                m.corners(t as usize)
+            } else {
+                self.ghost_corners[t as usize - self.first_ghost]
+            }
+        };
+        let bonded = |a: u32, b: u32, gb: u64| -> bool {
+            let across_joint = m.tri_edge_joint[a as usize].iter().any(|&j| {
+                if j == u32::MAX || m.broken[j as usize] {
+                    return false;
+                }
+                let jt = m.joint_tri[j as usize];
+                let other = if jt[0] == a { jt[1] } else { jt[0] };
+                m.tri_gid[other as usize] == gb
+            });
+            let (ca, cb) = (corners_of(a), corners_of(b));
+            across_joint
+                || ca.iter().any(|&(pa, ba)| {
+                    ba && cb.iter().any(|&(pb, bb)| bb && pa == pb)
+                })
+        };
+        let mut new_pairs: Vec<([u64; 2], [u32; 2])> = Vec::with_capacity(self.found.len());
+        for &[i, j] in &self.found {
+            let (gi, gj) = (gid_of_item(i), gid_of_item(j));
+            let (lo, hi) = if gi < gj { (i, j) } else { (j, i) };
+            if (lo as usize) >= np {
+                continue; // the lower-gid triangle is not ours: its owner keeps the pair
+            }
+            let (a, b) = (local_of_item(lo), local_of_item(hi));
+            let (ga, gb) = (gid_of_item(lo), gid_of_item(hi));
+            if ga == gb || bonded(a, b, gb) {
+                continue;
+            }
+            new_pairs.push(([ga, gb], [a, b]));
+        }
+        new_pairs.sort_unstable_by_key(|p| p.0);
+        // carry the friction history of pairs that stay candidates
+        let mut history = Vec::with_capacity(new_pairs.len());
+        let mut k = 0;
+        for (g, _) in &new_pairs {
+            while k < self.pair_gid.len() && self.pair_gid[k] < *g {
+                k += 1;
+            }
+            if k < self.pair_gid.len() && self.pair_gid[k] == *g {
+                history.push(self.history[k]);
+            } else {
+                history.push([0.0; 2]);
+            }
+        }
+        self.history = history;
+        self.pair_gid = new_pairs.iter().map(|p| p.0).collect();
+        self.pairs = new_pairs.iter().map(|p| p.1).collect();
+        self.touching = vec![false; self.pairs.len()];
+        // reverse lists: contributions to contact ghosts go to their owners, in ascending
+        // (ghost gid, partner gid); the owners learn the list now
+        let npairs = self.pairs.len();
+        let mut rev: Vec<Vec<(u64, u64, u32)>> = vec![Vec::new(); nr];
+        for (p, &[_, b]) in self.pairs.iter().enumerate() {
+            if (b as usize) >= self.first_ghost {
+                let k = b as usize - self.first_ghost;
+                let g = self.pair_gid[p];
+                rev[self.ghost_rank[k] as usize].push((g[1], g[0], (2 * p + 1) as u32));
+            }
+        }
+        let mut keys: Vec<Vec<f64>> = vec![Vec::new(); nr];
+        for (r, list) in rev.iter_mut().enumerate() {
+            list.sort_unstable();
+            keys[r] = list.iter().flat_map(|e| [e.0 as f64, e.1 as f64]).collect();
+        }
+        let incoming = comm.all_to_all_v(&keys);
+        // neighbours: ranks we exchange contact ghosts with (symmetric by construction)
+        let mut neighbours = Vec::new();
+        let mut offset = 0u32;
+        let mut entries: Vec<(u32, u64, u32)> = Vec::new(); // (owned tri, partner gid, source)
+        for r in 0..nr {
+            if r == me || (send_tris[r].is_empty() && recv_tris[r].is_empty()) {
+                continue;
+            }
+            let inc = &incoming[r];
+            for (q, e) in inc.chunks_exact(2).enumerate() {
+                let t = m.tri_gid[..n]
+                    .binary_search(&(e[0] as u64))
+                    .expect("reverse contact entry for a triangle this rank owns")
+                    as u32;
+                entries.push((t, e[1] as u64, (2 * npairs) as u32 + offset + q as u32));
+            }
+            let len = (inc.len() / 2) as u32;
+            let expand = |ts: &[u32]| -> Vec<u32> {
+                ts.iter()
+                    .flat_map(|&t| [3 * t, 3 * t + 1, 3 * t + 2])
+                    .collect()
+            };
+            neighbours.push(Neighbour {
+                rank: r as u32,
+                forward_send: expand(&send_tris[r]),
+                forward_recv: expand(&recv_tris[r]),
+                reverse_send: rev[r].iter().map(|e| e.2).collect(),
+                reverse_recv_offset: offset,
+                reverse_recv_len: len,
+            });
+            offset += len;
+        }
+        self.recv = vec![0.0; 6 * offset as usize];
+        self.halo = Halo::new(neighbours);
+        // sources of owned triangles, ascending partner gid
+        for (p, &[a, b]) in self.pairs.iter().enumerate() {
+            let g = self.pair_gid[p];
+            entries.push((a, g[1], (2 * p) as u32));
+            if (b as usize) < n {
+                entries.push((b, g[0], (2 * p + 1) as u32));
+            }
+        }
+        entries.sort_unstable_by_key(|e| (e.0, e.1));
+        self.src_ptr.clear();
+        self.src_ptr.resize(n + 1, 0);
+        for e in &entries {
+            self.src_ptr[e.0 as usize + 1] += 1;
+        }
+        for t in 0..n {
+            self.src_ptr[t + 1] += self.src_ptr[t];
+        }
+        self.src = entries.iter().map(|e| e.2).collect();
+        // reference positions for the buffer test
+        self.ref_xy.clear();
+        for &t in &self.participants {
+            for c in 0..3 {
+                let i = 3 * t as usize + c;
+                self.ref_xy.push([x[i], y[i]]);
+            }
+        }
+        self.stats.participants = np;
+        self.stats.ghosts = self.ghost_gid.len();
+        self.stats.pairs = npairs;
+    }
+}
