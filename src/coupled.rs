@@ -355,6 +355,10 @@ pub fn thermal_load(mech: &mut MechanicalProblem, thermal: &ThermalProblem, t0: 
 /// stays within that (fracture only loses energy); an unstable step violates it by orders.
 struct EnergyGuard {
     initial: Option<f64>,
+    /// Round-off floor of the imbalance: the strain energy of a strain of 1e-9 everywhere,
+    /// `1e-18 sum A E` (a body at rest and unloaded has only round-off energies, which must
+    /// not stop it).
+    floor: f64,
 }
 
 impl EnergyGuard {
@@ -398,7 +402,7 @@ impl EnergyGuard {
             + Self::thermal_bound(comm, mech)
             + initial.abs();
         let imbalance = (stored + e.damping - e.external_work - e.contact_work - initial).abs();
-        let exploding = imbalance > 10.0 * supplied && imbalance > 0.0;
+        let exploding = imbalance > 10.0 * supplied && imbalance > self.floor;
         if bad || exploding {
             return Err(RunFailure {
                 msg: format!(
@@ -580,7 +584,13 @@ pub fn run_coupled(
         thermal_load(&mut mech, th, t0);
     }
     let times = output_times(scene, &[]);
-    let mut guard = EnergyGuard { initial: None };
+    let ae: f64 = (0..mech.n_tri)
+        .map(|t| mech.geom.area[t] * mech.mats[mech.tri_mat[t] as usize].young)
+        .sum();
+    let mut guard = EnergyGuard {
+        initial: None,
+        floor: 1e-18 * comm.sum(ae),
+    };
     // joints broken since the thermal topology was last rebuilt (this rank's view)
     let mut broke = 0usize;
     let mut ledger = HeatLedger::default();

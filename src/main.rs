@@ -30,7 +30,10 @@ fn main() {
         match result {
             Ok(()) => 0,
             Err(msg) => {
-                if comm.is_root() || !msg.starts_with("rank 0 failed") {
+                // collective failures (every rank has rank 0's message) are printed once
+                let collective =
+                    msg.starts_with("rank 0 failed") || msg.starts_with("stopped at t = ");
+                if comm.is_root() || !collective {
                     if comm.size() > 1 && !comm.is_root() {
                         eprintln!("error (rank {}): {msg}", comm.rank());
                     } else {

@@ -87,3 +87,27 @@ pub(super) fn setup(
         max_extent,
     }))
 }
+
+#[cfg(test)]
+mod tests {
+    /// Every shipped case file loads (the main job and the examples as well as the
+    /// verification cases); the main job runs contact.
+    #[test]
+    fn shipped_cases_load() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("cases");
+        let mut n = 0;
+        for dir in [root.clone(), root.join("verify")] {
+            for e in std::fs::read_dir(&dir).unwrap() {
+                let p = e.unwrap().path();
+                if p.extension().is_some_and(|x| x == "toml") {
+                    crate::case::load(&p).unwrap_or_else(|e| panic!("{e}"));
+                    n += 1;
+                }
+            }
+        }
+        assert!(n >= 20, "{n} case files");
+        let main = crate::case::load(&root.join("hollow_cylinder_cracking.toml")).unwrap();
+        let c = main.contact.expect("the main job runs contact");
+        assert_eq!(c.conductance, Some(5000.0));
+    }
+}
