@@ -102,4 +102,14 @@ pub struct BenchArgs {
     /// Benchmark the coupled mechanical step (heat + CST + joints + integration) instead.
     #[arg(long)]
     pub mechanics: bool,
+    /// Benchmark contact instead (detection, pair forces, mechanical step with contact on a
+    /// granular and an intact unit square).
+    #[arg(long, conflicts_with = "mechanics")]
+    pub contact: bool,
+    /// Forced candidate rebuilds to time (with --contact).
+    #[arg(long, default_value_t = 5)]
+    pub rebuilds: usize,
+    /// Untimed steps of the granular packing before the timed ones (with --contact).
+    #[arg(long, default_value_t = 100)]
+    pub settle_steps: usize,
 }

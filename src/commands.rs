@@ -15,6 +15,15 @@ pub fn dispatch(comm: &Comm, cmd: &Command) -> Result<(), String> {
         Command::Verify(a) => verify_cmd(comm, a),
         Command::Mesh(a) => mesh(comm, a),
         Command::Partition(a) => partition_cmd(comm, a),
+        Command::Bench(a) if a.contact => fdemtm::bench::run_contact(
+            comm,
+            a.triangles,
+            a.steps,
+            a.rebuilds,
+            a.settle_steps,
+            a.json.as_deref(),
+        )
+        .map(|_| ()),
         Command::Bench(a) if a.mechanics => {
             fdemtm::bench::run_mechanics(comm, a.triangles, a.steps, a.json.as_deref()).map(|_| ())
         }

@@ -234,6 +234,17 @@ fn all_finite(v: &[f64]) -> bool {
     v.iter().all(|x| x.is_finite())
 }
 
+/// Whether an edge of counter-clockwise triangle `p` has all of `q` on its outer side or on
+/// its line.
+#[inline]
+fn separated(p: &ContactTriangle, q: &ContactTriangle) -> bool {
+    (0..3).any(|e| {
+        let f = (e + 1) % 3;
+        let (ex, ey) = (p.x[f] - p.x[e], p.y[f] - p.y[e]);
+        (0..3).all(|k| ex * (q.y[k] - p.y[e]) - ey * (q.x[k] - p.x[e]) <= 0.0)
+    })
+}
+
 /// Contact forces between triangles `a` and `b` (see the module doc for the formulas).
 ///
 /// `history` is the pair's previous tangential (friction) force on `a`; the returned
@@ -271,6 +282,12 @@ pub fn pair_response(
         b.y[0].max(b.y[1]).max(b.y[2]),
     );
     if ay1 < by0 || by1 < ay0 {
+        return zero;
+    }
+    // separating axis: an edge of one triangle with the whole other triangle on its outer
+    // side (or on it) means the interiors do not overlap, so no boundary piece of either lies
+    // inside the other and the force is zero (most candidate pairs end here)
+    if separated(a, b) || separated(b, a) {
         return zero;
     }
 

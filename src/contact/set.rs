@@ -222,19 +222,27 @@ impl ContactSet {
         let moved = if self.dirty {
             f64::INFINITY
         } else {
-            let mut d = 0.0f64;
-            for (k, &t) in self.participants.iter().enumerate() {
-                for c in 0..3 {
-                    let i = 3 * t as usize + c;
-                    let r = self.ref_xy[3 * k + c];
-                    d = d.max((s.x[i] - r[0]).hypot(s.y[i] - r[1]));
-                }
-            }
-            if d.is_nan() {
-                f64::INFINITY
-            } else {
-                d
-            }
+            // squared distances, parallel over participants (maxima are exact in any order)
+            let (x, y, rxy) = (&*s.x, &*s.y, &self.ref_xy);
+            let d2 = self
+                .participants
+                .par_iter()
+                .enumerate()
+                .with_min_len(4096)
+                .map(|(k, &t)| {
+                    let mut d = 0.0f64;
+                    for c in 0..3 {
+                        let i = 3 * t as usize + c;
+                        let r = rxy[3 * k + c];
+                        let (dx, dy) = (x[i] - r[0], y[i] - r[1]);
+                        let q = dx * dx + dy * dy;
+                        // a NaN position forces a rebuild (which reports it)
+                        d = if q.is_nan() { f64::INFINITY } else { d.max(q) };
+                    }
+                    d
+                })
+                .reduce(|| 0.0, f64::max);
+            d2.sqrt()
         };
         let rebuild = comm.max(moved) > 0.5 * self.settings.buffer;
         self.stats.detection += t0.elapsed().as_secs_f64();
@@ -539,9 +547,9 @@ impl ContactSet {
             });
             let (ca, cb) = (corners_of(a), corners_of(b));
             across_joint
-                || ca.iter().any(|&(pa, ba)| {
-                    ba && cb.iter().any(|&(pb, bb)| bb && pa == pb)
-                })
+                || ca
+                    .iter()
+                    .any(|&(pa, ba)| ba && cb.iter().any(|&(pb, bb)| bb && pa == pb))
         };
         let mut new_pairs: Vec<([u64; 2], [u32; 2])> = Vec::with_capacity(self.found.len());
         for &[i, j] in &self.found {

@@ -339,8 +339,10 @@ impl MechanicalProblem {
         // the element's and the joints' stiffness add at a node: sqrt((M + p) / rho)
         // (measured: 0.73-0.90 of the true limit 2 / omega_max on the verification meshes);
         // a contact is about three times stiffer than a joint of the same penalty (the
-        // potential rises over a third of the altitude)
-        let penalty = penalty + 3.0 * contact_penalty;
+        // potential rises over a third of the altitude), and a node may sit in two contacts:
+        // 5 p_c puts the estimate at ~0.8 of the measured limit of a contact-dominated impact
+        // (unstable at 1.2-1.5 times an estimate with 3 p_c), the margin the joints have
+        let penalty = penalty + 5.0 * contact_penalty;
         let mut dt = (0..self.n_tri)
             .map(|t| {
                 let m = &self.mats[self.tri_mat[t] as usize];
