@@ -6,7 +6,8 @@
 //! Phases (LAMMPS's Verlet-list pattern, communication through `comm` only):
 //! - **borders** (`rebuild`, collective, only when a participant node has moved more than
 //!   half the buffer since the last rebuild, or joints broke): every rank publishes the box of
-//!   its participants; each rank sends the participants that reach another rank's box; the
+//!   its participants and a coarse tile map of where they are; each rank sends the
+//!   participants that reach another rank's occupied tiles; the
 //!   broad phase finds candidate pairs among owned participants and contact ghosts; a pair is
 //!   kept by the rank that owns its lower-gid triangle (found once, owned once); the owner
 //!   tells the other triangle's rank which contributions it will send.
@@ -25,6 +26,33 @@ use super::narrow::{pair_response, ContactLaw, ContactTriangle};
 use crate::comm::{Comm, Halo, Neighbour};
 use rayon::prelude::*;
 use std::time::Instant;
+
+/// Tiles per side of the coarse occupancy map each rank publishes in the borders phase.
+const TILES: usize = 32;
+
+/// The tile index ranges `[i0, i1], [j0, j1]` of the `TILES x TILES` grid over `rank_box` that
+/// box `b` overlaps (clamped to the grid).
+fn tile_range(rank_box: &[f64], b: &[f64; 4]) -> ([usize; 2], [usize; 2]) {
+    let axis = |lo: f64, hi: f64, b0: f64, b1: f64| -> [usize; 2] {
+        let w = (hi - lo) / TILES as f64;
+        let idx = |v: f64| -> usize {
+            if w.is_nan() || w <= 0.0 {
+                return 0;
+            }
+            let k = ((v - lo) / w).floor();
+            if k.is_nan() || k < 0.0 {
+                0
+            } else {
+                (k as usize).min(TILES - 1)
+            }
+        };
+        [idx(b0), idx(b1)]
+    };
+    (
+        axis(rank_box[0], rank_box[2], b[0], b[2]),
+        axis(rank_box[1], rank_box[3], b[1], b[3]),
+    )
+}
 
 /// Contact settings of a run.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -437,19 +465,43 @@ impl ContactSet {
             }
             self.boxes.push(b);
         }
-        let rank_boxes = comm.all_gather(&rank_box);
+        // every rank publishes its box and which tiles of a TILES x TILES grid over it its
+        // participants' boxes touch, so that only participants near another rank's own go
+        // there (a band along the cut, not the whole overlap of the two boxes)
+        let mut map = vec![0.0; 4 + TILES * TILES];
+        map[..4].copy_from_slice(&rank_box);
+        for b in &self.boxes {
+            let ([i0, i1], [j0, j1]) = tile_range(&rank_box, b);
+            for j in j0..=j1 {
+                for i in i0..=i1 {
+                    map[4 + j * TILES + i] = 1.0;
+                }
+            }
+        }
+        let maps = comm.all_gather(&map);
+        let map_of = |r: usize| &maps[r * map.len()..(r + 1) * map.len()];
         let overlaps =
             |a: &[f64], b: &[f64]| a[0] <= b[2] && b[0] <= a[2] && a[1] <= b[3] && b[1] <= a[3];
-        // borders: participants reaching another rank's box go there as contact ghosts
-        // (gid, mass, size, 3 x, 3 y, 3 vx, 3 vy, 3 x (initial x, initial y, bound))
+        // a box reaches rank r if it overlaps a tile r's participants touch: for a pair of
+        // overlapping boxes a common point lies in one tile of both ranges (the tile index
+        // is monotone in the coordinate), so no pair is missed
+        let reaches = |b: &[f64; 4], m: &[f64]| {
+            if !overlaps(b, &m[..4]) {
+                return false;
+            }
+            let ([i0, i1], [j0, j1]) = tile_range(&m[..4], b);
+            (j0..=j1).any(|j| (i0..=i1).any(|i| m[4 + j * TILES + i] != 0.0))
+        };
+        // borders: participants reaching another rank's participants go there as contact
+        // ghosts (gid, mass, size, 3 x, 3 y, 3 vx, 3 vy, 3 x (initial x, initial y, bound))
         let mut sends: Vec<Vec<f64>> = vec![Vec::new(); nr];
         let mut send_tris: Vec<Vec<u32>> = vec![Vec::new(); nr];
         for r in 0..nr {
-            if r == me || !overlaps(&rank_boxes[4 * r..4 * r + 4], &rank_box) {
+            if r == me || !overlaps(&map_of(r)[..4], &rank_box) {
                 continue;
             }
             for (k, &t) in self.participants.iter().enumerate() {
-                if overlaps(&self.boxes[k], &rank_boxes[4 * r..4 * r + 4]) {
+                if reaches(&self.boxes[k], map_of(r)) {
                     let i = 3 * t as usize;
                     let msg = &mut sends[r];
                     msg.push(m.tri_gid[t as usize] as f64);

@@ -481,6 +481,9 @@ impl MechanicalProblem {
                 base: self.base_len,
             };
             cs.evaluate(comm, &view, state, self.last_dt);
+            // the friction increment belongs to the step just taken: a second evaluation
+            // before the next step (a relaxation restarting) adds none
+            self.last_dt = 0.0;
             // contact forces per owned node, each triangle in ascending partner gid
             let cs = cs.sources();
             self.cfx
