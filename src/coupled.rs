@@ -93,7 +93,7 @@ pub type CoupledObserver<'a> =
 
 /// Mean element size for the critical damping: `sqrt(2 A_mean)` (global, bitwise the same
 /// on any rank count).
-fn mean_size(comm: &Comm, sub: &Subdomain) -> f64 {
+pub fn mean_size(comm: &Comm, sub: &Subdomain) -> f64 {
     let areas: Vec<f64> = (0..sub.n_triangles())
         .map(|t| sub.triangle_area(t))
         .collect();

@@ -19,14 +19,6 @@ fn mpirun_one(n: usize, args: &[&str], cwd: &Path) -> Output {
     mpirun(n, args, cwd)
 }
 
-fn check_output(args: &[&str]) -> Output {
-    Command::new("python3")
-        .arg(root().join("scripts/check_output.py"))
-        .args(args)
-        .output()
-        .expect("python3")
-}
-
 fn python(script: &str) -> Output {
     Command::new("python3")
         .arg("-c")
@@ -158,19 +150,7 @@ fn contact_fields_are_bitwise_identical_on_1_2_3_ranks() {
     let n = value_after(&summaries[0], "case contact_brazilian: ") as usize;
     assert_eq!(n, 448);
     // 0, 0.25, ..., 1.5 ms
-    let o = check_output(&[
-        xdmf[0].to_str().unwrap(),
-        "--points",
-        &(3 * n).to_string(),
-        "--cells",
-        &n.to_string(),
-        "--steps",
-        "7",
-        "--same-as",
-        xdmf[1].to_str().unwrap(),
-        xdmf[2].to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", text(&o));
+    assert_same_fields(&xdmf[0], n, 7, &[&xdmf[1], &xdmf[2]]);
 }
 
 /// The heated, fracturing plate with contact on and `[contact]` lines `table`.
@@ -204,18 +184,7 @@ fn thermal_fracture_contact_fields_are_identical_on_1_and_2_ranks() {
         contact_stat(&summaries[1], "candidate pairs")
     );
     let n = value_after(s, "case crack: ") as usize;
-    let o = check_output(&[
-        xdmf[0].to_str().unwrap(),
-        "--points",
-        &(3 * n).to_string(),
-        "--cells",
-        &n.to_string(),
-        "--steps",
-        "3",
-        "--same-as",
-        xdmf[1].to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", text(&o));
+    assert_same_fields(&xdmf[0], n, 3, &[&xdmf[1]]);
     // the conductance of the closed crack faces is used: without it (and without the gap
     // conductance) the temperatures differ
     let t = cracking_contact("out_0", "conductance = 0.0");
@@ -426,18 +395,7 @@ fn fragments_flying_beyond_max_extent_stop_the_run_and_keep_the_output() {
     // the outputs at 0, 10, ..., 40 us are kept, readable, and the same on 1 and 2 ranks
     let x1 = d.path().join("out_1/contact_collision.xdmf");
     let x2 = d.path().join("out_2/contact_collision.xdmf");
-    let o = check_output(&[
-        x1.to_str().unwrap(),
-        "--points",
-        "384",
-        "--cells",
-        "128",
-        "--steps",
-        "5",
-        "--same-as",
-        x2.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", text(&o));
+    assert_same_fields(&x1, 128, 5, &[&x2]);
 }
 
 /// Runs the collision blocks moving apart at 5 m/s each on 1 rank; returns the summary and

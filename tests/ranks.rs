@@ -28,34 +28,13 @@ fn run_on(n: usize, dir: &Path, scheme: &str, extra: &str) -> (std::path::PathBu
     (dir.join(out).join("strip.xdmf"), tri)
 }
 
-fn check_output(args: &[&str]) -> std::process::Output {
-    Command::new("python3")
-        .arg(root().join("scripts/check_output.py"))
-        .args(args)
-        .output()
-        .expect("python3")
-}
-
 #[test]
 fn explicit_fields_are_bitwise_identical_on_1_2_3_ranks() {
     let d = tempdir();
     let (x1, n) = run_on(1, d.path(), "explicit", "");
     let (x2, _) = run_on(2, d.path(), "explicit", "");
     let (x3, _) = run_on(3, d.path(), "explicit", "");
-    let (p, c) = ((3 * n).to_string(), n.to_string());
-    let o = check_output(&[
-        x1.to_str().unwrap(),
-        "--points",
-        &p,
-        "--cells",
-        &c,
-        "--steps",
-        "5",
-        "--same-as",
-        x2.to_str().unwrap(),
-        x3.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", text(&o));
+    assert_same_fields(&x1, n, 5, &[&x2, &x3]);
 }
 
 #[test]
@@ -154,17 +133,5 @@ fn cracking_fields_are_bitwise_identical_on_1_2_3_ranks() {
         .unwrap()
         .parse()
         .unwrap();
-    let o = check_output(&[
-        xdmf[0].to_str().unwrap(),
-        "--points",
-        &(3 * n).to_string(),
-        "--cells",
-        &n.to_string(),
-        "--steps",
-        "3",
-        "--same-as",
-        xdmf[1].to_str().unwrap(),
-        xdmf[2].to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", text(&o));
+    assert_same_fields(&xdmf[0], n, 3, &[&xdmf[1], &xdmf[2]]);
 }

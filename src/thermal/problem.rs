@@ -16,6 +16,16 @@ pub struct ThermalMaterial {
     pub source: f64,
 }
 
+/// The diagonal of `K + H` per corner (conduction, convection, gap conductance), before it is
+/// summed onto the thermal nodes.
+fn corner_diagonal(ke: &[[f64; 6]], hl: &[f64], gap_corner: &[u32], gap_coef: &[f64]) -> Vec<f64> {
+    let mut d: Vec<f64> = (0..hl.len()).map(|i| ke[i / 3][i % 3] + hl[i]).collect();
+    for (&c, &k) in gap_corner.iter().zip(gap_coef) {
+        d[c as usize] += k;
+    }
+    d
+}
+
 /// The assembled thermal problem of a subdomain and its state.
 pub struct ThermalProblem {
     pub n_triangles: usize,
@@ -115,20 +125,12 @@ impl ThermalProblem {
         let halo = Halo::new(sub.neighbours.clone());
         // capacities and diagonals are summed onto nodes in `finish_setup` (they need the
         // neighbours' corners)
-        let mut diag_corner = vec![0.0; 3 * n];
-        for t in 0..n {
-            for c in 0..3 {
-                diag_corner[3 * t + c] = ke[t][c] + hl[3 * t + c];
-            }
-        }
         let gap_coef: Vec<f64> = sub
             .gap_half_length
             .iter()
             .map(|l| gap_conductance * l)
             .collect();
-        for (&c, &k) in sub.gap_corner.iter().zip(&gap_coef) {
-            diag_corner[c as usize] += k;
-        }
+        let diag_corner = corner_diagonal(&ke, &hl, &sub.gap_corner, &gap_coef);
         let mut fixed = Vec::new();
         let mut is_fixed = vec![false; n_owned];
         for (i, flag) in is_fixed.iter_mut().enumerate() {
@@ -210,15 +212,7 @@ impl ThermalProblem {
             };
             *c = h * self.gap_half_length[k];
         }
-        let mut diag_corner = vec![0.0; 3 * self.n_triangles];
-        for t in 0..self.n_triangles {
-            for c in 0..3 {
-                diag_corner[3 * t + c] = self.ke[t][c] + self.hl[3 * t + c];
-            }
-        }
-        for (&c, &k) in self.gap_corner.iter().zip(&self.gap_coef) {
-            diag_corner[c as usize] += k;
-        }
+        let diag_corner = corner_diagonal(&self.ke, &self.hl, &self.gap_corner, &self.gap_coef);
         self.diag_k = self.gather(comm, &diag_corner);
     }
 

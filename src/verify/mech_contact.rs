@@ -22,6 +22,7 @@ use super::report::{Check, Row};
 use super::VerifyOptions;
 use crate::case::{MeshSource, Scene, VerifySpec};
 use crate::comm::Comm;
+use crate::coupled::mean_size;
 use crate::mechanics::problem::MechanicalProblem;
 use crate::solver::Overrides;
 use crate::subdomain::Subdomain;
@@ -94,12 +95,6 @@ fn contact_state(comm: &Comm, m: &MechanicalProblem) -> (u64, f64) {
         ),
         None => (0, 0.0),
     }
-}
-
-/// Mean element size (global): `sqrt(2 A_mean)`.
-fn mean_size(comm: &Comm, sub: &Subdomain) -> f64 {
-    let a: f64 = (0..sub.n_triangles()).map(|t| sub.triangle_area(t)).sum();
-    (2.0 * comm.sum(a) / sub.n_triangles_global as f64).sqrt()
 }
 
 fn collision(comm: &Comm, scene: &Scene, spec: &VerifySpec) -> Result<Vec<Row>, String> {

@@ -174,3 +174,25 @@ interval = 0.5
 "#
     )
 }
+
+/// Checks a run's XDMF/HDF5 output with scripts/check_output.py (meshio and h5py, real
+/// readers): `triangles` cells (3 points each), `steps` time steps, and every file of `same_as`
+/// holding exactly the same data (the same case on other rank counts).
+pub fn assert_same_fields(xdmf: &Path, triangles: usize, steps: usize, same_as: &[&Path]) {
+    let o = Command::new("python3")
+        .arg(root().join("scripts/check_output.py"))
+        .arg(xdmf)
+        .args([
+            "--points",
+            &(3 * triangles).to_string(),
+            "--cells",
+            &triangles.to_string(),
+            "--steps",
+            &steps.to_string(),
+            "--same-as",
+        ])
+        .args(same_as)
+        .output()
+        .expect("python3");
+    assert!(o.status.success(), "{}", text(&o));
+}
