@@ -46,6 +46,10 @@ pub struct RunArgs {
     /// Hide the progress bar.
     #[arg(long)]
     pub quiet: bool,
+    /// Write a machine-readable summary of the run (counts, convergence, seconds per phase)
+    /// to this JSON file.
+    #[arg(long)]
+    pub summary_json: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]

@@ -92,7 +92,15 @@ fn run(comm: &Comm, a: &RunArgs) -> Result<(), String> {
     };
     let progress = !a.quiet;
     if scene.mechanics.is_some() {
-        return run_mechanics(comm, &scene, &sub, info.as_ref(), writer, progress);
+        return run_mechanics(
+            comm,
+            &scene,
+            &sub,
+            info.as_ref(),
+            writer,
+            progress,
+            a.summary_json.as_deref(),
+        );
     }
     let (summary, _) = run_thermal(
         comm,
@@ -276,6 +284,7 @@ fn run_mechanics(
     info: Option<&fdemtm::model::ModelInfo>,
     mut writer: Option<FieldWriter>,
     progress: bool,
+    summary_json: Option<&Path>,
 ) -> Result<(), String> {
     use fdemtm::coupled::run_coupled;
     let result = run_coupled(
@@ -404,6 +413,32 @@ fn run_mechanics(
             s.wall_s
         ),
     );
+    if s.equilibrium == "newton" {
+        say(
+            comm,
+            format!(
+                "equilibrium: Newton-Krylov (CG + GAMG, PETSc): {} equilibria, {} damage passes, \
+                 {} Newton iterations ({:.1} per equilibrium), {} linear iterations ({:.1} per \
+                 Newton iteration; {} direct solves where Krylov missed its tolerance), {} fallbacks \
+                 to relaxation; rigid-body modes regularised by a \
+                 {:.0e} relative diagonal shift of the tangent\n\
+                 seconds: heat {:.3}, equilibrium {:.3} (assembly {:.3}, linear solves {:.3})",
+                s.equilibria,
+                s.damage_passes,
+                s.newton_iterations,
+                s.newton_iterations as f64 / s.equilibria.max(1) as f64,
+                s.linear_iterations,
+                s.linear_iterations as f64 / s.newton_iterations.max(1) as f64,
+                s.direct_solves,
+                s.fallbacks,
+                fdemtm::mechanics::newton::RIGID_SHIFT,
+                s.heat_s,
+                s.equilibrium_s,
+                s.assembly_s,
+                s.linear_s
+            ),
+        );
+    }
     if let Some(c) = &s.contact {
         say(
             comm,
@@ -420,5 +455,95 @@ fn run_mechanics(
             ),
         );
     }
+    if let Some(p) = summary_json {
+        write_summary_json(comm, p, sub, &s)?;
+    }
+    warn_unconverged(comm, &s);
     Ok(())
+}
+
+/// Warns at the end of a run about every equilibrium that missed its tolerance and every
+/// Newton fallback, naming how many and when.
+fn warn_unconverged(comm: &Comm, s: &fdemtm::coupled::CoupledSummary) {
+    if !comm.is_root() {
+        return;
+    }
+    let times = |v: &[f64]| {
+        let mut t: Vec<String> = v.iter().take(8).map(|t| format!("{t:.4e}")).collect();
+        if v.len() > 8 {
+            t.push(format!("... ({} more)", v.len() - 8));
+        }
+        t.join(", ")
+    };
+    if s.fallbacks > 0 {
+        eprintln!(
+            "warning: {} of {} Newton equilibria did not converge and fell back to the damped \
+                 relaxation, at t = {} s",
+            s.fallbacks,
+            s.equilibria,
+            times(&s.fallback_times)
+        );
+    }
+    if s.unconverged_relaxations > 0 {
+        eprintln!(
+            "warning: {} of {} equilibria stopped at mechanics.max_relaxation_steps before the \
+                 residual tolerance, at t = {} s: the fields there are not in equilibrium (raise \
+                 max_relaxation_steps, or use equilibrium = \"newton\")",
+            s.unconverged_relaxations,
+            s.equilibria,
+            times(&s.unconverged_times)
+        );
+    }
+}
+
+/// Writes the run's machine-readable summary (rank 0, atomically).
+fn write_summary_json(
+    comm: &Comm,
+    path: &Path,
+    sub: &fdemtm::subdomain::Subdomain,
+    s: &fdemtm::coupled::CoupledSummary,
+) -> Result<(), String> {
+    let joints = comm.sum_u64(
+        sub.joint_tri
+            .iter()
+            .filter(|t| (t[0] as usize) < sub.n_triangles())
+            .count() as u64,
+    );
+    if !comm.is_root() {
+        return Ok(());
+    }
+    let v = serde_json::json!({
+        "triangles": sub.n_triangles_global,
+        "joints": joints,
+        "ranks": comm.size(),
+        "threads_per_rank": rayon::current_num_threads(),
+        "coupling": s.coupling,
+        "equilibrium": s.equilibrium,
+        "heat_steps": s.steps,
+        "equilibria": s.equilibria,
+        "damage_passes": s.damage_passes,
+        "newton_iterations": s.newton_iterations,
+        "linear_iterations": s.linear_iterations,
+        "direct_solves": s.direct_solves,
+        "explicit_steps": s.mechanical_steps,
+        "fallbacks": s.fallbacks,
+        "fallback_times": s.fallback_times,
+        "unconverged": s.unconverged_relaxations,
+        "unconverged_times": s.unconverged_times,
+        "crack_events": s.crack_events.len(),
+        "broken_joints": s.broken_joints,
+        "first_crack_time": s.crack_events.first().map(|e| e.time),
+        "end_time": s.end_time,
+        "wall_s": s.wall_s,
+        "phases_s": {
+            "heat": s.heat_s,
+            "equilibrium": s.equilibrium_s,
+            "assembly": s.assembly_s,
+            "linear_solves": s.linear_s,
+        },
+    });
+    let text = serde_json::to_string_pretty(&v).map_err(|e| e.to_string())? + "\n";
+    write_bytes_atomic(path, text.as_bytes())
+        .map(|_| ())
+        .map_err(|e| e.to_string())
 }

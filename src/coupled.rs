@@ -5,12 +5,13 @@
 //! output. The dynamic mode is the same with one shared step and no relaxation loop. A scene
 //! without heat runs no heat solver.
 
-use crate::case::{Coupling, MechanicsSetup, Scene, Scheme};
+use crate::case::{Coupling, Equilibrium, MechanicsSetup, Scene, Scheme};
 use crate::comm::Comm;
 use crate::contact::narrow::ContactLaw;
 use crate::contact::set::ContactSettings;
 use crate::mechanics::joint::{BreakEvent, BreakMode};
 use crate::mechanics::material::{ElasticConstants, JointMaterial};
+use crate::mechanics::newton::{newton_equilibrium, NewtonSettings, NewtonSolver};
 use crate::mechanics::problem::{MechanicalEnergy, MechanicalProblem, MechanicalSettings};
 use crate::model::{rebuild_after_breakage, ModelInfo};
 use crate::solver::{
@@ -29,8 +30,29 @@ pub struct CoupledSummary {
     pub steps: u64,
     /// Mechanical steps in all (relaxation iterations included).
     pub mechanical_steps: u64,
-    /// Heat steps whose relaxation reached its step limit before the tolerance.
+    /// Equilibria that missed their tolerance (relaxation at its step limit, also after a
+    /// Newton fallback), and the times at which they did.
     pub unconverged_relaxations: u64,
+    pub unconverged_times: Vec<f64>,
+    /// `newton` or `relaxation` (quasi-static), `none` (dynamic).
+    pub equilibrium: String,
+    /// Newton: iterations, linear (Krylov) iterations, damage passes, and the equilibria that
+    /// fell back to the damped explicit relaxation (and when).
+    pub newton_iterations: u64,
+    pub linear_iterations: u64,
+    pub damage_passes: u64,
+    /// Linear solves that fell back from Krylov + AMG to the direct factorisation.
+    pub direct_solves: u64,
+    pub fallbacks: u64,
+    pub fallback_times: Vec<f64>,
+    /// Equilibria solved (quasi-static), the t = 0 one included.
+    pub equilibria: u64,
+    /// Seconds in the heat steps, the equilibria (Newton assembly and linear solves apart),
+    /// and the explicit steps.
+    pub heat_s: f64,
+    pub equilibrium_s: f64,
+    pub assembly_s: f64,
+    pub linear_s: f64,
     pub mechanical_time_step: f64,
     pub mechanical_stable_limit: f64,
     pub thermal_time_step: f64,
@@ -243,6 +265,8 @@ pub fn assemble_mechanics(
         &bound.mech_conditions,
         settings,
     )?;
+    let e_max = bound.elastic.iter().map(|m| m.young).fold(0.0, f64::max);
+    p.force_floor = 1e-9 * e_max * h;
     // pre-existing cracks: their joints start broken (no crack event)
     if let Some(f) = &scene.fracture {
         for j in 0..p.joints.len() {
@@ -532,6 +556,54 @@ fn relax(
     }
 }
 
+/// Brings the mechanics to equilibrium after the loads changed (quasi-static): Newton when
+/// a solver is given, falling back to the damped relaxation where it fails; the relaxation
+/// alone otherwise. Counts everything into the summary.
+#[allow(clippy::too_many_arguments)]
+fn equilibrate(
+    comm: &Comm,
+    mech: &mut MechanicalProblem,
+    me: &MechanicsSetup,
+    newton: Option<&mut NewtonSolver>,
+    time: f64,
+    dt_load: f64,
+    dt_m: f64,
+    guard: &mut EnergyGuard,
+    limit: f64,
+    broke: &mut usize,
+    summary: &mut CoupledSummary,
+) -> Result<(), RunFailure> {
+    let start = Instant::now();
+    summary.equilibria += 1;
+    let mut relax_now = newton.is_none();
+    if let Some(ns) = newton {
+        let (st, b) = newton_equilibrium(comm, mech, ns, time, dt_load)?;
+        *broke += b;
+        summary.newton_iterations += st.newton_iterations;
+        summary.linear_iterations += st.linear_iterations;
+        summary.damage_passes += st.passes;
+        summary.direct_solves += st.direct_solves;
+        summary.assembly_s += st.assembly_s;
+        summary.linear_s += st.linear_s;
+        contact_check(mech, time)?;
+        if !st.converged {
+            summary.fallbacks += 1;
+            summary.fallback_times.push(time);
+            relax_now = true;
+        }
+    }
+    if relax_now {
+        let (k, ok) = relax(comm, mech, me, time, dt_m, guard, limit, broke)?;
+        summary.mechanical_steps += k;
+        if !ok {
+            summary.unconverged_relaxations += 1;
+            summary.unconverged_times.push(time);
+        }
+    }
+    summary.equilibrium_s += start.elapsed().as_secs_f64();
+    Ok(())
+}
+
 /// Runs a scene with mechanics on this rank's subdomain (collective).
 ///
 /// `info` is rank 0's global model (None elsewhere): when joints break, rank 0 rebuilds the
@@ -570,10 +642,28 @@ pub fn run_coupled(
         Some(_) => Some(assemble(comm, scene, sub)?),
         None => None,
     };
+    let mut newton = match (me.coupling, me.equilibrium) {
+        (Coupling::QuasiStatic, Equilibrium::Newton) => Some(NewtonSolver::new(
+            comm,
+            &mut mech,
+            NewtonSettings {
+                tolerance: me.residual_tolerance,
+                max_iterations: me.max_newton_iterations,
+                damage_tolerance: me.damage_tolerance,
+                ..Default::default()
+            },
+        )?),
+        _ => None,
+    };
     let mut summary = CoupledSummary {
         coupling: match me.coupling {
             Coupling::QuasiStatic => "quasi_static".into(),
             Coupling::Dynamic => "dynamic".into(),
+        },
+        equilibrium: match (me.coupling, me.equilibrium) {
+            (Coupling::Dynamic, _) => "none".into(),
+            (_, Equilibrium::Newton) => "newton".into(),
+            (_, Equilibrium::Relaxation) => "relaxation".into(),
         },
         mechanical_time_step: dt_m,
         mechanical_stable_limit: limit,
@@ -640,11 +730,19 @@ pub fn run_coupled(
     // initial state: equilibrium under the initial loads (quasi-static), then output
     let mut time = 0.0;
     if me.coupling == Coupling::QuasiStatic {
-        let (k, ok) = relax(
-            comm, &mut mech, me, time, dt_m, &mut guard, limit, &mut broke,
+        equilibrate(
+            comm,
+            &mut mech,
+            me,
+            newton.as_mut(),
+            time,
+            0.0,
+            dt_m,
+            &mut guard,
+            limit,
+            &mut broke,
+            &mut summary,
         )?;
-        summary.mechanical_steps += k;
-        summary.unconverged_relaxations += (!ok) as u64;
     } else {
         mech.compute_forces(comm, time);
     }
@@ -662,6 +760,7 @@ pub fn run_coupled(
         let target = times[next];
         let (step, reaches_target) = step_towards(time, target, dt);
         // 1. heat
+        let heat_start = Instant::now();
         if let (Some(th), Some(st)) = (thermal.as_mut(), settings) {
             if theta == 0.0 {
                 th.explicit_step(comm, time, step, &mut ledger);
@@ -678,15 +777,24 @@ pub fn run_coupled(
             // 2. thermal load
             thermal_load(&mut mech, th, t0);
         }
+        summary.heat_s += heat_start.elapsed().as_secs_f64();
         time = if reaches_target { target } else { time + step };
         // 3. mechanics
         match me.coupling {
             Coupling::QuasiStatic => {
-                let (k, ok) = relax(
-                    comm, &mut mech, me, time, dt_m, &mut guard, limit, &mut broke,
+                equilibrate(
+                    comm,
+                    &mut mech,
+                    me,
+                    newton.as_mut(),
+                    time,
+                    step,
+                    dt_m,
+                    &mut guard,
+                    limit,
+                    &mut broke,
+                    &mut summary,
                 )?;
-                summary.mechanical_steps += k;
-                summary.unconverged_relaxations += (!ok) as u64;
             }
             Coupling::Dynamic => {
                 mech.advance(step);

@@ -11,6 +11,7 @@ pub mod io;
 pub mod mechanics;
 pub mod mesh;
 pub mod model;
+pub mod solve;
 pub mod solver;
 pub mod subdomain;
 pub mod thermal;

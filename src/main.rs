@@ -26,6 +26,8 @@ fn main() {
         };
         let comm = Comm::Mpi(universe.world());
         let result = commands::dispatch(&comm, &args.command);
+        // PETSc (if a solve started it) ends before the universe finalises MPI
+        fdemtm::solve::finalize();
         // every HDF5 handle is dropped inside dispatch, before the universe finalises MPI
         match result {
             Ok(()) => 0,

@@ -240,7 +240,7 @@ fn bad_contact_input_is_refused_before_any_output() {
         "[time]\n",
         "[contact]\npenalty = 1e11\n[time]\n",
     );
-    expect_failure(&t, &["case.toml:36", "`contact`", "physics.contact is off"]);
+    expect_failure(&t, &["case.toml:37", "`contact`", "physics.contact is off"]);
     let t = edit(
         &cracking_contact("out", ""),
         "contact = true",
@@ -261,7 +261,7 @@ fn bad_contact_input_is_refused_before_any_output() {
     let t = cracking_contact("out", "penalty = 5e11\nstiffness = 3.0");
     expect_failure(
         &t,
-        &["case.toml:39", "unknown field `stiffness`", "max_extent"],
+        &["case.toml:40", "unknown field `stiffness`", "max_extent"],
     );
     // the buffer, and the other numbers
     for (line, needles) in [
@@ -279,7 +279,7 @@ fn bad_contact_input_is_refused_before_any_output() {
         ("conductance = -1.0", vec!["`conductance`"]),
     ] {
         let t = cracking_contact("out", line);
-        let mut n = vec!["case.toml:38"];
+        let mut n = vec!["case.toml:39"];
         n.extend(needles);
         expect_failure(&t, &n);
     }
@@ -301,7 +301,7 @@ fn bad_contact_input_is_refused_before_any_output() {
     expect_failure(
         &t,
         &[
-            "case.toml:38",
+            "case.toml:39",
             "`conductance`",
             "needs thermal and fracture",
         ],

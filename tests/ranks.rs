@@ -135,3 +135,85 @@ fn cracking_fields_are_bitwise_identical_on_1_2_3_ranks() {
         .unwrap();
     assert_same_fields(&xdmf[0], n, 3, &[&xdmf[1], &xdmf[2]]);
 }
+
+/// Largest difference of a field between two runs' last output step, relative to the field's
+/// largest magnitude (h5py).
+fn relative_difference(a: &Path, b: &Path, field: &str) -> f64 {
+    let script = format!(
+        "import h5py, numpy as np\n\
+         a = h5py.File('{}', 'r'); b = h5py.File('{}', 'r')\n\
+         k = sorted(a['steps'], key=int)[-1]\n\
+         x = a['steps'][k]['{field}'][()]; y = b['steps'][k]['{field}'][()]\n\
+         print(np.max(np.abs(x - y)) / np.max(np.abs(x)))\n",
+        a.display(),
+        b.display()
+    );
+    let o = std::process::Command::new("python3")
+        .args(["-c", &script])
+        .output()
+        .expect("python3");
+    assert!(o.status.success(), "{}", text(&o));
+    String::from_utf8_lossy(&o.stdout)
+        .trim()
+        .parse()
+        .expect("a number")
+}
+
+/// Newton equilibria (PETSc: Krylov + AMG, direct where it fails) are not bitwise rank-count
+/// independent; they agree to the solver tolerance (measured: ~1e-10 relative in displacement,
+/// stress and damage on this plate, 1 vs 2 and 3 ranks).
+#[test]
+fn newton_fields_agree_to_solver_tolerance_on_1_2_3_ranks() {
+    let d = tempdir();
+    let mut h5 = Vec::new();
+    for n in 1..=3 {
+        let out = format!("out_{n}");
+        let case = write(
+            d.path(),
+            &format!("newton_{n}.toml"),
+            &damaging_case_newton(&out),
+        );
+        let json = d.path().join(format!("summary_{n}.json"));
+        let o = mpirun(
+            n,
+            &[
+                "run",
+                case.to_str().unwrap(),
+                "--quiet",
+                "--summary-json",
+                json.to_str().unwrap(),
+            ],
+            d.path(),
+        );
+        assert!(o.status.success(), "{}", text(&o));
+        let s = std::fs::read_to_string(&json).expect("summary json");
+        assert!(s.contains("\"equilibrium\": \"newton\""), "{s}");
+        assert!(s.contains("\"unconverged\": 0,"), "{s}");
+        assert!(s.contains("\"fallbacks\": 0,"), "{s}");
+        assert!(s.contains(&format!("\"ranks\": {n},")), "{s}");
+        assert!(!s.contains("\"newton_iterations\": 0,"), "{s}");
+        h5.push(d.path().join(out).join("crack.h5"));
+    }
+    for other in &h5[1..] {
+        for field in ["displacement", "stress_xx", "damage"] {
+            let r = relative_difference(&h5[0], other, field);
+            assert!(r < 1e-6, "{field}: relative difference {r:.3e}");
+        }
+    }
+    // the joints did soften (the test would be weak otherwise)
+    let script = format!(
+        "import h5py\n\
+         a = h5py.File('{}', 'r'); k = sorted(a['steps'], key=int)[-1]\n\
+         print(a['steps'][k]['damage'][()].max())\n",
+        h5[0].display()
+    );
+    let o = Command::new("python3")
+        .args(["-c", &script])
+        .output()
+        .expect("python3");
+    let dmax: f64 = String::from_utf8_lossy(&o.stdout)
+        .trim()
+        .parse()
+        .expect("damage");
+    assert!(dmax > 0.3 && dmax < 1.0, "largest damage {dmax}");
+}

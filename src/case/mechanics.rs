@@ -16,6 +16,15 @@ pub enum Coupling {
     Dynamic,
 }
 
+/// How a quasi-static step finds equilibrium.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Equilibrium {
+    /// Newton-Krylov with algebraic multigrid (PETSc), damage frozen per pass.
+    Newton,
+    /// Damped explicit steps (dynamic relaxation).
+    Relaxation,
+}
+
 /// The validated mechanics set-up.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MechanicsSetup {
@@ -30,6 +39,9 @@ pub struct MechanicsSetup {
     pub safety: f64,
     pub residual_tolerance: f64,
     pub max_relaxation_steps: usize,
+    pub equilibrium: Equilibrium,
+    pub max_newton_iterations: usize,
+    pub damage_tolerance: f64,
     pub gravity: [f64; 2],
     pub initial_stress: [f64; 3],
     pub check_time_step: bool,
@@ -145,6 +157,22 @@ pub(super) fn setup(
         return Err(v.err("safety", "must be in (0, 1]"));
     }
     v.positive("residual_tolerance", m.residual_tolerance)?;
+    let equilibrium = match m.equilibrium.as_deref() {
+        None | Some("newton") => Equilibrium::Newton,
+        Some("relaxation") => Equilibrium::Relaxation,
+        Some(other) => {
+            return Err(v.err(
+                "equilibrium",
+                &format!("unknown equilibrium '{other}': expected newton or relaxation"),
+            ))
+        }
+    };
+    if m.max_newton_iterations == 0 {
+        return Err(v.err("max_newton_iterations", "must be at least 1"));
+    }
+    if !(m.damage_tolerance > 0.0 && m.damage_tolerance < 1.0) {
+        return Err(v.err("damage_tolerance", "must be in (0, 1)"));
+    }
     let reference_temperature = m
         .reference_temperature
         .or(thermal.map(|t| t.initial_temperature))
@@ -174,6 +202,9 @@ pub(super) fn setup(
         safety: m.safety,
         residual_tolerance: m.residual_tolerance,
         max_relaxation_steps: m.max_relaxation_steps,
+        equilibrium,
+        max_newton_iterations: m.max_newton_iterations,
+        damage_tolerance: m.damage_tolerance,
         gravity: m.gravity.unwrap_or([0.0, 0.0]),
         initial_stress: m.initial_stress.unwrap_or([0.0; 3]),
         check_time_step: m.check_time_step,

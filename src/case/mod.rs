@@ -9,6 +9,6 @@ mod scene;
 mod schema;
 
 pub use contact::ContactSetup;
-pub use mechanics::{Coupling, MechanicsSetup};
+pub use mechanics::{Coupling, Equilibrium, MechanicsSetup};
 pub use scene::{load, load_str, CaseError, MeshSource, OutputSetup, Scene, Scheme, ThermalSetup};
 pub use schema::{FractureTable, PatchTable, PreCrackTable, VerifySpec};

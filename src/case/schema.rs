@@ -247,6 +247,16 @@ pub struct MechanicsTable {
     /// Relaxation step limit per heat step (default 200000).
     #[serde(default = "max_relax")]
     pub max_relaxation_steps: usize,
+    /// Quasi-static equilibrium: `newton` (default: Newton-Krylov with algebraic multigrid,
+    /// PETSc) or `relaxation` (damped explicit steps).
+    pub equilibrium: Option<String>,
+    /// Newton iterations per damage pass (default 50).
+    #[serde(default = "max_newton")]
+    pub max_newton_iterations: usize,
+    /// Newton: the damage passes stop when no joint's damage grew by more than this (default
+    /// 0.01) and none broke.
+    #[serde(default = "damage_tol")]
+    pub damage_tolerance: f64,
     /// Gravity (m/s^2), default none.
     pub gravity: Option<[f64; 2]>,
     /// Initial stress [sxx, syy, sxy] (Pa), default none.
@@ -267,6 +277,12 @@ fn residual() -> f64 {
 }
 fn max_relax() -> usize {
     200_000
+}
+fn max_newton() -> usize {
+    50
+}
+fn damage_tol() -> f64 {
+    1e-2
 }
 
 #[derive(Deserialize, Debug, Clone)]

@@ -54,6 +54,40 @@ fn tile_range(rank_box: &[f64], b: &[f64; 4]) -> ([usize; 2], [usize; 2]) {
     )
 }
 
+/// Masses and sizes of owned triangles and contact ghosts (shareable between threads).
+struct Bodies<'a> {
+    n_tri: usize,
+    mass: &'a [f64],
+    size: &'a [f64],
+    ghost_mass: &'a [f64],
+    ghost_size: &'a [f64],
+    first_ghost: usize,
+}
+
+impl Bodies<'_> {
+    /// Local triangle `t` (owned below `n_tri`, else a contact ghost) as the pair kernel sees
+    /// it, at positions `xy` and velocities `v` (None: at rest).
+    fn triangle(&self, t: u32, xy: [&[f64]; 2], v: Option<[&[f64]; 2]>) -> ContactTriangle {
+        let t = t as usize;
+        let i = 3 * t;
+        let (mass, size) = if t < self.n_tri {
+            (self.mass[t], self.size[t])
+        } else {
+            let g = t - self.first_ghost;
+            (self.ghost_mass[g], self.ghost_size[g])
+        };
+        let three = |a: &[f64]| [a[i], a[i + 1], a[i + 2]];
+        ContactTriangle {
+            x: three(xy[0]),
+            y: three(xy[1]),
+            vx: v.map_or([0.0; 3], |v| three(v[0])),
+            vy: v.map_or([0.0; 3], |v| three(v[1])),
+            mass,
+            size,
+        }
+    }
+}
+
 /// Contact settings of a run.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ContactSettings {
@@ -288,24 +322,16 @@ impl ContactSet {
         let t1 = Instant::now();
         let n = m.n_tri;
         let law = self.settings.law;
-        let (gm, gs, fg) = (&self.ghost_mass, &self.ghost_size, self.first_ghost);
-        let tri = |t: u32| -> ContactTriangle {
-            let t = t as usize;
-            let i = 3 * t;
-            let (mass, size) = if t < n {
-                (m.mass[t], m.size[t])
-            } else {
-                (gm[t - fg], gs[t - fg])
-            };
-            ContactTriangle {
-                x: [x[i], x[i + 1], x[i + 2]],
-                y: [y[i], y[i + 1], y[i + 2]],
-                vx: [vx[i], vx[i + 1], vx[i + 2]],
-                vy: [vy[i], vy[i + 1], vy[i + 2]],
-                mass,
-                size,
-            }
+        let (x, y, vx, vy) = (&*x, &*y, &*vx, &*vy);
+        let bodies = Bodies {
+            n_tri: n,
+            mass: m.mass,
+            size: m.size,
+            ghost_mass: &self.ghost_mass,
+            ghost_size: &self.ghost_size,
+            first_ghost: self.first_ghost,
         };
+        let tri = |t: u32| bodies.triangle(t, [x, y], Some([vx, vy]));
         self.contrib.resize(12 * self.pairs.len(), 0.0);
         self.contrib
             .par_chunks_mut(12)
@@ -327,6 +353,71 @@ impl ContactSet {
         let t2 = Instant::now();
         self.halo.reverse(comm, &self.contrib, &mut self.recv, 6);
         self.stats.exchange += t2.elapsed().as_secs_f64();
+    }
+
+    /// The stiffness `-df/dx` of every pair that touched at the last evaluation, by central
+    /// differences of the pair kernel at positions `x`, `y` with velocities zero and no
+    /// friction increment, symmetrised (the Newton equilibrium's contact tangent): 12 x 12,
+    /// rows and columns a's nodes then b's, x and y interleaved. Parallel over the touching
+    /// pairs.
+    /// `n_tri`, `mass`, `size`: the owned triangles (as in `MechanicsView`).
+    pub fn pair_tangents(
+        &self,
+        n_tri: usize,
+        mass: &[f64],
+        size: &[f64],
+        x: &[f64],
+        y: &[f64],
+    ) -> Vec<([u32; 2], [f64; 144])> {
+        let law = self.settings.law;
+        let bodies = Bodies {
+            n_tri,
+            mass,
+            size,
+            ghost_mass: &self.ghost_mass,
+            ghost_size: &self.ghost_size,
+            first_ghost: self.first_ghost,
+        };
+        let tri = |t: u32| bodies.triangle(t, [x, y], None);
+        let (pairs, touching, history) = (&self.pairs, &self.touching, &self.history);
+        (0..pairs.len())
+            .into_par_iter()
+            .filter(|&k| touching[k])
+            .map(|k| {
+                let [a, b] = pairs[k];
+                let (ta, tb) = (tri(a), tri(b));
+                let eps = 1e-8 * ta.size.min(tb.size);
+                let mut kb = [0.0; 144];
+                for col in 0..12 {
+                    let f = |s: f64| {
+                        let (mut pa, mut pb) = (ta, tb);
+                        let t = if col < 6 { &mut pa } else { &mut pb };
+                        let c = (col % 6) / 2;
+                        if col % 2 == 0 {
+                            t.x[c] += s;
+                        } else {
+                            t.y[c] += s;
+                        }
+                        pair_response(&law, &pa, &pb, history[k], 0.0).force
+                    };
+                    let (fp, fm) = (f(eps), f(-eps));
+                    for row in 0..12 {
+                        let (q, r) = (row / 2, row % 2);
+                        kb[12 * row + col] = -(fp[q][r] - fm[q][r]) / (2.0 * eps);
+                    }
+                }
+                // the potential contact force is not a gradient in general: its tangent's
+                // symmetric part (CG needs a symmetric operator; Newton converges with it)
+                for r in 0..12 {
+                    for c in r + 1..12 {
+                        let v = 0.5 * (kb[12 * r + c] + kb[12 * c + r]);
+                        kb[12 * r + c] = v;
+                        kb[12 * c + r] = v;
+                    }
+                }
+                ([a, b], kb)
+            })
+            .collect()
     }
 
     /// The total contact force on pair `p`'s first (lower-gid) triangle at the last

@@ -226,6 +226,24 @@ pub struct PointLaw {
 /// `d_hist`. No breakage logic: a caller treats `max(d_current, d_hist) >= 1` as broken.
 #[inline]
 pub fn point_law(m: &JointMaterial, h: f64, o: f64, s: f64, d_hist: f64) -> PointLaw {
+    point_law_with(m, h, o, s, d_hist, None)
+}
+
+/// The joint law at one point; `evolve = false` freezes the damage at `d_hist` (the Newton
+/// equilibrium's law): an undamaged joint on its hardening parabola, a damaged one on the
+/// secant from the origin through the damaged curve at the opening (slip) where `d_hist` is
+/// reached (damage-mechanics unloading; equal to the full law there, where the damage
+/// settles), the secant continued beyond the peak (monotonic, positive slope).
+#[inline]
+fn point_law_with(
+    m: &JointMaterial,
+    h: f64,
+    o: f64,
+    s: f64,
+    d_hist: f64,
+    frozen_sigma_n: Option<f64>,
+) -> PointLaw {
+    let evolve = frozen_sigma_n.is_none();
     let ft = m.tensile_strength;
     let ot = m.peak_opening(h);
     let or = m.residual_opening(h);
@@ -235,12 +253,40 @@ pub fn point_law(m: &JointMaterial, h: f64, o: f64, s: f64, d_hist: f64) -> Poin
     } else {
         0.0
     };
-    let fs = m.shear_strength(-comp);
+    let fs = m.shear_strength(frozen_sigma_n.unwrap_or(-comp));
     let sp = m.peak_slip(h, fs);
     let sr = m.residual_slip(h, fs);
     let sa = s.abs();
     let d2 = ((sa - sp) / (sr - sp)).clamp(0.0, 1.0);
     let dc = (d1 * d1 + d2 * d2).sqrt().min(1.0);
+    if !evolve {
+        // frozen damage: an undamaged joint follows the hardening parabola to the peak, a
+        // damaged one its secant from the origin through the point where the stored damage
+        // is reached in pure mode I (mode II alike); beyond, the secant continues (stiffening):
+        // the law is monotonic with a positive slope, so an equilibrium exists at any load
+        let soft = softening(d_hist);
+        let oh = ot + d_hist * (or - ot);
+        let sh = sp + d_hist * (sr - sp);
+        let sigma = if o < 0.0 {
+            comp
+        } else if d_hist == 0.0 && o <= ot {
+            ft * hardening(o / ot)
+        } else {
+            ft * soft * o / oh
+        };
+        let tau = if d_hist == 0.0 && sa <= sp {
+            fs * hardening(sa / sp)
+        } else {
+            fs * soft * sa / sh
+        } * s.signum();
+        return PointLaw {
+            sigma,
+            tau: if s == 0.0 { 0.0 } else { tau },
+            d_mode1: d1,
+            d_mode2: d2,
+            d_current: dc,
+        };
+    }
     let soft = softening(dc.max(d_hist));
     let sigma = if o < 0.0 {
         comp
@@ -284,6 +330,57 @@ pub fn joint_response(
     d_hist: f64,
     p: [[f64; 2]; 4],
 ) -> JointResponse {
+    joint_response_with(m, h, orient, d_hist, p, None)
+}
+
+/// The forces of one intact joint with its damage frozen at `d_hist` and its shear strength
+/// at the Gauss points' compression `sigma_n` (no damage growth, no breakage): a law in which
+/// opening and slip do not interact, so its tangent is symmetric and positive. The residual
+/// and tangent of the Newton equilibrium, which updates damage and compression between its
+/// solves.
+#[inline]
+pub fn joint_response_frozen(
+    m: &JointMaterial,
+    h: f64,
+    orient: f64,
+    d_hist: f64,
+    sigma_n: [f64; 2],
+    p: [[f64; 2]; 4],
+) -> JointResponse {
+    joint_response_with(m, h, orient, d_hist, p, Some(sigma_n))
+}
+
+/// The normal compression (Pa, positive in compression, 0 in tension) at the two Gauss points
+/// of a joint at positions `p`: what `joint_response_frozen` holds the shear strength at.
+pub fn joint_compression(m: &JointMaterial, h: f64, orient: f64, p: [[f64; 2]; 4]) -> [f64; 2] {
+    let (tx, ty) = (p[1][0] - p[0][0], p[1][1] - p[0][1]);
+    let len = tx.hypot(ty);
+    if len <= 0.0 {
+        return [0.0; 2];
+    }
+    let en = [orient * ty / len, -orient * tx / len];
+    let o0 = (p[2][0] - p[0][0]) * en[0] + (p[2][1] - p[0][1]) * en[1];
+    let o1 = (p[3][0] - p[1][0]) * en[0] + (p[3][1] - p[1][1]) * en[1];
+    GAUSS_XI.map(|xi| {
+        let o = (1.0 - xi) * o0 + xi * o1;
+        if o < 0.0 {
+            -m.normal_penalty * o / h
+        } else {
+            0.0
+        }
+    })
+}
+
+#[inline]
+fn joint_response_with(
+    m: &JointMaterial,
+    h: f64,
+    orient: f64,
+    d_hist: f64,
+    p: [[f64; 2]; 4],
+    frozen_sigma_n: Option<[f64; 2]>,
+) -> JointResponse {
+    let evolve = frozen_sigma_n.is_none();
     let (tx, ty) = (p[1][0] - p[0][0], p[1][1] - p[0][1]);
     let len = tx.hypot(ty);
     let mut r = JointResponse {
@@ -304,10 +401,10 @@ pub fn joint_response(
     let mut d_new = d_hist;
     let mut worst = (0.0, 0.0, 0.0);
     let (mut fa0, mut fa1) = ([0.0; 2], [0.0; 2]);
-    for xi in GAUSS_XI {
+    for (g, xi) in GAUSS_XI.into_iter().enumerate() {
         let o = (1.0 - xi) * r.opening[0] + xi * r.opening[1];
         let s = (1.0 - xi) * r.slip[0] + xi * r.slip[1];
-        let q = point_law(m, h, o, s, d_hist);
+        let q = point_law_with(m, h, o, s, d_hist, frozen_sigma_n.map(|c| c[g]));
         if q.d_current > worst.0 {
             worst = (q.d_current, q.d_mode1, q.d_mode2);
         }
@@ -322,7 +419,9 @@ pub fn joint_response(
         }
     }
     r.damage = d_new;
-    if d_new >= 1.0 {
+    if !evolve {
+        r.damage = d_hist;
+    } else if d_new >= 1.0 {
         let (_, m1, m2) = worst;
         let mode = if m2 == 0.0 {
             BreakMode::Tensile

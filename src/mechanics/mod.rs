@@ -5,4 +5,5 @@ pub mod cst;
 pub mod integrate;
 pub mod joint;
 pub mod material;
+pub mod newton;
 pub mod problem;

@@ -9,7 +9,9 @@
 use super::cst::{
     cst_response, triangle_energies, triangle_forces, Coords, CstGeometry, Forces, TriangleFields,
 };
-use super::joint::{joint_energies, joint_response, BreakEvent, JointGeometry, JointState};
+use super::joint::{
+    joint_energies, joint_response, joint_response_frozen, BreakEvent, JointGeometry, JointState,
+};
 use rayon::prelude::*;
 use std::time::Instant;
 
@@ -106,7 +108,7 @@ pub struct MechanicalProblem {
     /// Boundary of every owned node with a prescribed velocity (for reactions), else MAX.
     pub node_boundary: Vec<u32>,
     /// The owned nodes with a prescribed velocity, ascending.
-    supported: Vec<u32>,
+    pub(crate) supported: Vec<u32>,
     pub geom: CstGeometry,
     pub mats: Vec<ElasticConstants>,
     pub tri_mat: Vec<u32>,
@@ -141,6 +143,16 @@ pub struct MechanicalProblem {
     /// Largest unbalanced force at a free node component and largest internal force of the
     /// last step (local maxima).
     pub residual: [f64; 2],
+    /// Joint damage held at its stored value in `compute_forces` (the Newton equilibrium's
+    /// solves); the damage grows and joints break only when it is false.
+    pub frozen_damage: bool,
+    /// Per joint the compression at its Gauss points that the frozen law holds the shear
+    /// strength at (set by the Newton equilibrium).
+    pub frozen_sigma_n: Vec<[f64; 2]>,
+    /// Smallest force scale of the relative residual (N/m): the force of a strain of 1e-9 on
+    /// a mean element, so that a body at rest and unloaded, whose forces are round-off, is in
+    /// equilibrium. 0 until the coupled set-up sets it.
+    pub force_floor: f64,
 }
 
 impl MechanicalProblem {
@@ -254,6 +266,9 @@ impl MechanicalProblem {
             energy: MechanicalEnergy::default(),
             reaction: vec![[0.0; 2]; sub.boundary_names.len()],
             residual: [0.0; 2],
+            frozen_damage: false,
+            frozen_sigma_n: vec![[0.0; 2]; nj],
+            force_floor: 0.0,
         };
         // gravity
         for t in 0..n {
@@ -417,7 +432,28 @@ impl MechanicalProblem {
         self.timers.triangles += (t_joint - t_cst).as_secs_f64();
         // joints: each writes its own contribution slot and state; parallel over joints,
         // breakages collected afterwards in joint order
-        {
+        if self.frozen_damage {
+            // Newton: the damage held at its stored value, no growth, no breakage
+            let (geom, jm, jmat) = (&self.joints, &self.joint_mats, &self.joint_mat);
+            let (x, y, st, fsn) = (&self.x, &self.y, &self.state, &self.frozen_sigma_n);
+            self.contrib
+                .par_iter_mut()
+                .zip(self.just_broke.par_iter_mut())
+                .with_min_len(CHUNK)
+                .enumerate()
+                .for_each(|(j, (c, jb))| {
+                    *jb = None;
+                    if st.broken[j] {
+                        *c = [0.0; 8];
+                        return;
+                    }
+                    let p = geom.nodes[j].map(|i| [x[i as usize], y[i as usize]]);
+                    let m = &jm[jmat[j] as usize];
+                    let sn = fsn[j];
+                    *c = joint_response_frozen(m, geom.h[j], geom.orient[j], st.damage[j], sn, p)
+                        .force;
+                });
+        } else {
             let (geom, jm, jmat) = (&self.joints, &self.joint_mats, &self.joint_mat);
             let (x, y) = (&self.x, &self.y);
             self.contrib
@@ -675,7 +711,7 @@ impl MechanicalProblem {
     /// force (maxima are exact, so the value does not depend on the rank count).
     pub fn relative_residual(&self, comm: &Comm) -> f64 {
         let r = comm.max(self.residual[0]);
-        let f = comm.max(self.residual[1]);
+        let f = comm.max(self.residual[1]).max(self.force_floor);
         if f > 0.0 {
             r / f
         } else if r > 0.0 {

@@ -129,6 +129,15 @@ interval = 50.0
 }
 
 /// A small heated, fracturing plate (thermal + mechanics + fracture, quasi-static).
+/// The plate of `cracking_case` (which runs the damped explicit relaxation: bitwise the same
+/// on any rank count) on the default Newton path, its left edge heated to 543 K: joints
+/// soften (damage up to ~0.7) without breaking.
+pub fn damaging_case_newton(out: &str) -> String {
+    cracking_case(out)
+        .replace("equilibrium = \"relaxation\"\n", "")
+        .replace("value = 593.15", "value = 543.15")
+}
+
 pub fn cracking_case(out: &str) -> String {
     format!(
         r#"name = "crack"
@@ -162,6 +171,7 @@ type = "temperature"
 value = 593.15
 [mechanics]
 plane = "stress"
+equilibrium = "relaxation"
 max_relaxation_steps = 4000
 [[mechanics.boundary]]
 name = "bottom"

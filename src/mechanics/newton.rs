@@ -1,0 +1,686 @@
+//! Quasi-static equilibrium by Newton-Krylov with algebraic multigrid: the implicit path of
+//! `mechanics.equilibrium = "newton"`, beside the damped explicit relaxation.
+//!
+//! One equilibrium (after a heat step) is a sequence of *passes*. In a pass the joint damage is
+//! frozen at its stored value, so the joint law is monotonic in the opening and the FDEM
+//! residual (triangles with thermal strain, joints, contacts, supports) has a solvable
+//! equilibrium; Newton solves it, each linear step by CG + GAMG in PETSc (`crate::solve`).
+//! Then the damage is updated once from the converged positions (growth and breakage, as the
+//! explicit path does at every step). Passes repeat until a pass neither breaks a joint nor
+//! grows any joint's damage by more than `damage_tolerance`: a staggered fixed point at fixed
+//! load, monotonic because damage never decreases. A pass that does not converge (no
+//! equilibrium: unstable growth, snap-back) or a pass limit reached reports `converged =
+//! false`, and the caller falls back to the damped explicit relaxation.
+//!
+//! The tangent is assembled element by element from central differences of the same kernels
+//! the residual uses (`cst_response`, `joint_response_frozen`): a Jacobian that is exact to
+//! O(eps^2) wherever the law is smooth, with no second copy of the physics. The triangles'
+//! blocks are symmetrised (they are the Hessian of an energy); the joints' are not: their
+//! shear strength grows with the normal compression (Mohr-Coulomb), a nonsymmetric coupling
+//! whose symmetric part is indefinite near the shear peak. The linear solver is therefore
+//! GMRES with GAMG on the symmetrised graph.
+//! Contacts enter the residual only (no contact tangent, friction history held), which costs
+//! Newton iterations where crack faces press together. Rigid-body freedom (a free body, a
+//! fragment) is regularised by a relative diagonal shift of the tangent (`RIGID_SHIFT`); the
+//! residual stays exact, so the converged state is a true equilibrium.
+//!
+//! Cost per Newton iteration: one residual, one assembly (O(N) element work) and one
+//! AMG-preconditioned solve, whose iterations stay nearly flat with the mesh (measured in
+//! BENCHMARKS.md). Newton results agree across rank counts to the solver tolerance, not
+//! bitwise (PETSc's sums depend on the partition).
+
+use super::cst::{cst_response, CstGeometry};
+use super::joint::{joint_compression, joint_response_frozen, JointGeometry, JointState};
+use super::material::{ElasticConstants, JointMaterial};
+use super::problem::MechanicalProblem;
+use crate::comm::Comm;
+use crate::solve::{LinearResult, LinearSettings, SparseSystem};
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// Relative diagonal shift of the tangent that pins rigid-body modes weakly.
+pub const RIGID_SHIFT: f64 = 1e-8;
+
+/// Elements per assembly chunk (computed in parallel, inserted serially).
+const CHUNK: usize = 4096;
+
+/// Settings of the Newton equilibrium.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NewtonSettings {
+    /// Converged when the largest unbalanced force is below this fraction of the largest
+    /// internal force (the relaxation's measure).
+    pub tolerance: f64,
+    /// Newton iterations per pass.
+    pub max_iterations: usize,
+    /// Relative tolerance and iteration limit of each linear solve.
+    pub linear: LinearSettings,
+    /// Largest damage growth of a joint for the passes to stop.
+    pub damage_tolerance: f64,
+    /// Passes per equilibrium.
+    pub max_passes: usize,
+}
+
+impl Default for NewtonSettings {
+    fn default() -> Self {
+        NewtonSettings {
+            tolerance: 1e-4,
+            max_iterations: 50,
+            linear: LinearSettings {
+                rtol: 1e-6,
+                max_iterations: 100,
+            },
+            damage_tolerance: 1e-2,
+            max_passes: 200,
+        }
+    }
+}
+
+/// What one equilibrium did (global counts, the same on every rank).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct EquilibriumStats {
+    pub newton_iterations: u64,
+    pub linear_iterations: u64,
+    pub passes: u64,
+    /// Load sub-steps accepted.
+    pub load_steps: u64,
+    /// Linear solves that fell back to the direct factorisation.
+    pub direct_solves: u64,
+    pub converged: bool,
+    /// Relative residual at the end.
+    pub residual: f64,
+    /// Seconds in assembly and in linear solves.
+    pub assembly_s: f64,
+    pub linear_s: f64,
+}
+
+/// The distributed tangent system and the map of node components onto PETSc rows.
+pub struct NewtonSolver {
+    system: SparseSystem,
+    /// PETSc row of component c of node i (owned and ghost nodes) at `2 i + c`; -1 where the
+    /// component is prescribed.
+    row: Vec<i32>,
+    pub settings: NewtonSettings,
+    /// Temperature rise per triangle at the last equilibrium (the start of the next one's
+    /// load path); None before the first.
+    last_delta_t: Option<Vec<f64>>,
+    /// The Krylov solve failed in this equilibrium: its remaining solves are direct.
+    direct_now: bool,
+}
+
+impl NewtonSolver {
+    /// Builds the tangent's pattern for the subdomain (collective).
+    pub fn new(
+        comm: &Comm,
+        mech: &mut MechanicalProblem,
+        settings: NewtonSettings,
+    ) -> Result<NewtonSolver, String> {
+        let n = mech.n_tri;
+        let mut d_nnz = vec![6i32; 6 * n];
+        let mut o_nnz = vec![0i32; 6 * n];
+        for t in 0..n {
+            for (e, &j) in mech.tri_edge_joint[t].iter().enumerate() {
+                if j == u32::MAX {
+                    continue;
+                }
+                let [a, b] = mech.joint_tri[j as usize];
+                let partner = if a as usize == t { b } else { a } as usize;
+                for c in [e, (e + 1) % 3] {
+                    for k in 0..2 {
+                        let r = 2 * (3 * t + c) + k;
+                        if partner < n {
+                            d_nnz[r] += 4;
+                        } else {
+                            o_nnz[r] += 4;
+                        }
+                    }
+                }
+            }
+        }
+        let system = SparseSystem::new(comm, 6 * n, &d_nnz, &o_nnz, true)?;
+        let first = system.first_row();
+        if first + 6 * n > i32::MAX as usize {
+            return Err(
+                "more than 2^31 mechanical unknowns: PETSc is built with 32-bit indices".into(),
+            );
+        }
+        let len = mech.x.len();
+        let mut gx = vec![-1.0; len];
+        let mut gy = vec![-1.0; len];
+        for i in 0..3 * n {
+            if mech.vx_fixed[i].is_nan() {
+                gx[i] = (first + 2 * i) as f64;
+            }
+            if mech.vy_fixed[i].is_nan() {
+                gy[i] = (first + 2 * i + 1) as f64;
+            }
+        }
+        mech.halo.forward_fields(comm, &mut [&mut gx, &mut gy]);
+        let row = (0..len)
+            .flat_map(|i| [gx[i] as i32, gy[i] as i32])
+            .collect();
+        Ok(NewtonSolver {
+            system,
+            row,
+            settings,
+            last_delta_t: None,
+            direct_now: false,
+        })
+    }
+
+    /// Assembles the tangent `K = -df/dx` at the current positions (collective).
+    fn assemble(&mut self, mech: &MechanicalProblem, shift: f64) -> Result<(), String> {
+        let n = mech.n_tri;
+        self.system.zero()?;
+        let mut diag = vec![0.0f64; 6 * n];
+        let first = self.system.first_row() as i32;
+        // triangles
+        let (x, y) = (&mech.x, &mech.y);
+        let v = TangentView {
+            geom: &mech.geom,
+            mats: &mech.mats,
+            tri_mat: &mech.tri_mat,
+            delta_t: &mech.delta_t,
+            joints: &mech.joints,
+            joint_mats: &mech.joint_mats,
+            joint_mat: &mech.joint_mat,
+            state: &mech.state,
+            sigma_n: &mech.frozen_sigma_n,
+        };
+        for c0 in (0..n).step_by(CHUNK) {
+            let c1 = (c0 + CHUNK).min(n);
+            let blocks: Vec<[f64; 36]> = (c0..c1)
+                .into_par_iter()
+                .map(|t| triangle_tangent(&v, t, x, y))
+                .collect();
+            for (k, kb) in blocks.iter().enumerate() {
+                let t = c0 + k;
+                let dofs: [i32; 6] = std::array::from_fn(|q| self.row[6 * t + q]);
+                self.system.add(&dofs, &dofs, kb)?;
+                for q in 0..6 {
+                    diag[6 * t + q] += kb[7 * q];
+                }
+            }
+        }
+        // joints: rows of this rank's nodes only (a cut joint is held by both ranks)
+        let nj = mech.joints.len();
+        for c0 in (0..nj).step_by(CHUNK) {
+            let c1 = (c0 + CHUNK).min(nj);
+            let blocks: Vec<Option<[f64; 64]>> = (c0..c1)
+                .into_par_iter()
+                .map(|j| joint_tangent(&v, j, x, y))
+                .collect();
+            for (k, kb) in blocks.iter().enumerate() {
+                let Some(kb) = kb else { continue };
+                let j = c0 + k;
+                let nodes = mech.joints.nodes[j];
+                let dofs: [i32; 8] =
+                    std::array::from_fn(|q| self.row[2 * nodes[q / 2] as usize + q % 2]);
+                for (side, pair) in [[0usize, 1], [2, 3]].iter().enumerate() {
+                    let _ = side;
+                    if nodes[pair[0]] as usize >= 3 * n {
+                        continue;
+                    }
+                    // rows of this face's two nodes
+                    let rows: [i32; 4] = std::array::from_fn(|q| dofs[2 * pair[q / 2] + q % 2]);
+                    let mut vals = [0.0; 32];
+                    for r in 0..4 {
+                        let rr = 2 * pair[r / 2] + r % 2;
+                        vals[8 * r..8 * r + 8].copy_from_slice(&kb[8 * rr..8 * rr + 8]);
+                        let local = 2 * nodes[pair[r / 2]] as usize + r % 2;
+                        diag[local] += kb[9 * rr];
+                    }
+                    self.system.add(&rows, &dofs, &vals)?;
+                }
+            }
+        }
+        // contacts touching at the last evaluation: rows of this rank's nodes, columns whose
+        // PETSc row is known here (a contact ghost's is not: its coupling is left out)
+        if let Some(cs) = mech.contact.as_ref() {
+            let row_of = |node: usize, c: usize| -> i32 {
+                self.row.get(2 * node + c).copied().unwrap_or(-1)
+            };
+            for ([a, b], kb) in
+                cs.pair_tangents(n, &mech.geom.mass, &mech.geom.size, &mech.x, &mech.y)
+            {
+                let nodes: [usize; 6] = std::array::from_fn(|q| {
+                    let t = if q < 3 { a } else { b } as usize;
+                    3 * t + q % 3
+                });
+                let cols: [i32; 12] = std::array::from_fn(|q| row_of(nodes[q / 2], q % 2));
+                let rows: [i32; 12] =
+                    std::array::from_fn(|q| if nodes[q / 2] < 3 * n { cols[q] } else { -1 });
+                self.system.add(&rows, &cols, &kb)?;
+            }
+        }
+        // prescribed components: a unit-scaled diagonal; free ones: the rigid-mode shift
+        let scale = diag.iter().fold(0.0f64, |a, &d| a.max(d.abs()));
+        for (i, &d) in diag.iter().enumerate() {
+            let r = [first + i as i32];
+            let v = if self.row[i] < 0 {
+                if d > 0.0 {
+                    d
+                } else {
+                    scale.max(1.0)
+                }
+            } else {
+                shift * d.abs().max(1e-3 * scale)
+            };
+            self.system.add(&r, &r, &[v])?;
+        }
+        let coords: Vec<f64> = (0..3 * n).flat_map(|i| [mech.x[i], mech.y[i]]).collect();
+        self.system.finish(&coords)
+    }
+}
+
+/// What the element tangents read (shareable between threads).
+struct TangentView<'a> {
+    geom: &'a CstGeometry,
+    mats: &'a [ElasticConstants],
+    tri_mat: &'a [u32],
+    delta_t: &'a [f64],
+    joints: &'a JointGeometry,
+    joint_mats: &'a [JointMaterial],
+    joint_mat: &'a [u32],
+    state: &'a JointState,
+    sigma_n: &'a [[f64; 2]],
+}
+
+/// FD step for the tangent, relative to the element size.
+const FD_REL: f64 = 1e-8;
+
+/// The symmetrised 6 x 6 tangent of triangle `t` (rows and columns: x0, y0, x1, y1, x2, y2).
+fn triangle_tangent(mech: &TangentView<'_>, t: usize, x: &[f64], y: &[f64]) -> [f64; 36] {
+    let m = &mech.mats[mech.tri_mat[t] as usize];
+    let (inv0, area, dt) = (&mech.geom.inv0[t], mech.geom.area[t], mech.delta_t[t]);
+    let xs = [x[3 * t], x[3 * t + 1], x[3 * t + 2]];
+    let ys = [y[3 * t], y[3 * t + 1], y[3 * t + 2]];
+    let eps = FD_REL * mech.geom.size[t];
+    let mut k = [0.0; 36];
+    for col in 0..6 {
+        let f = |s: f64| {
+            let (mut xp, mut yp) = (xs, ys);
+            if col % 2 == 0 {
+                xp[col / 2] += s;
+            } else {
+                yp[col / 2] += s;
+            }
+            cst_response(inv0, area, m, xp, yp, dt).force
+        };
+        let (fp, fm) = (f(eps), f(-eps));
+        for row in 0..6 {
+            k[6 * row + col] = -(fp[row / 2][row % 2] - fm[row / 2][row % 2]) / (2.0 * eps);
+        }
+    }
+    symmetrise(&mut k, 6);
+    k
+}
+
+/// Holds every joint's shear strength at its current compression (the frozen law's).
+fn freeze_compression(mech: &mut MechanicalProblem) {
+    let (g, jm, jmat, x, y) = (
+        &mech.joints,
+        &mech.joint_mats,
+        &mech.joint_mat,
+        &mech.x,
+        &mech.y,
+    );
+    mech.frozen_sigma_n
+        .par_iter_mut()
+        .enumerate()
+        .with_min_len(CHUNK)
+        .for_each(|(j, c)| {
+            let p = g.nodes[j].map(|i| [x[i as usize], y[i as usize]]);
+            *c = joint_compression(&jm[jmat[j] as usize], g.h[j], g.orient[j], p);
+        });
+}
+
+/// The symmetrised 8 x 8 tangent of intact joint `j` with frozen damage (None when broken).
+fn joint_tangent(mech: &TangentView<'_>, j: usize, x: &[f64], y: &[f64]) -> Option<[f64; 64]> {
+    if mech.state.broken[j] {
+        return None;
+    }
+    let g = &mech.joints;
+    let m = &mech.joint_mats[mech.joint_mat[j] as usize];
+    let p0 = g.nodes[j].map(|i| [x[i as usize], y[i as usize]]);
+    let eps = FD_REL * g.h[j];
+    let mut k = [0.0; 64];
+    for col in 0..8 {
+        let f = |s: f64| {
+            let mut p = p0;
+            p[col / 2][col % 2] += s;
+            let sn = mech.sigma_n[j];
+            joint_response_frozen(m, g.h[j], g.orient[j], mech.state.damage[j], sn, p).force
+        };
+        let (fp, fm) = (f(eps), f(-eps));
+        for row in 0..8 {
+            k[8 * row + col] = -(fp[row] - fm[row]) / (2.0 * eps);
+        }
+    }
+    symmetrise(&mut k, 8);
+    Some(k)
+}
+
+fn symmetrise(k: &mut [f64], n: usize) {
+    for r in 0..n {
+        for c in r + 1..n {
+            let v = 0.5 * (k[n * r + c] + k[n * c + r]);
+            k[n * r + c] = v;
+            k[n * c + r] = v;
+        }
+    }
+}
+
+/// Global L2 norm of the unbalanced force on free components.
+fn free_norm(comm: &Comm, mech: &MechanicalProblem) -> f64 {
+    let n = 3 * mech.n_tri;
+    let s: f64 = (0..n)
+        .map(|i| {
+            let fx = if mech.vx_fixed[i].is_nan() {
+                mech.fx[i]
+            } else {
+                0.0
+            };
+            let fy = if mech.vy_fixed[i].is_nan() {
+                mech.fy[i]
+            } else {
+                0.0
+            };
+            fx * fx + fy * fy
+        })
+        .sum();
+    comm.sum(s).sqrt()
+}
+
+/// Newton at frozen damage from the current positions; returns whether it converged.
+fn newton_pass(
+    comm: &Comm,
+    mech: &mut MechanicalProblem,
+    solver: &mut NewtonSolver,
+    time: f64,
+    stats: &mut EquilibriumStats,
+) -> Result<bool, String> {
+    let s = solver.settings;
+    let n = 3 * mech.n_tri;
+    mech.forward_positions(comm);
+    freeze_compression(mech);
+    mech.frozen_damage = true;
+    mech.compute_forces(comm, time);
+    let mut rhs = vec![0.0; 2 * n];
+    let mut du = vec![0.0; 2 * n];
+    // Levenberg-Marquardt shift: the rigid-mode floor while Newton steps succeed, raised
+    // where a step fails to lower the residual (a softened or unsupported region), which
+    // turns the step into a damped, diagonally scaled one until Newton takes over again
+    let floor_shift: f64 = std::env::var("FDEMTM_RIGID_SHIFT")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(RIGID_SHIFT);
+    let mut shift = floor_shift;
+    for _ in 0..s.max_iterations {
+        let rel = mech.relative_residual(comm);
+        stats.residual = rel;
+        if rel <= s.tolerance {
+            return Ok(true);
+        }
+        if !rel.is_finite() {
+            return Ok(false);
+        }
+        let t0 = Instant::now();
+        solver.assemble(mech, shift)?;
+        let t1 = Instant::now();
+        for i in 0..n {
+            rhs[2 * i] = if mech.vx_fixed[i].is_nan() {
+                mech.fx[i]
+            } else {
+                0.0
+            };
+            rhs[2 * i + 1] = if mech.vy_fixed[i].is_nan() {
+                mech.fy[i]
+            } else {
+                0.0
+            };
+        }
+        let mut lin = if solver.direct_now {
+            LinearResult::default()
+        } else {
+            solver.system.solve(&rhs, &mut du, s.linear)?
+        };
+        if !lin.converged {
+            // from here to the end of this equilibrium the tangent stays hard: direct
+            solver.direct_now = true;
+            // the Krylov solve missed its tolerance: a direct factorisation of this tangent
+            stats.linear_iterations += lin.iterations as u64;
+            stats.direct_solves += 1;
+            lin = solver.system.solve_direct(&rhs, &mut du)?;
+            if !lin.converged {
+                return Ok(false);
+            }
+        }
+        stats.assembly_s += (t1 - t0).as_secs_f64();
+        stats.linear_s += t1.elapsed().as_secs_f64();
+        stats.linear_iterations += lin.iterations as u64;
+        stats.newton_iterations += 1;
+        let debug = std::env::var_os("FDEMTM_NEWTON_DEBUG").is_some() && comm.is_root();
+        if debug {
+            eprintln!(
+                "newton t = {time:.4e}: residual {rel:.3e}, linear {} its (reason {})",
+                lin.iterations, lin.reason
+            );
+        }
+
+        // backtracking on the L2 norm of the unbalanced force
+        let norm0 = free_norm(comm, mech);
+        let (x0, y0) = (mech.x[..n].to_vec(), mech.y[..n].to_vec());
+        let mut alpha = 1.0;
+        let accepted = loop {
+            for i in 0..n {
+                mech.x[i] = x0[i] + alpha * du[2 * i];
+                mech.y[i] = y0[i] + alpha * du[2 * i + 1];
+            }
+            mech.compute_forces(comm, time);
+            let norm = free_norm(comm, mech);
+            if norm.is_finite() && norm < (1.0 - 1e-4 * alpha) * norm0 {
+                break true;
+            }
+            if alpha < 1.0 / 16.0 {
+                break false;
+            }
+            alpha *= 0.5;
+        };
+        if !accepted {
+            // back to where the step started, with a stronger shift
+            mech.x[..n].copy_from_slice(&x0);
+            mech.y[..n].copy_from_slice(&y0);
+            mech.compute_forces(comm, time);
+            shift = (shift * 100.0).min(1e2);
+        } else if alpha == 1.0 && lin.converged {
+            shift = (shift * 0.1).max(floor_shift);
+        } else if !lin.converged {
+            shift = (shift * 10.0).min(1e2);
+        }
+        if debug {
+            eprintln!("newton t = {time:.4e}: step {alpha} accepted {accepted}, shift {shift:.1e}");
+        }
+    }
+    let rel = mech.relative_residual(comm);
+    stats.residual = rel;
+    Ok(rel <= s.tolerance)
+}
+
+/// Damage passes at the current load from the current positions: returns `Some(broken)`
+/// when the damage settled, `None` when a pass found no equilibrium or the passes ran out
+/// (positions then back at the failing pass's start; damage of converged passes is kept).
+fn settle_damage(
+    comm: &Comm,
+    mech: &mut MechanicalProblem,
+    solver: &mut NewtonSolver,
+    time: f64,
+    stats: &mut EquilibriumStats,
+) -> Result<Option<usize>, String> {
+    let n = 3 * mech.n_tri;
+    let nj = mech.joints.len();
+    let mut broke_total = 0usize;
+    for _ in 0..solver.settings.max_passes {
+        stats.passes += 1;
+        let (px, py) = (mech.x[..n].to_vec(), mech.y[..n].to_vec());
+        let ok = newton_pass(comm, mech, solver, time, stats)?;
+        if !ok {
+            // no equilibrium found: back to the pass's start, no damage committed from a
+            // state that is not an equilibrium
+            mech.x[..n].copy_from_slice(&px);
+            mech.y[..n].copy_from_slice(&py);
+            return Ok(None);
+        }
+        // the damage update from the converged positions (growth and breakage)
+        let before = mech.state.damage.clone();
+        mech.frozen_damage = false;
+        let broke = mech.compute_forces(comm, time);
+        mech.steps += 1;
+        broke_total += broke;
+        let grown = (0..nj)
+            .filter(|&j| (mech.joint_tri[j][0] as usize) < mech.n_tri)
+            .map(|j| mech.state.damage[j] - before[j])
+            .fold(0.0f64, f64::max);
+        let grown = comm.max(grown);
+        let broke_any = comm.any(broke > 0);
+        if std::env::var_os("FDEMTM_NEWTON_DEBUG").is_some() && comm.is_root() {
+            eprintln!(
+                "pass {}: broke {broke}, damage grown {grown:.3e}, residual {:.3e}",
+                stats.passes, stats.residual
+            );
+        }
+        // settled: nothing broke and no damage grew by more than the damage tolerance (the
+        // positions are in equilibrium with the damage of the pass, which lags the committed
+        // damage by at most that: the IMPL-EX error, controlled)
+        if !broke_any && grown <= solver.settings.damage_tolerance {
+            // the growth below the tolerance is not committed (it is found again from the
+            // opening at the next update), so the state and its forces are exactly the
+            // converged Newton equilibrium
+            mech.state.damage.copy_from_slice(&before);
+            mech.frozen_damage = true;
+            mech.compute_forces(comm, time);
+            mech.frozen_damage = false;
+            return Ok(Some(broke_total));
+        }
+    }
+    Ok(None)
+}
+
+/// Smallest load sub-step (fraction of the step's load change) before Newton gives up.
+const MIN_LOAD_FRACTION: f64 = 1.0 / 1024.0;
+
+/// Brings the subdomain to equilibrium at `time` after the loads changed (collective): the
+/// temperature rise moves from the last equilibrium's to the current one, and prescribed
+/// components by their velocity times `dt_load`, in load sub-steps (one when that converges;
+/// halved where damage passes fail, doubled again after successes); at every sub-step the
+/// damage passes of `settle_damage`. Velocities end at zero; the work of loads and supports
+/// is added to the energy account.
+pub fn newton_equilibrium(
+    comm: &Comm,
+    mech: &mut MechanicalProblem,
+    solver: &mut NewtonSolver,
+    time: f64,
+    dt_load: f64,
+) -> Result<(EquilibriumStats, usize), String> {
+    let n = 3 * mech.n_tri;
+    let (xs, ys) = (mech.x[..n].to_vec(), mech.y[..n].to_vec());
+    mech.vx[..n].fill(0.0);
+    mech.vy[..n].fill(0.0);
+    let target = mech.delta_t.clone();
+    solver.direct_now = false;
+    let from = solver
+        .last_delta_t
+        .take()
+        .unwrap_or_else(|| vec![0.0; target.len()]);
+    let mut stats = EquilibriumStats::default();
+    let mut broke_total = 0usize;
+    let (mut lambda, mut step) = (0.0f64, 1.0f64);
+    loop {
+        let next = (lambda + step).min(1.0);
+        for (d, (&a, &b)) in mech.delta_t.iter_mut().zip(from.iter().zip(&target)) {
+            *d = a + next * (b - a);
+        }
+        let (px, py) = (mech.x[..n].to_vec(), mech.y[..n].to_vec());
+        for i in 0..n {
+            if !mech.vx_fixed[i].is_nan() {
+                mech.x[i] += mech.vx_fixed[i] * dt_load * (next - lambda);
+            }
+            if !mech.vy_fixed[i].is_nan() {
+                mech.y[i] += mech.vy_fixed[i] * dt_load * (next - lambda);
+            }
+        }
+        match settle_damage(comm, mech, solver, time, &mut stats)? {
+            Some(b) => {
+                broke_total += b;
+                stats.load_steps += 1;
+                lambda = next;
+                if lambda >= 1.0 {
+                    stats.converged = true;
+                    break;
+                }
+                step = (2.0 * step).min(1.0);
+            }
+            None => {
+                mech.x[..n].copy_from_slice(&px);
+                mech.y[..n].copy_from_slice(&py);
+                step *= 0.25;
+                if step < MIN_LOAD_FRACTION {
+                    stats.converged = false;
+                    // the caller relaxes from here at the full load
+                    for (i, v) in px.iter().enumerate() {
+                        mech.x[i] = *v;
+                    }
+                    for i in 0..n {
+                        if !mech.vx_fixed[i].is_nan() {
+                            mech.x[i] += mech.vx_fixed[i] * dt_load * (1.0 - lambda);
+                        }
+                        if !mech.vy_fixed[i].is_nan() {
+                            mech.y[i] += mech.vy_fixed[i] * dt_load * (1.0 - lambda);
+                        }
+                    }
+                    break;
+                }
+            }
+        }
+    }
+    mech.delta_t.copy_from_slice(&target);
+    solver.last_delta_t = Some(target);
+    mech.frozen_damage = false;
+    if !stats.converged {
+        // the forces at the full load, for the relaxation that takes over
+        mech.compute_forces(comm, time);
+    }
+    stats.residual = mech.relative_residual(comm);
+    // work of the loads and supports over the displacement of this equilibrium
+    let mut work = 0.0;
+    let mut cwork = 0.0;
+    for i in 0..n {
+        for (dx, f, ext, fixed, fc) in [
+            (
+                mech.x[i] - xs[i],
+                mech.fx[i],
+                mech.ext_fx[i],
+                mech.vx_fixed[i],
+                mech.cfx[i],
+            ),
+            (
+                mech.y[i] - ys[i],
+                mech.fy[i],
+                mech.ext_fy[i],
+                mech.vy_fixed[i],
+                mech.cfy[i],
+            ),
+        ] {
+            work += if fixed.is_nan() {
+                ext * dx
+            } else {
+                (ext - f) * dx
+            };
+            cwork += fc * dx;
+        }
+    }
+    mech.energy.external_work += work;
+    mech.energy.contact_work += cwork;
+    mech.vx[..n].fill(0.0);
+    mech.vy[..n].fill(0.0);
+    Ok((stats, broke_total))
+}

@@ -1,0 +1,340 @@
+//! A distributed sparse linear system `A x = b` in PETSc: an AIJ matrix (block size 2, one
+//! block per node: x and y) whose rows are split over the ranks in contiguous ranges, and a
+//! Krylov solver preconditioned by algebraic multigrid: CG (symmetric matrices) or GMRES with
+//! GAMG (smoothed aggregation, given the rigid-body modes of the nodes as near-null space)
+//! unless `PETSC_OPTIONS` says otherwise (`-ksp_type`, `-pc_type hypre`, ...).
+//!
+//! Rows are PETSc's global numbers: rank r owns `first_row .. first_row + n_local`, in the
+//! order the caller chose for its owned unknowns. The caller maps its own global ids onto
+//! these numbers (and tells its ghosts through its halo); PETSc never sees a global id.
+
+use super::init::{check, ensure_initialized};
+use super::petsc as p;
+use crate::comm::Comm;
+use mpi::raw::AsRaw;
+use std::ffi::CString;
+
+/// Tolerances of one linear solve.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LinearSettings {
+    /// Relative reduction of the preconditioned residual norm.
+    pub rtol: f64,
+    pub max_iterations: usize,
+}
+
+/// What one linear solve did.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct LinearResult {
+    pub iterations: usize,
+    pub converged: bool,
+    /// PETSc's `KSPConvergedReason` (positive: converged).
+    pub reason: i32,
+}
+
+/// An assembled distributed matrix with its solver and work vectors.
+pub struct SparseSystem {
+    mat: p::Mat,
+    ksp: p::KSP,
+    /// The direct solver (created on first use).
+    direct: p::KSP,
+    b: p::Vec,
+    x: p::Vec,
+    n_local: usize,
+    first_row: usize,
+    comm: mpi::ffi::MPI_Comm,
+    /// PETSc's name of the Krylov method: `cg` (symmetric) or `gmres`.
+    krylov: &'static str,
+}
+
+impl SparseSystem {
+    /// A system with `n_local` rows on this rank (even: two per node), `d_nnz[i]` / `o_nnz[i]`
+    /// entries of local row i in this rank's / other ranks' columns; solved by CG when
+    /// `symmetric`, else by GMRES (collective).
+    pub fn new(
+        comm: &Comm,
+        n_local: usize,
+        d_nnz: &[i32],
+        o_nnz: &[i32],
+        symmetric: bool,
+    ) -> Result<SparseSystem, String> {
+        let c = comm
+            .mpi()
+            .ok_or("the PETSc solvers need the MPI communicator of the fdemtm binary")?
+            .as_raw();
+        ensure_initialized()?;
+        assert!(d_nnz.len() == n_local && o_nnz.len() == n_local && n_local.is_multiple_of(2));
+        let n = n_local as p::PetscInt;
+        let mut s = SparseSystem {
+            mat: std::ptr::null_mut(),
+            ksp: std::ptr::null_mut(),
+            direct: std::ptr::null_mut(),
+            b: std::ptr::null_mut(),
+            x: std::ptr::null_mut(),
+            n_local,
+            first_row: 0,
+            comm: c,
+            krylov: if symmetric { "cg" } else { "gmres" },
+        };
+        let aij = CString::new("aij").unwrap();
+        unsafe {
+            check(p::MatCreate(c, &mut s.mat), "MatCreate")?;
+            check(p::MatSetSizes(s.mat, n, n, -1, -1), "MatSetSizes")?;
+            check(p::MatSetType(s.mat, aij.as_ptr()), "MatSetType")?;
+            check(p::MatSetBlockSize(s.mat, 2), "MatSetBlockSize")?;
+            let d: Vec<p::PetscInt> = d_nnz.iter().map(|&v| v as p::PetscInt).collect();
+            let o: Vec<p::PetscInt> = o_nnz.iter().map(|&v| v as p::PetscInt).collect();
+            check(
+                p::MatSeqAIJSetPreallocation(s.mat, 0, d.as_ptr()),
+                "MatSeqAIJSetPreallocation",
+            )?;
+            check(
+                p::MatMPIAIJSetPreallocation(s.mat, 0, d.as_ptr(), 0, o.as_ptr()),
+                "MatMPIAIJSetPreallocation",
+            )?;
+            // rows are only ever set by their owner; a pattern change is tolerated
+            check(
+                p::MatSetOption(
+                    s.mat,
+                    p::MatOption_MAT_NO_OFF_PROC_ENTRIES,
+                    p::PetscBool_PETSC_TRUE,
+                ),
+                "MatSetOption",
+            )?;
+            check(
+                p::MatSetOption(
+                    s.mat,
+                    p::MatOption_MAT_NEW_NONZERO_ALLOCATION_ERR,
+                    p::PetscBool_PETSC_FALSE,
+                ),
+                "MatSetOption",
+            )?;
+            let mut lo: p::PetscInt = 0;
+            let mut hi: p::PetscInt = 0;
+            check(
+                p::MatGetOwnershipRange(s.mat, &mut lo, &mut hi),
+                "MatGetOwnershipRange",
+            )?;
+            s.first_row = lo as usize;
+            check(p::MatCreateVecs(s.mat, &mut s.x, &mut s.b), "MatCreateVecs")?;
+        }
+        Ok(s)
+    }
+
+    /// PETSc's number of this rank's first row.
+    pub fn first_row(&self) -> usize {
+        self.first_row
+    }
+
+    /// Rows on this rank.
+    pub fn n_local(&self) -> usize {
+        self.n_local
+    }
+
+    /// Zeroes the values (keeps the pattern) before a new assembly.
+    pub fn zero(&mut self) -> Result<(), String> {
+        unsafe { check(p::MatZeroEntries(self.mat), "MatZeroEntries") }
+    }
+
+    /// Adds a dense block: `vals[r * cols.len() + c]` to entry `(rows[r], cols[c])`; rows must
+    /// be this rank's, a negative row or column is skipped.
+    pub fn add(&mut self, rows: &[i32], cols: &[i32], vals: &[f64]) -> Result<(), String> {
+        debug_assert_eq!(vals.len(), rows.len() * cols.len());
+        let r: Vec<p::PetscInt> = rows.iter().map(|&v| v as p::PetscInt).collect();
+        let c: Vec<p::PetscInt> = cols.iter().map(|&v| v as p::PetscInt).collect();
+        unsafe {
+            check(
+                p::MatSetValues(
+                    self.mat,
+                    r.len() as p::PetscInt,
+                    r.as_ptr(),
+                    c.len() as p::PetscInt,
+                    c.as_ptr(),
+                    vals.as_ptr(),
+                    p::InsertMode_ADD_VALUES,
+                ),
+                "MatSetValues",
+            )
+        }
+    }
+
+    /// Ends the assembly and gives the multigrid the rigid-body modes of the nodes at
+    /// `coords` (x, y per local node, in row order) as near-null space (collective).
+    pub fn finish(&mut self, coords: &[f64]) -> Result<(), String> {
+        assert_eq!(coords.len(), self.n_local);
+        unsafe {
+            check(
+                p::MatAssemblyBegin(self.mat, p::MatAssemblyType_MAT_FINAL_ASSEMBLY),
+                "MatAssemblyBegin",
+            )?;
+            check(
+                p::MatAssemblyEnd(self.mat, p::MatAssemblyType_MAT_FINAL_ASSEMBLY),
+                "MatAssemblyEnd",
+            )?;
+            let mut v: p::Vec = std::ptr::null_mut();
+            check(
+                p::VecCreateMPI(self.comm, self.n_local as p::PetscInt, -1, &mut v),
+                "VecCreateMPI",
+            )?;
+            check(p::VecSetBlockSize(v, 2), "VecSetBlockSize")?;
+            copy_in(v, coords)?;
+            let mut nsp: p::MatNullSpace = std::ptr::null_mut();
+            check(
+                p::MatNullSpaceCreateRigidBody(v, &mut nsp),
+                "MatNullSpaceCreateRigidBody",
+            )?;
+            check(p::MatSetNearNullSpace(self.mat, nsp), "MatSetNearNullSpace")?;
+            check(p::MatNullSpaceDestroy(&mut nsp), "MatNullSpaceDestroy")?;
+            check(p::VecDestroy(&mut v), "VecDestroy")?;
+        }
+        Ok(())
+    }
+
+    /// Solves `A x = rhs` from a zero guess (collective); the preconditioner is built from the
+    /// matrix as assembled last.
+    pub fn solve(
+        &mut self,
+        rhs: &[f64],
+        sol: &mut [f64],
+        settings: LinearSettings,
+    ) -> Result<LinearResult, String> {
+        assert!(rhs.len() == self.n_local && sol.len() == self.n_local);
+        unsafe {
+            if self.ksp.is_null() {
+                let cg = CString::new(self.krylov).unwrap();
+                let gamg = CString::new("gamg").unwrap();
+                check(p::KSPCreate(self.comm, &mut self.ksp), "KSPCreate")?;
+                check(p::KSPSetType(self.ksp, cg.as_ptr()), "KSPSetType")?;
+                let mut pc: p::PC = std::ptr::null_mut();
+                check(p::KSPGetPC(self.ksp, &mut pc), "KSPGetPC")?;
+                check(p::PCSetType(pc, gamg.as_ptr()), "PCSetType")?;
+                // drop weak couplings (damaged joints) from the aggregation graph, so that
+                // aggregates do not straddle cracks
+                let mut threshold = [0.01 as p::PetscReal];
+                check(
+                    p::PCGAMGSetThreshold(pc, threshold.as_mut_ptr(), 1),
+                    "PCGAMGSetThreshold",
+                )?;
+            }
+            check(
+                p::KSPSetOperators(self.ksp, self.mat, self.mat),
+                "KSPSetOperators",
+            )?;
+            check(
+                p::KSPSetTolerances(
+                    self.ksp,
+                    settings.rtol,
+                    -2.0,
+                    -2.0,
+                    settings.max_iterations as p::PetscInt,
+                ),
+                "KSPSetTolerances",
+            )?;
+            check(p::KSPSetFromOptions(self.ksp), "KSPSetFromOptions")?;
+            copy_in(self.b, rhs)?;
+            check(p::KSPSolve(self.ksp, self.b, self.x), "KSPSolve")?;
+            let mut its: p::PetscInt = 0;
+            check(
+                p::KSPGetIterationNumber(self.ksp, &mut its),
+                "KSPGetIterationNumber",
+            )?;
+            let mut reason: p::KSPConvergedReason = 0;
+            check(
+                p::KSPGetConvergedReason(self.ksp, &mut reason),
+                "KSPGetConvergedReason",
+            )?;
+            copy_out(self.x, sol)?;
+            Ok(LinearResult {
+                iterations: its as usize,
+                converged: (reason as i32) > 0,
+                reason: reason as i32,
+            })
+        }
+    }
+}
+
+impl SparseSystem {
+    /// Solves `A x = rhs` with a sparse direct factorisation (MUMPS, distributed LU) of the
+    /// matrix as assembled last: the fallback where the Krylov solve misses its tolerance
+    /// (collective). PETSc options for it take the prefix `direct_`.
+    pub fn solve_direct(&mut self, rhs: &[f64], sol: &mut [f64]) -> Result<LinearResult, String> {
+        assert!(rhs.len() == self.n_local && sol.len() == self.n_local);
+        unsafe {
+            if self.direct.is_null() {
+                let preonly = CString::new("preonly").unwrap();
+                let lu = CString::new("lu").unwrap();
+                let mumps = CString::new("mumps").unwrap();
+                let prefix = CString::new("direct_").unwrap();
+                check(p::KSPCreate(self.comm, &mut self.direct), "KSPCreate")?;
+                check(
+                    p::KSPSetOptionsPrefix(self.direct, prefix.as_ptr()),
+                    "KSPSetOptionsPrefix",
+                )?;
+                check(p::KSPSetType(self.direct, preonly.as_ptr()), "KSPSetType")?;
+                let mut pc: p::PC = std::ptr::null_mut();
+                check(p::KSPGetPC(self.direct, &mut pc), "KSPGetPC")?;
+                check(p::PCSetType(pc, lu.as_ptr()), "PCSetType")?;
+                check(
+                    p::PCFactorSetMatSolverType(pc, mumps.as_ptr()),
+                    "PCFactorSetMatSolverType",
+                )?;
+            }
+            check(
+                p::KSPSetOperators(self.direct, self.mat, self.mat),
+                "KSPSetOperators",
+            )?;
+            check(p::KSPSetFromOptions(self.direct), "KSPSetFromOptions")?;
+            copy_in(self.b, rhs)?;
+            check(
+                p::KSPSolve(self.direct, self.b, self.x),
+                "KSPSolve (direct)",
+            )?;
+            let mut reason: p::KSPConvergedReason = 0;
+            check(
+                p::KSPGetConvergedReason(self.direct, &mut reason),
+                "KSPGetConvergedReason",
+            )?;
+            copy_out(self.x, sol)?;
+            Ok(LinearResult {
+                iterations: 1,
+                converged: (reason as i32) > 0,
+                reason: reason as i32,
+            })
+        }
+    }
+}
+
+unsafe fn copy_in(v: p::Vec, src: &[f64]) -> Result<(), String> {
+    let mut a: *mut p::PetscScalar = std::ptr::null_mut();
+    check(p::VecGetArray(v, &mut a), "VecGetArray")?;
+    std::slice::from_raw_parts_mut(a, src.len()).copy_from_slice(src);
+    check(p::VecRestoreArray(v, &mut a), "VecRestoreArray")
+}
+
+unsafe fn copy_out(v: p::Vec, dst: &mut [f64]) -> Result<(), String> {
+    let mut a: *const p::PetscScalar = std::ptr::null();
+    check(p::VecGetArrayRead(v, &mut a), "VecGetArrayRead")?;
+    dst.copy_from_slice(std::slice::from_raw_parts(a, dst.len()));
+    check(p::VecRestoreArrayRead(v, &mut a), "VecRestoreArrayRead")
+}
+
+impl Drop for SparseSystem {
+    fn drop(&mut self) {
+        unsafe {
+            if !self.ksp.is_null() {
+                p::KSPDestroy(&mut self.ksp);
+            }
+            if !self.direct.is_null() {
+                p::KSPDestroy(&mut self.direct);
+            }
+            if !self.b.is_null() {
+                p::VecDestroy(&mut self.b);
+            }
+            if !self.x.is_null() {
+                p::VecDestroy(&mut self.x);
+            }
+            if !self.mat.is_null() {
+                p::MatDestroy(&mut self.mat);
+            }
+        }
+    }
+}
