@@ -532,6 +532,7 @@ fn write_summary_json(
         "unconverged_times": s.unconverged_times,
         "crack_events": s.crack_events.len(),
         "broken_joints": s.broken_joints,
+        "broken_length_m": s.broken_length,
         "first_crack_time": s.crack_events.first().map(|e| e.time),
         "end_time": s.end_time,
         "wall_s": s.wall_s,

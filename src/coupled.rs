@@ -58,6 +58,8 @@ pub struct CoupledSummary {
     pub thermal_time_step: f64,
     pub end_time: f64,
     pub broken_joints: u64,
+    /// Total initial length of the broken joints (m): the crack length of the run.
+    pub broken_length: f64,
     /// Rebuilds of the thermal topology after joints broke.
     pub thermal_rebuilds: u64,
     pub energy: MechanicalEnergy,
@@ -851,6 +853,12 @@ pub fn run_coupled(
     summary.end_time = time;
     summary.energy = mech.energies(comm);
     summary.broken_joints = comm.sum_u64(mech.broken_owned().len() as u64);
+    summary.broken_length = comm.sum(
+        (0..mech.joints.len())
+            .filter(|&j| mech.state.broken[j] && (mech.joint_tri[j][0] as usize) < mech.n_tri)
+            .map(|j| mech.joints.h[j])
+            .sum(),
+    );
     summary.crack_events = gather_events(comm, &mech);
     summary.contact = mech.contact.as_ref().map(|c| {
         let participants = comm.sum_u64(c.participants.len() as u64);

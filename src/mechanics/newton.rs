@@ -1,33 +1,37 @@
 //! Quasi-static equilibrium by Newton-Krylov with algebraic multigrid: the implicit path of
 //! `mechanics.equilibrium = "newton"`, beside the damped explicit relaxation.
 //!
-//! One equilibrium (after a heat step) is a sequence of *passes*. In a pass the joint damage is
-//! frozen at its stored value, so the joint law is monotonic in the opening and the FDEM
-//! residual (triangles with thermal strain, joints, contacts, supports) has a solvable
-//! equilibrium; Newton solves it, each linear step by CG + GAMG in PETSc (`crate::solve`).
-//! Then the damage is updated once from the converged positions (growth and breakage, as the
-//! explicit path does at every step). Passes repeat until a pass neither breaks a joint nor
-//! grows any joint's damage by more than `damage_tolerance`: a staggered fixed point at fixed
-//! load, monotonic because damage never decreases. A pass that does not converge (no
-//! equilibrium: unstable growth, snap-back) or a pass limit reached reports `converged =
-//! false`, and the caller falls back to the damped explicit relaxation.
+//! One equilibrium (after a heat step) moves the load (the triangles' temperature rise, the
+//! prescribed displacements) from the last equilibrium's to the new one, in one load step or,
+//! where that fails, in sub-steps. At every load level the joint damage settles in *passes*:
+//! in a pass the damage is frozen (`joint_response_frozen`: an undamaged joint on its
+//! hardening parabola, a damaged one on the secant through its softening curve, the shear
+//! strength held at the pass's compression), so the pass problem is symmetric, positive and
+//! has an equilibrium; Newton solves it; then the damage is updated once from the converged
+//! positions (growth, breakage, crack events, as the explicit path does at every step). Passes
+//! repeat until none breaks a joint nor grows a damage by more than `damage_tolerance` (a
+//! staggered fixed point, monotonic because damage never decreases); a last solve then makes
+//! the state an equilibrium with the damage it reports. A pass that fails at 1/1024 of the load
+//! step means no quasi-static path (unstable growth): `converged = false`, and the caller falls
+//! back to the damped explicit relaxation.
 //!
-//! The tangent is assembled element by element from central differences of the same kernels
-//! the residual uses (`cst_response`, `joint_response_frozen`): a Jacobian that is exact to
-//! O(eps^2) wherever the law is smooth, with no second copy of the physics. The triangles'
-//! blocks are symmetrised (they are the Hessian of an energy); the joints' are not: their
-//! shear strength grows with the normal compression (Mohr-Coulomb), a nonsymmetric coupling
-//! whose symmetric part is indefinite near the shear peak. The linear solver is therefore
-//! GMRES with GAMG on the symmetrised graph.
-//! Contacts enter the residual only (no contact tangent, friction history held), which costs
-//! Newton iterations where crack faces press together. Rigid-body freedom (a free body, a
-//! fragment) is regularised by a relative diagonal shift of the tangent (`RIGID_SHIFT`); the
-//! residual stays exact, so the converged state is a true equilibrium.
+//! The tangent is the central difference of the same kernels the residual uses
+//! (`cst_response`, `joint_response_frozen`, the contact pair kernel through
+//! `ContactSet::pair_tangents`), element by element and symmetrised: no second copy of the
+//! physics. Contact pairs whose partner triangle is another rank's contribute only their own
+//! rows; friction enters with its held history (no stick stiffness). Each linear step is CG +
+//! GAMG (`crate::solve`); where CG misses its tolerance the rest of the equilibrium is solved by
+//! MUMPS. Rigid-body freedom (a free body, a fragment) is regularised by a relative diagonal
+//! shift of the tangent (`RIGID_SHIFT`, raised by a Levenberg-Marquardt rule where a step does
+//! not lower the residual) and a per-node trust region; the residual stays exact, so a
+//! converged state is a true equilibrium.
 //!
-//! Cost per Newton iteration: one residual, one assembly (O(N) element work) and one
-//! AMG-preconditioned solve, whose iterations stay nearly flat with the mesh (measured in
-//! BENCHMARKS.md). Newton results agree across rank counts to the solver tolerance, not
-//! bitwise (PETSc's sums depend on the partition).
+//! `FDEMTM_NEWTON_DEBUG=1` in the environment traces every iteration and pass on rank 0.
+//!
+//! Cost per Newton iteration: one residual, one assembly (O(N) element work) and one solve;
+//! AMG iterations stay flat with the mesh on intact rock (BENCHMARKS.md), direct solves do not.
+//! Newton results agree across rank counts to the solver tolerance, not bitwise (PETSc's sums
+//! depend on the partition).
 
 use super::cst::{cst_response, CstGeometry};
 use super::joint::{joint_compression, joint_response_frozen, JointGeometry, JointState};
@@ -70,7 +74,7 @@ impl Default for NewtonSettings {
                 max_iterations: 100,
             },
             damage_tolerance: 1e-2,
-            max_passes: 200,
+            max_passes: 60,
         }
     }
 }
@@ -410,11 +414,7 @@ fn newton_pass(
     // Levenberg-Marquardt shift: the rigid-mode floor while Newton steps succeed, raised
     // where a step fails to lower the residual (a softened or unsupported region), which
     // turns the step into a damped, diagonally scaled one until Newton takes over again
-    let floor_shift: f64 = std::env::var("FDEMTM_RIGID_SHIFT")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(RIGID_SHIFT);
-    let mut shift = floor_shift;
+    let mut shift = RIGID_SHIFT;
     for _ in 0..s.max_iterations {
         let rel = mech.relative_residual(comm);
         stats.residual = rel;
@@ -467,10 +467,23 @@ fn newton_pass(
             );
         }
 
-        // backtracking on the L2 norm of the unbalanced force
+        // trust region per node: no node moves more than twice its triangle's size
+        // in one iteration (a fragment that lost its support must not be thrown away along a
+        // regularised rigid mode; the other nodes keep their full Newton step)
+        let mut clamped = 0usize;
+        for i in 0..n {
+            let d = du[2 * i].hypot(du[2 * i + 1]);
+            let lim = 2.0 * mech.geom.size[i / 3];
+            if d > lim {
+                du[2 * i] *= lim / d;
+                du[2 * i + 1] *= lim / d;
+                clamped += 1;
+            }
+        }
+        let cap = 1.0;
         let norm0 = free_norm(comm, mech);
         let (x0, y0) = (mech.x[..n].to_vec(), mech.y[..n].to_vec());
-        let mut alpha = 1.0;
+        let mut alpha = cap;
         let accepted = loop {
             for i in 0..n {
                 mech.x[i] = x0[i] + alpha * du[2 * i];
@@ -481,7 +494,7 @@ fn newton_pass(
             if norm.is_finite() && norm < (1.0 - 1e-4 * alpha) * norm0 {
                 break true;
             }
-            if alpha < 1.0 / 16.0 {
+            if alpha < cap / 16.0 {
                 break false;
             }
             alpha *= 0.5;
@@ -492,13 +505,16 @@ fn newton_pass(
             mech.y[..n].copy_from_slice(&y0);
             mech.compute_forces(comm, time);
             shift = (shift * 100.0).min(1e2);
-        } else if alpha == 1.0 && lin.converged {
-            shift = (shift * 0.1).max(floor_shift);
+        } else if alpha == cap && lin.converged {
+            shift = (shift * 0.1).max(RIGID_SHIFT);
         } else if !lin.converged {
             shift = (shift * 10.0).min(1e2);
         }
         if debug {
-            eprintln!("newton t = {time:.4e}: step {alpha} accepted {accepted}, shift {shift:.1e}");
+            eprintln!(
+                "newton t = {time:.4e}: step {alpha} accepted {accepted}, shift {shift:.1e}, \
+                 {clamped} nodes clamped"
+            );
         }
     }
     let rel = mech.relative_residual(comm);
@@ -552,12 +568,15 @@ fn settle_damage(
         // positions are in equilibrium with the damage of the pass, which lags the committed
         // damage by at most that: the IMPL-EX error, controlled)
         if !broke_any && grown <= solver.settings.damage_tolerance {
-            // the growth below the tolerance is not committed (it is found again from the
-            // opening at the next update), so the state and its forces are exactly the
-            // converged Newton equilibrium
-            mech.state.damage.copy_from_slice(&before);
-            mech.frozen_damage = true;
-            mech.compute_forces(comm, time);
+            // a last Newton solve with the committed damage, so that the state and its
+            // forces are an equilibrium with the damage it reports (no update after it: the
+            // growth it would cause is below the tolerance and found at the next update)
+            let (qx, qy) = (mech.x[..n].to_vec(), mech.y[..n].to_vec());
+            if !newton_pass(comm, mech, solver, time, stats)? {
+                mech.x[..n].copy_from_slice(&qx);
+                mech.y[..n].copy_from_slice(&qy);
+                mech.compute_forces(comm, time);
+            }
             mech.frozen_damage = false;
             return Ok(Some(broke_total));
         }
