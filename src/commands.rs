@@ -157,6 +157,31 @@ fn run(comm: &Comm, a: &RunArgs) -> Result<(), String> {
             ),
         );
     }
+    if let (Some(path), true) = (a.summary_json.as_deref(), comm.is_root()) {
+        // a heat-only run: no equilibria, no cracks
+        let v = serde_json::json!({
+            "triangles": sub.n_triangles_global,
+            "ranks": comm.size(),
+            "threads_per_rank": rayon::current_num_threads(),
+            "coupling": "none",
+            "equilibrium": "none",
+            "heat_steps": summary.steps,
+            "cg_iterations": summary.cg_iterations,
+            "equilibria": 0,
+            "newton_iterations": 0,
+            "linear_iterations": 0,
+            "explicit_steps": 0,
+            "fallbacks": 0,
+            "unconverged": 0,
+            "crack_events": 0,
+            "first_crack_time": null,
+            "end_time": summary.end_time,
+            "wall_s": summary.wall_s,
+            "phases_s": { "heat": summary.wall_s, "halo": summary.halo_seconds },
+        });
+        let text = serde_json::to_string_pretty(&v).map_err(|e| e.to_string())? + "\n";
+        write_bytes_atomic(path, text.as_bytes()).map_err(|e| e.to_string())?;
+    }
     Ok(())
 }
 
