@@ -141,15 +141,6 @@ fn a_rank_failing_while_writing_leaves_no_complete_file() {
     assert!(ok.is_file() && ok.with_extension("xdmf").is_file());
 }
 
-/// The value of a top-level integer key in a summary JSON.
-fn json_int(s: &str, key: &str) -> i64 {
-    s.split(&format!("\"{key}\": "))
-        .nth(1)
-        .and_then(|r| r.split([',', '\n']).next())
-        .and_then(|v| v.trim().parse().ok())
-        .unwrap_or_else(|| panic!("{key} in {s}"))
-}
-
 /// A run whose equilibria miss their tolerance exits 0 but says so: counted in the summary
 /// JSON and warned about at the end, with the times.
 #[test]
@@ -158,19 +149,7 @@ fn unconverged_equilibria_are_counted_and_warned_about() {
     let t =
         cracking_case("out").replace("max_relaxation_steps = 4000", "max_relaxation_steps = 20");
     let case = write(d.path(), "case.toml", &t);
-    let json = d.path().join("summary.json");
-    let o = fdemtm(
-        &[
-            "run",
-            case.to_str().unwrap(),
-            "--quiet",
-            "--summary-json",
-            json.to_str().unwrap(),
-        ],
-        d.path(),
-    );
-    assert!(o.status.success(), "{}", text(&o));
-    let s = std::fs::read_to_string(&json).expect("summary json");
+    let (o, s) = run_with_summary(1, &case, d.path());
     let unconverged = json_int(&s, "unconverged");
     let equilibria = json_int(&s, "equilibria");
     assert!(unconverged > 0 && unconverged <= equilibria, "{s}");
@@ -185,20 +164,8 @@ fn unconverged_equilibria_are_counted_and_warned_about() {
     );
     assert!(err.contains("at t = "), "{err}");
     // the same scene on the Newton path converges every equilibrium, without a warning
-    let t = damaging_case_newton("out_newton");
-    let case = write(d.path(), "newton.toml", &t);
-    let o = fdemtm(
-        &[
-            "run",
-            case.to_str().unwrap(),
-            "--quiet",
-            "--summary-json",
-            json.to_str().unwrap(),
-        ],
-        d.path(),
-    );
-    assert!(o.status.success(), "{}", text(&o));
-    let s = std::fs::read_to_string(&json).expect("summary json");
+    let case = write(d.path(), "newton.toml", &damaging_case_newton("out_newton"));
+    let (o, s) = run_with_summary(1, &case, d.path());
     assert_eq!(json_int(&s, "unconverged"), 0, "{s}");
     assert_eq!(json_int(&s, "fallbacks"), 0, "{s}");
     assert!(json_int(&s, "newton_iterations") > 0, "{s}");
@@ -218,19 +185,7 @@ fn heat_only_runs_write_a_summary_json() {
         "case.toml",
         &strip_case("crank_nicolson", "time_step = 10.0", "out"),
     );
-    let json = d.path().join("summary.json");
-    let o = fdemtm(
-        &[
-            "run",
-            case.to_str().unwrap(),
-            "--quiet",
-            "--summary-json",
-            json.to_str().unwrap(),
-        ],
-        d.path(),
-    );
-    assert!(o.status.success(), "{}", text(&o));
-    let s = std::fs::read_to_string(&json).expect("summary json");
+    let (_, s) = run_with_summary(1, &case, d.path());
     assert!(json_int(&s, "heat_steps") > 0, "{s}");
     assert!(json_int(&s, "cg_iterations") > 0, "{s}");
     assert_eq!(json_int(&s, "ranks"), 1, "{s}");

@@ -160,8 +160,9 @@ fn relative_difference(a: &Path, b: &Path, field: &str) -> f64 {
 }
 
 /// Newton equilibria (PETSc: Krylov + AMG, direct where it fails) are not bitwise rank-count
-/// independent; they agree to the solver tolerance (measured on this plate, 1 vs 2 and 3 ranks:
-/// 1e-10 to 2.5e-6 relative in displacement, stress and damage).
+/// independent; they agree to the solver tolerance (measured on this plate at a residual
+/// tolerance of 1e-6, 1 vs 2 and 3 ranks: 2e-11 to 2e-9 relative in displacement, stress and
+/// damage; at the default 1e-4, up to 1.1e-4 in displacement).
 #[test]
 fn newton_fields_agree_to_solver_tolerance_on_1_2_3_ranks() {
     let d = tempdir();
@@ -173,32 +174,19 @@ fn newton_fields_agree_to_solver_tolerance_on_1_2_3_ranks() {
             &format!("newton_{n}.toml"),
             &damaging_case_newton(&out),
         );
-        let json = d.path().join(format!("summary_{n}.json"));
-        let o = mpirun(
-            n,
-            &[
-                "run",
-                case.to_str().unwrap(),
-                "--quiet",
-                "--summary-json",
-                json.to_str().unwrap(),
-            ],
-            d.path(),
-        );
-        assert!(o.status.success(), "{}", text(&o));
-        let s = std::fs::read_to_string(&json).expect("summary json");
+        let (_, s) = run_with_summary(n, &case, d.path());
         assert!(s.contains("\"equilibrium\": \"newton\""), "{s}");
-        assert!(s.contains("\"unconverged\": 0,"), "{s}");
-        assert!(s.contains("\"fallbacks\": 0,"), "{s}");
-        assert!(s.contains(&format!("\"ranks\": {n},")), "{s}");
-        assert!(!s.contains("\"newton_iterations\": 0,"), "{s}");
+        assert_eq!(json_int(&s, "unconverged"), 0, "{s}");
+        assert_eq!(json_int(&s, "fallbacks"), 0, "{s}");
+        assert_eq!(json_int(&s, "ranks"), n as i64, "{s}");
+        assert!(json_int(&s, "newton_iterations") > 0, "{s}");
         h5.push(d.path().join(out).join("crack.h5"));
     }
     for other in &h5[1..] {
         for field in ["displacement", "stress_xx", "damage"] {
             let r = relative_difference(&h5[0], other, field);
-            // the equilibrium tolerance is 1e-4 of the largest force
-            assert!(r < 1e-4, "{field}: relative difference {r:.3e}");
+            // the equilibrium tolerance is 1e-6 of the largest force
+            assert!(r < 1e-6, "{field}: relative difference {r:.3e}");
         }
     }
     // the joints did soften (the test would be weak otherwise)

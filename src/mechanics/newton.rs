@@ -140,7 +140,7 @@ impl NewtonSolver {
                 }
             }
         }
-        let system = SparseSystem::new(comm, 6 * n, &d_nnz, &o_nnz, true)?;
+        let system = SparseSystem::new(comm, 6 * n, &d_nnz, &o_nnz)?;
         let first = system.first_row();
         if first + 6 * n > i32::MAX as usize {
             return Err(
@@ -219,8 +219,7 @@ impl NewtonSolver {
                 let nodes = mech.joints.nodes[j];
                 let dofs: [i32; 8] =
                     std::array::from_fn(|q| self.row[2 * nodes[q / 2] as usize + q % 2]);
-                for (side, pair) in [[0usize, 1], [2, 3]].iter().enumerate() {
-                    let _ = side;
+                for pair in [[0usize, 1], [2, 3]] {
                     if nodes[pair[0]] as usize >= 3 * n {
                         continue;
                     }
@@ -480,10 +479,9 @@ fn newton_pass(
                 clamped += 1;
             }
         }
-        let cap = 1.0;
         let norm0 = free_norm(comm, mech);
         let (x0, y0) = (mech.x[..n].to_vec(), mech.y[..n].to_vec());
-        let mut alpha = cap;
+        let mut alpha = 1.0;
         let accepted = loop {
             for i in 0..n {
                 mech.x[i] = x0[i] + alpha * du[2 * i];
@@ -494,7 +492,7 @@ fn newton_pass(
             if norm.is_finite() && norm < (1.0 - 1e-4 * alpha) * norm0 {
                 break true;
             }
-            if alpha < cap / 16.0 {
+            if alpha < 1.0 / 16.0 {
                 break false;
             }
             alpha *= 0.5;
@@ -505,7 +503,7 @@ fn newton_pass(
             mech.y[..n].copy_from_slice(&y0);
             mech.compute_forces(comm, time);
             shift = (shift * 100.0).min(1e2);
-        } else if alpha == cap && lin.converged {
+        } else if alpha == 1.0 && lin.converged {
             shift = (shift * 0.1).max(RIGID_SHIFT);
         } else if !lin.converged {
             shift = (shift * 10.0).min(1e2);
@@ -645,9 +643,6 @@ pub fn newton_equilibrium(
                 if step < MIN_LOAD_FRACTION {
                     stats.converged = false;
                     // the caller relaxes from here at the full load
-                    for (i, v) in px.iter().enumerate() {
-                        mech.x[i] = *v;
-                    }
                     for i in 0..n {
                         if !mech.vx_fixed[i].is_nan() {
                             mech.x[i] += mech.vx_fixed[i] * dt_load * (1.0 - lambda);

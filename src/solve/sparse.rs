@@ -1,8 +1,9 @@
 //! A distributed sparse linear system `A x = b` in PETSc: an AIJ matrix (block size 2, one
 //! block per node: x and y) whose rows are split over the ranks in contiguous ranges, and a
-//! Krylov solver preconditioned by algebraic multigrid: CG (symmetric matrices) or GMRES with
-//! GAMG (smoothed aggregation, given the rigid-body modes of the nodes as near-null space)
-//! unless `PETSC_OPTIONS` says otherwise (`-ksp_type`, `-pc_type hypre`, ...).
+//! Krylov solver preconditioned by algebraic multigrid: CG with GAMG (smoothed aggregation,
+//! given the rigid-body modes of the nodes as near-null space) unless `PETSC_OPTIONS` says
+//! otherwise (`-ksp_type gmres`, `-pc_type hypre`, ...), and a direct solver (MUMPS) for the
+//! systems where the Krylov solve misses its tolerance.
 //!
 //! Rows are PETSc's global numbers: rank r owns `first_row .. first_row + n_local`, in the
 //! order the caller chose for its owned unknowns. The caller maps its own global ids onto
@@ -42,20 +43,16 @@ pub struct SparseSystem {
     n_local: usize,
     first_row: usize,
     comm: mpi::ffi::MPI_Comm,
-    /// PETSc's name of the Krylov method: `cg` (symmetric) or `gmres`.
-    krylov: &'static str,
 }
 
 impl SparseSystem {
-    /// A system with `n_local` rows on this rank (even: two per node), `d_nnz[i]` / `o_nnz[i]`
-    /// entries of local row i in this rank's / other ranks' columns; solved by CG when
-    /// `symmetric`, else by GMRES (collective).
+    /// A symmetric system with `n_local` rows on this rank (even: two per node), `d_nnz[i]` /
+    /// `o_nnz[i]` entries of local row i in this rank's / other ranks' columns (collective).
     pub fn new(
         comm: &Comm,
         n_local: usize,
         d_nnz: &[i32],
         o_nnz: &[i32],
-        symmetric: bool,
     ) -> Result<SparseSystem, String> {
         let c = comm
             .mpi()
@@ -73,7 +70,6 @@ impl SparseSystem {
             n_local,
             first_row: 0,
             comm: c,
-            krylov: if symmetric { "cg" } else { "gmres" },
         };
         let aij = CString::new("aij").unwrap();
         unsafe {
@@ -200,7 +196,7 @@ impl SparseSystem {
         assert!(rhs.len() == self.n_local && sol.len() == self.n_local);
         unsafe {
             if self.ksp.is_null() {
-                let cg = CString::new(self.krylov).unwrap();
+                let cg = CString::new("cg").unwrap();
                 let gamg = CString::new("gamg").unwrap();
                 check(p::KSPCreate(self.comm, &mut self.ksp), "KSPCreate")?;
                 check(p::KSPSetType(self.ksp, cg.as_ptr()), "KSPSetType")?;

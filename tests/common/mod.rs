@@ -41,6 +41,36 @@ pub fn mpirun(n: usize, args: &[&str], cwd: &Path) -> Output {
     c.output().expect("start mpirun")
 }
 
+/// `fdemtm run CASE --quiet --summary-json` on `n` ranks in `cwd` (one rank: without mpirun);
+/// expects success, returns the output and the summary JSON's text.
+pub fn run_with_summary(n: usize, case: &Path, cwd: &Path) -> (Output, String) {
+    let json = case.with_extension("summary.json");
+    let args = [
+        "run",
+        case.to_str().unwrap(),
+        "--quiet",
+        "--summary-json",
+        json.to_str().unwrap(),
+    ];
+    let o = if n == 1 {
+        fdemtm(&args, cwd)
+    } else {
+        mpirun(n, &args, cwd)
+    };
+    assert!(o.status.success(), "{}", text(&o));
+    let s = std::fs::read_to_string(&json).expect("summary json");
+    (o, s)
+}
+
+/// The value of a top-level integer key in a summary JSON.
+pub fn json_int(s: &str, key: &str) -> i64 {
+    s.split(&format!("\"{key}\": "))
+        .nth(1)
+        .and_then(|r| r.split([',', '\n']).next())
+        .and_then(|v| v.trim().parse().ok())
+        .unwrap_or_else(|| panic!("{key} in {s}"))
+}
+
 pub fn text(o: &Output) -> String {
     format!(
         "status {:?}\n--- stdout\n{}\n--- stderr\n{}",
@@ -131,10 +161,13 @@ interval = 50.0
 /// A small heated, fracturing plate (thermal + mechanics + fracture, quasi-static).
 /// The plate of `cracking_case` (which runs the damped explicit relaxation: bitwise the same
 /// on any rank count) on the default Newton path, its left edge heated to 543 K: joints
-/// soften (damage up to ~0.7) without breaking.
+/// soften (damage up to ~0.7) without breaking. Equilibrium tolerance 1e-6.
 pub fn damaging_case_newton(out: &str) -> String {
     cracking_case(out)
-        .replace("equilibrium = \"relaxation\"\n", "")
+        .replace(
+            "equilibrium = \"relaxation\"\n",
+            "residual_tolerance = 1e-6\n",
+        )
         .replace("value = 593.15", "value = 543.15")
 }
 
