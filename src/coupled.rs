@@ -558,52 +558,62 @@ fn relax(
     }
 }
 
-/// Brings the mechanics to equilibrium after the loads changed (quasi-static): Newton when
-/// a solver is given, falling back to the damped relaxation where it fails; the relaxation
-/// alone otherwise. Counts everything into the summary.
-#[allow(clippy::too_many_arguments)]
-fn equilibrate(
-    comm: &Comm,
-    mech: &mut MechanicalProblem,
-    me: &MechanicsSetup,
-    newton: Option<&mut NewtonSolver>,
-    time: f64,
-    dt_load: f64,
+/// The quasi-static equilibrium of a run: Newton when it has a solver, falling back to the
+/// damped relaxation where Newton fails; the relaxation alone otherwise.
+struct EquilibriumSolver<'a> {
+    me: &'a MechanicsSetup,
+    newton: Option<NewtonSolver>,
+    /// Step and stable limit of the relaxation.
     dt_m: f64,
-    guard: &mut EnergyGuard,
     limit: f64,
-    broke: &mut usize,
-    summary: &mut CoupledSummary,
-) -> Result<(), RunFailure> {
-    let start = Instant::now();
-    summary.equilibria += 1;
-    let mut relax_now = newton.is_none();
-    if let Some(ns) = newton {
-        let (st, b) = newton_equilibrium(comm, mech, ns, time, dt_load)?;
-        *broke += b;
-        summary.newton_iterations += st.newton_iterations;
-        summary.linear_iterations += st.linear_iterations;
-        summary.damage_passes += st.passes;
-        summary.direct_solves += st.direct_solves;
-        summary.assembly_s += st.assembly_s;
-        summary.linear_s += st.linear_s;
-        contact_check(mech, time)?;
-        if !st.converged {
-            summary.fallbacks += 1;
-            summary.fallback_times.push(time);
-            relax_now = true;
+}
+
+impl EquilibriumSolver<'_> {
+    /// Brings the mechanics to equilibrium after the loads changed (prescribed components
+    /// move by their velocity times `dt_load`); counts everything into the summary.
+    #[allow(clippy::too_many_arguments)]
+    fn solve(
+        &mut self,
+        comm: &Comm,
+        mech: &mut MechanicalProblem,
+        time: f64,
+        dt_load: f64,
+        guard: &mut EnergyGuard,
+        broke: &mut usize,
+        summary: &mut CoupledSummary,
+    ) -> Result<(), RunFailure> {
+        let start = Instant::now();
+        summary.equilibria += 1;
+        let mut relax_now = self.newton.is_none();
+        if let Some(ns) = self.newton.as_mut() {
+            let (st, b) = newton_equilibrium(comm, mech, ns, time, dt_load)?;
+            *broke += b;
+            summary.newton_iterations += st.newton_iterations;
+            summary.linear_iterations += st.linear_iterations;
+            summary.damage_passes += st.passes;
+            summary.direct_solves += st.direct_solves;
+            summary.assembly_s += st.assembly_s;
+            summary.linear_s += st.linear_s;
+            contact_check(mech, time)?;
+            if !st.converged {
+                summary.fallbacks += 1;
+                summary.fallback_times.push(time);
+                relax_now = true;
+            }
         }
-    }
-    if relax_now {
-        let (k, ok) = relax(comm, mech, me, time, dt_m, guard, limit, broke)?;
-        summary.mechanical_steps += k;
-        if !ok {
-            summary.unconverged_relaxations += 1;
-            summary.unconverged_times.push(time);
+        if relax_now {
+            let (k, ok) = relax(
+                comm, mech, self.me, time, self.dt_m, guard, self.limit, broke,
+            )?;
+            summary.mechanical_steps += k;
+            if !ok {
+                summary.unconverged_relaxations += 1;
+                summary.unconverged_times.push(time);
+            }
         }
+        summary.equilibrium_s += start.elapsed().as_secs_f64();
+        Ok(())
     }
-    summary.equilibrium_s += start.elapsed().as_secs_f64();
-    Ok(())
 }
 
 /// Runs a scene with mechanics on this rank's subdomain (collective).
@@ -644,7 +654,7 @@ pub fn run_coupled(
         Some(_) => Some(assemble(comm, scene, sub)?),
         None => None,
     };
-    let mut newton = match (me.coupling, me.equilibrium) {
+    let newton = match (me.coupling, me.equilibrium) {
         (Coupling::QuasiStatic, Equilibrium::Newton) => Some(NewtonSolver::new(
             comm,
             &mut mech,
@@ -670,6 +680,12 @@ pub fn run_coupled(
         mechanical_time_step: dt_m,
         mechanical_stable_limit: limit,
         ..Default::default()
+    };
+    let mut equilibrium = EquilibriumSolver {
+        me,
+        newton,
+        dt_m,
+        limit,
     };
     let t0 = me.reference_temperature;
     if let Some(th) = &thermal {
@@ -732,16 +748,12 @@ pub fn run_coupled(
     // initial state: equilibrium under the initial loads (quasi-static), then output
     let mut time = 0.0;
     if me.coupling == Coupling::QuasiStatic {
-        equilibrate(
+        equilibrium.solve(
             comm,
             &mut mech,
-            me,
-            newton.as_mut(),
             time,
             0.0,
-            dt_m,
             &mut guard,
-            limit,
             &mut broke,
             &mut summary,
         )?;
@@ -784,16 +796,12 @@ pub fn run_coupled(
         // 3. mechanics
         match me.coupling {
             Coupling::QuasiStatic => {
-                equilibrate(
+                equilibrium.solve(
                     comm,
                     &mut mech,
-                    me,
-                    newton.as_mut(),
                     time,
                     step,
-                    dt_m,
                     &mut guard,
-                    limit,
                     &mut broke,
                     &mut summary,
                 )?;
