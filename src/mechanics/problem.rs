@@ -108,7 +108,7 @@ pub struct MechanicalProblem {
     /// Boundary of every owned node with a prescribed velocity (for reactions), else MAX.
     pub node_boundary: Vec<u32>,
     /// The owned nodes with a prescribed velocity, ascending.
-    pub(crate) supported: Vec<u32>,
+    supported: Vec<u32>,
     pub geom: CstGeometry,
     pub mats: Vec<ElasticConstants>,
     pub tri_mat: Vec<u32>,

@@ -121,11 +121,6 @@ impl SparseSystem {
         self.first_row
     }
 
-    /// Rows on this rank.
-    pub fn n_local(&self) -> usize {
-        self.n_local
-    }
-
     /// Zeroes the values (keeps the pattern) before a new assembly.
     pub fn zero(&mut self) -> Result<(), String> {
         unsafe { check(p::MatZeroEntries(self.mat), "MatZeroEntries") }
@@ -135,8 +130,8 @@ impl SparseSystem {
     /// be this rank's, a negative row or column is skipped.
     pub fn add(&mut self, rows: &[i32], cols: &[i32], vals: &[f64]) -> Result<(), String> {
         debug_assert_eq!(vals.len(), rows.len() * cols.len());
-        let r: Vec<p::PetscInt> = rows.iter().map(|&v| v as p::PetscInt).collect();
-        let c: Vec<p::PetscInt> = cols.iter().map(|&v| v as p::PetscInt).collect();
+        // PetscInt is i32 in this build (32-bit indices): the slices go straight through
+        let (r, c): (&[p::PetscInt], &[p::PetscInt]) = (rows, cols);
         unsafe {
             check(
                 p::MatSetValues(
@@ -226,29 +221,10 @@ impl SparseSystem {
                 "KSPSetTolerances",
             )?;
             check(p::KSPSetFromOptions(self.ksp), "KSPSetFromOptions")?;
-            copy_in(self.b, rhs)?;
-            check(p::KSPSolve(self.ksp, self.b, self.x), "KSPSolve")?;
-            let mut its: p::PetscInt = 0;
-            check(
-                p::KSPGetIterationNumber(self.ksp, &mut its),
-                "KSPGetIterationNumber",
-            )?;
-            let mut reason: p::KSPConvergedReason = 0;
-            check(
-                p::KSPGetConvergedReason(self.ksp, &mut reason),
-                "KSPGetConvergedReason",
-            )?;
-            copy_out(self.x, sol)?;
-            Ok(LinearResult {
-                iterations: its as usize,
-                converged: (reason as i32) > 0,
-                reason: reason as i32,
-            })
+            run_ksp(self.ksp, self.b, self.x, rhs, sol)
         }
     }
-}
 
-impl SparseSystem {
     /// Solves `A x = rhs` with a sparse direct factorisation (MUMPS, distributed LU) of the
     /// matrix as assembled last: the fallback where the Krylov solve misses its tolerance
     /// (collective). PETSc options for it take the prefix `direct_`.
@@ -279,24 +255,37 @@ impl SparseSystem {
                 "KSPSetOperators",
             )?;
             check(p::KSPSetFromOptions(self.direct), "KSPSetFromOptions")?;
-            copy_in(self.b, rhs)?;
-            check(
-                p::KSPSolve(self.direct, self.b, self.x),
-                "KSPSolve (direct)",
-            )?;
-            let mut reason: p::KSPConvergedReason = 0;
-            check(
-                p::KSPGetConvergedReason(self.direct, &mut reason),
-                "KSPGetConvergedReason",
-            )?;
-            copy_out(self.x, sol)?;
-            Ok(LinearResult {
-                iterations: 1,
-                converged: (reason as i32) > 0,
-                reason: reason as i32,
-            })
+            run_ksp(self.direct, self.b, self.x, rhs, sol)
         }
     }
+}
+
+/// Copies `rhs` into `b`, solves with `ksp` into `x` and copies it out to `sol`.
+unsafe fn run_ksp(
+    ksp: p::KSP,
+    b: p::Vec,
+    x: p::Vec,
+    rhs: &[f64],
+    sol: &mut [f64],
+) -> Result<LinearResult, String> {
+    copy_in(b, rhs)?;
+    check(p::KSPSolve(ksp, b, x), "KSPSolve")?;
+    let mut its: p::PetscInt = 0;
+    check(
+        p::KSPGetIterationNumber(ksp, &mut its),
+        "KSPGetIterationNumber",
+    )?;
+    let mut reason: p::KSPConvergedReason = 0;
+    check(
+        p::KSPGetConvergedReason(ksp, &mut reason),
+        "KSPGetConvergedReason",
+    )?;
+    copy_out(x, sol)?;
+    Ok(LinearResult {
+        iterations: its as usize,
+        converged: (reason as i32) > 0,
+        reason: reason as i32,
+    })
 }
 
 unsafe fn copy_in(v: p::Vec, src: &[f64]) -> Result<(), String> {
