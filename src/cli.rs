@@ -50,6 +50,11 @@ pub struct RunArgs {
     /// to this JSON file.
     #[arg(long)]
     pub summary_json: Option<PathBuf>,
+    /// Continue the run from this checkpoint (`<output>/<prefix>.checkpoint.h5`, written
+    /// every `output.checkpoint_interval` or on SIGTERM/SIGINT/SIGUSR1); the case must be the
+    /// one that wrote it (its output settings and end time may change). Any rank count.
+    #[arg(long)]
+    pub restart: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]

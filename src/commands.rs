@@ -9,9 +9,20 @@ use fdemtm::solver::{run_thermal, Overrides};
 use fdemtm::verify::{self, report, VerifyOptions};
 use std::path::Path;
 
-pub fn dispatch(comm: &Comm, cmd: &Command) -> Result<(), String> {
+/// Runs a command; `Ok` holds the exit status (0, or [`EXIT_INTERRUPTED`] for a run stopped
+/// by a signal after its checkpoint).
+///
+/// [`EXIT_INTERRUPTED`]: fdemtm::signals::EXIT_INTERRUPTED
+pub fn dispatch(comm: &Comm, cmd: &Command) -> Result<i32, String> {
     match cmd {
         Command::Run(a) => run(comm, a),
+        _ => dispatch_other(comm, cmd).map(|_| 0),
+    }
+}
+
+fn dispatch_other(comm: &Comm, cmd: &Command) -> Result<(), String> {
+    match cmd {
+        Command::Run(_) => unreachable!("handled by dispatch"),
         Command::Verify(a) => verify_cmd(comm, a),
         Command::Mesh(a) => mesh(comm, a),
         Command::Partition(a) => partition_cmd(comm, a),
@@ -44,7 +55,7 @@ fn say(comm: &Comm, s: impl AsRef<str>) {
     }
 }
 
-fn run(comm: &Comm, a: &RunArgs) -> Result<(), String> {
+fn run(comm: &Comm, a: &RunArgs) -> Result<i32, String> {
     let mut scene = case::load(&a.case).map_err(|e| e.to_string())?;
     if let Some(d) = &a.output_dir {
         scene.output.directory = d.clone();
@@ -74,9 +85,38 @@ fn run(comm: &Comm, a: &RunArgs) -> Result<(), String> {
             .map_err(|e| format!("{}: cannot create the output directory: {e}", dir.display()))?;
     }
     comm.barrier();
+    let restart = match (&a.restart, scene.mechanics.is_some()) {
+        (Some(p), true) => Some(fdemtm::checkpoint::read(
+            comm,
+            p,
+            &scene,
+            &scene.text,
+            &sub,
+        )?),
+        (Some(p), false) => {
+            return Err(format!(
+                "--restart {}: {} has no mechanics; heat-only runs write no checkpoints (run \
+                 them again)",
+                p.display(),
+                a.case.display()
+            ))
+        }
+        (None, _) => None,
+    };
     let h5 = dir.join(format!("{}.h5", scene.output.prefix));
-    let mut writer = if scene.output.fields {
-        Some(
+    let mut writer = match (scene.output.fields, &restart) {
+        (false, _) => None,
+        (true, Some(ck)) => Some(
+            FieldWriter::reopen(
+                world,
+                &h5,
+                sub.n_triangles_global,
+                &sub.tri_gid,
+                ck.scalars.summary.outputs,
+            )
+            .map_err(|e| format!("restart: {e}"))?,
+        ),
+        (true, None) => Some(
             FieldWriter::create(
                 world,
                 &h5,
@@ -86,9 +126,7 @@ fn run(comm: &Comm, a: &RunArgs) -> Result<(), String> {
                 &sub.tri_region,
             )
             .map_err(|e| e.to_string())?,
-        )
-    } else {
-        None
+        ),
     };
     let progress = !a.quiet;
     if scene.mechanics.is_some() {
@@ -100,6 +138,7 @@ fn run(comm: &Comm, a: &RunArgs) -> Result<(), String> {
             writer,
             progress,
             a.summary_json.as_deref(),
+            restart,
         );
     }
     let (summary, _) = run_thermal(
@@ -182,7 +221,7 @@ fn run(comm: &Comm, a: &RunArgs) -> Result<(), String> {
         let text = serde_json::to_string_pretty(&v).map_err(|e| e.to_string())? + "\n";
         write_bytes_atomic(path, text.as_bytes()).map_err(|e| e.to_string())?;
     }
-    Ok(())
+    Ok(0)
 }
 
 fn verify_cmd(comm: &Comm, a: &VerifyArgs) -> Result<(), String> {
@@ -301,7 +340,28 @@ fn write_partition(p: &Path, part: &[u32], n: u32) -> Result<(), String> {
         .map_err(|e| e.to_string())
 }
 
-/// `fdemtm run` for a scene with mechanics: coupled loop, fields and the crack event list.
+/// The crack event list as CSV.
+fn crack_csv(events: &[fdemtm::mechanics::joint::BreakEvent]) -> String {
+    let mut text = String::from("time_s,step,x_m,y_m,mode,joint\n");
+    for e in events {
+        let mode = match e.mode {
+            fdemtm::mechanics::joint::BreakMode::Tensile => "I",
+            fdemtm::mechanics::joint::BreakMode::Shear => "II",
+            fdemtm::mechanics::joint::BreakMode::Mixed => "mixed",
+        };
+        text += &format!(
+            "{:.9e},{},{:.9e},{:.9e},{mode},{}\n",
+            e.time, e.step, e.x, e.y, e.joint
+        );
+    }
+    text
+}
+
+/// `fdemtm run` for a scene with mechanics: coupled loop, fields and the crack event list,
+/// checkpoints, and a clean stop on a signal. While it runs, `<prefix>.partial.{h5,xdmf}` and
+/// `<prefix>_cracks.partial.csv` hold everything up to the last output; the final names
+/// appear when the run ends.
+#[allow(clippy::too_many_arguments)]
 fn run_mechanics(
     comm: &Comm,
     scene: &fdemtm::case::Scene,
@@ -310,8 +370,25 @@ fn run_mechanics(
     mut writer: Option<FieldWriter>,
     progress: bool,
     summary_json: Option<&Path>,
-) -> Result<(), String> {
-    use fdemtm::coupled::run_coupled;
+    restart: Option<fdemtm::checkpoint::CheckpointState>,
+) -> Result<i32, String> {
+    use fdemtm::coupled::{gather_events, run_coupled, RunControl};
+    let out = &scene.output;
+    let csv = out.directory.join(format!("{}_cracks.csv", out.prefix));
+    let partial_csv = out
+        .directory
+        .join(format!("{}_cracks.partial.csv", out.prefix));
+    fdemtm::signals::install()?;
+    let mut control = RunControl {
+        checkpoints: Some(fdemtm::checkpoint::CheckpointPlan {
+            base: out.directory.join(&out.prefix),
+            interval: out.checkpoint_interval,
+            wall: out.checkpoint_wall,
+        }),
+        restart,
+        case_text: scene.text.clone(),
+        stop_on_signal: true,
+    };
     let result = run_coupled(
         comm,
         scene,
@@ -341,9 +418,16 @@ fn run_mechanics(
                     &[("displacement", &disp)],
                 )
                 .map_err(|e| e.to_string())?;
+                // the crack events so far, readable while the run goes on
+                let events = gather_events(comm, m);
+                if comm.is_root() {
+                    write_bytes_atomic(&partial_csv, crack_csv(&events).as_bytes())
+                        .map_err(|e| e.to_string())?;
+                }
             }
             Ok(())
         },
+        &mut control,
     );
     let (summary, failure) = match result {
         Ok(s) => (Some(s), None),
@@ -353,6 +437,39 @@ fn run_mechanics(
         if !f.keep_output {
             return Err(f.msg.clone());
         }
+    }
+    if let Some(sig) = summary.as_ref().and_then(|s| s.interrupted) {
+        let s = summary.as_ref().expect("summary");
+        let kept = match writer {
+            Some(w) => Some(w.close_partial().map_err(|e| e.to_string())?),
+            None => None,
+        };
+        if comm.is_root() && out.fields {
+            write_bytes_atomic(&partial_csv, crack_csv(&s.crack_events).as_bytes())
+                .map_err(|e| e.to_string())?;
+        }
+        let ck = s.last_checkpoint.as_deref().unwrap_or(Path::new("?"));
+        say(
+            comm,
+            format!(
+                "stopped by {} at t = {:.6e} s after {} steps: checkpoint {}; outputs so far in {} \
+                 and {}\ncontinue with: fdemtm run {} --restart {}",
+                fdemtm::signals::name(sig),
+                s.end_time,
+                s.steps,
+                ck.display(),
+                kept.map(|p| p.display().to_string())
+                    .unwrap_or_else(|| "(no fields)".into()),
+                partial_csv.display(),
+                scene.file.display(),
+                ck.display()
+            ),
+        );
+        if let Some(p) = summary_json {
+            write_summary_json(comm, p, sub, s)?;
+        }
+        warn_unconverged(comm, s);
+        return Ok(fdemtm::signals::EXIT_INTERRUPTED);
     }
     // crack events: a table in the HDF5 file and a CSV beside it
     let rows: Vec<f64> = summary
@@ -388,24 +505,15 @@ fn run_mechanics(
         return Err(f.msg);
     }
     let s = summary.expect("summary");
-    if comm.is_root() && scene.output.fields {
-        let csv = scene
-            .output
-            .directory
-            .join(format!("{}_cracks.csv", scene.output.prefix));
-        let mut text = String::from("time_s,step,x_m,y_m,mode,joint\n");
-        for e in &s.crack_events {
-            let mode = match e.mode {
-                fdemtm::mechanics::joint::BreakMode::Tensile => "I",
-                fdemtm::mechanics::joint::BreakMode::Shear => "II",
-                fdemtm::mechanics::joint::BreakMode::Mixed => "mixed",
-            };
-            text += &format!(
-                "{:.9e},{},{:.9e},{:.9e},{mode},{}\n",
-                e.time, e.step, e.x, e.y, e.joint
-            );
-        }
-        write_bytes_atomic(&csv, text.as_bytes()).map_err(|e| e.to_string())?;
+    if comm.is_root() && out.fields {
+        write_bytes_atomic(&csv, crack_csv(&s.crack_events).as_bytes())
+            .map_err(|e| e.to_string())?;
+        std::fs::remove_file(&partial_csv)
+            .or_else(|e| match e.kind() {
+                std::io::ErrorKind::NotFound => Ok(()),
+                _ => Err(e),
+            })
+            .map_err(|e| format!("{}: removing: {e}", partial_csv.display()))?;
         say(
             comm,
             format!(
@@ -484,7 +592,7 @@ fn run_mechanics(
         write_summary_json(comm, p, sub, &s)?;
     }
     warn_unconverged(comm, &s);
-    Ok(())
+    Ok(0)
 }
 
 /// Warns at the end of a run about every equilibrium that missed its tolerance and every

@@ -6,6 +6,7 @@
 //! without heat runs no heat solver.
 
 use crate::case::{Coupling, Equilibrium, MechanicsSetup, Scene, Scheme};
+use crate::checkpoint::{CheckpointPlan, CheckpointState, Scalars};
 use crate::comm::Comm;
 use crate::contact::narrow::ContactLaw;
 use crate::contact::set::ContactSettings;
@@ -22,8 +23,8 @@ use crate::thermal::problem::ThermalProblem;
 use crate::thermal::solve::{HeatLedger, SolverSettings, ThetaWork};
 use std::time::Instant;
 
-/// What a coupled run reports at its end.
-#[derive(Clone, Debug, Default)]
+/// What a coupled run reports at its end (its counters are also a checkpoint's).
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct CoupledSummary {
     pub coupling: String,
     /// Heat steps (quasi-static) or shared steps (dynamic).
@@ -62,13 +63,39 @@ pub struct CoupledSummary {
     pub broken_length: f64,
     /// Rebuilds of the thermal topology after joints broke.
     pub thermal_rebuilds: u64,
+    #[serde(skip)]
     pub energy: MechanicalEnergy,
+    /// Wall seconds, the segments before a restart included.
     pub wall_s: f64,
     pub outputs: usize,
     /// Every crack event of the run (global, sorted by time).
+    #[serde(skip)]
     pub crack_events: Vec<BreakEvent>,
     /// Contact (None when it does not run).
+    #[serde(skip)]
     pub contact: Option<ContactSummary>,
+    /// Checkpoints written and restarts taken (over all segments of the run).
+    pub checkpoints: u64,
+    pub restarts: u64,
+    /// The newest checkpoint this segment wrote.
+    #[serde(skip)]
+    pub last_checkpoint: Option<std::path::PathBuf>,
+    /// The stop signal that ended this segment early (after a checkpoint), if any.
+    #[serde(skip)]
+    pub interrupted: Option<i32>,
+}
+
+/// Checkpoints and restart of a run (none by default).
+#[derive(Default)]
+pub struct RunControl {
+    /// When and where to write checkpoints (None: never, a stop signal included).
+    pub checkpoints: Option<CheckpointPlan>,
+    /// The state to continue from.
+    pub restart: Option<CheckpointState>,
+    /// The case file's text (stored in checkpoints, checked at restarts).
+    pub case_text: String,
+    /// Poll the stop signals (see [`crate::signals`]).
+    pub stop_on_signal: bool,
 }
 
 /// Contact statistics of a run (global).
@@ -312,40 +339,9 @@ pub fn assemble_mechanics(
 
 /// All ranks' crack events so far, sorted by (time, mechanical step, joint), on every rank.
 pub fn gather_events(comm: &Comm, mech: &MechanicalProblem) -> Vec<BreakEvent> {
-    let local: Vec<f64> = mech
-        .events
-        .iter()
-        .flat_map(|e| {
-            [
-                e.joint as f64,
-                e.time,
-                e.x,
-                e.y,
-                mode_code(e.mode),
-                e.d_mode1,
-                e.d_mode2,
-                e.step as f64,
-            ]
-        })
-        .collect();
+    let local: Vec<f64> = mech.events.iter().flat_map(event_row).collect();
     let all = comm.all_gather(&local);
-    let mut v: Vec<BreakEvent> = all
-        .chunks_exact(8)
-        .map(|c| BreakEvent {
-            joint: c[0] as usize,
-            time: c[1],
-            step: c[7] as u64,
-            x: c[2],
-            y: c[3],
-            mode: match c[4] as u8 {
-                0 => BreakMode::Tensile,
-                1 => BreakMode::Shear,
-                _ => BreakMode::Mixed,
-            },
-            d_mode1: c[5],
-            d_mode2: c[6],
-        })
-        .collect();
+    let mut v: Vec<BreakEvent> = all.chunks_exact(8).map(event_from_row).collect();
     v.sort_by(|a, b| {
         a.time
             .total_cmp(&b.time)
@@ -629,6 +625,7 @@ pub fn run_coupled(
     overrides: &Overrides,
     progress: bool,
     observer: &mut CoupledObserver,
+    control: &mut RunControl,
 ) -> Result<CoupledSummary, RunFailure> {
     let me = scene
         .mechanics
@@ -745,31 +742,62 @@ pub fn run_coupled(
         max_iterations: t.max_iterations,
     });
 
-    // initial state: equilibrium under the initial loads (quasi-static), then output
+    // initial state: equilibrium under the initial loads (quasi-static), then output; or
+    // the state of a checkpoint
     let mut time = 0.0;
-    if me.coupling == Coupling::QuasiStatic {
-        equilibrium.solve(
-            comm,
-            &mut mech,
-            time,
-            0.0,
-            &mut guard,
-            &mut broke,
-            &mut summary,
-        )?;
-    } else {
-        mech.compute_forces(comm, time);
-    }
-    // the energy at the start, the baseline of the energy guard
-    let e0 = mech.energies(comm);
-    guard.initial =
-        Some(e0.kinetic + e0.elastic + e0.joint - e0.external_work + e0.damping - e0.contact_work);
     let mut next = 0;
-    while next < times.len() && times[next] <= 0.0 {
-        observer(0.0, thermal.as_ref(), &mut mech)?;
-        summary.outputs += 1;
-        next += 1;
+    let mut wall_before = 0.0;
+    if let Some(ck) = control.restart.take() {
+        let s = restore(
+            comm,
+            scene,
+            sub,
+            info,
+            ck,
+            &mut mech,
+            &mut thermal,
+            equilibrium.newton.as_mut(),
+        )?;
+        time = s.time;
+        next = s.next_output;
+        dt = s.dt;
+        wall_before = s.wall_s;
+        ledger = HeatLedger {
+            stored_start: s.ledger[0],
+            boundary_in: s.ledger[1],
+            fixed_in: s.ledger[2],
+        };
+        guard.initial = s.guard_initial;
+        summary = CoupledSummary {
+            restarts: s.summary.restarts + 1,
+            ..s.summary
+        };
+    } else {
+        if me.coupling == Coupling::QuasiStatic {
+            equilibrium.solve(
+                comm,
+                &mut mech,
+                time,
+                0.0,
+                &mut guard,
+                &mut broke,
+                &mut summary,
+            )?;
+        } else {
+            mech.compute_forces(comm, time);
+        }
+        // the energy at the start, the baseline of the energy guard
+        let e0 = mech.energies(comm);
+        guard.initial = Some(
+            e0.kinetic + e0.elastic + e0.joint - e0.external_work + e0.damping - e0.contact_work,
+        );
+        while next < times.len() && times[next] <= 0.0 {
+            observer(0.0, thermal.as_ref(), &mut mech)?;
+            summary.outputs += 1;
+            next += 1;
+        }
     }
+    let mut last_checkpoint = (time, Instant::now());
     while next < times.len() {
         let target = times[next];
         let (step, reaches_target) = step_towards(time, target, dt);
@@ -826,17 +854,8 @@ pub fn run_coupled(
         if let (true, Some(th)) = (rebuild, thermal.as_mut()) {
             broke = 0;
             let new_sub = rebuild_after_breakage(comm, info, &mech.broken_owned())?;
-            let old = th.corner_temperatures();
-            let mut p = assemble(comm, scene, &new_sub)?;
-            for i in 0..p.n_owned {
-                // the lowest corner of an owned thermal node is local: its old temperature
-                let c = p.slot_src[p.slot_ptr[i] as usize] as usize;
-                p.temperature[i] = old[c];
-            }
-            for &(i, f) in &p.fixed {
-                p.temperature[i as usize] = f.at(time);
-            }
-            p.halo.forward(comm, &mut p.temperature, 1);
+            let mut p =
+                thermal_from_corners(comm, scene, &new_sub, &th.corner_temperatures(), time)?;
             if theta == 0.0 {
                 dt = dt.min(0.9 * p.stable_time_step(comm));
             }
@@ -853,6 +872,48 @@ pub fn run_coupled(
             observer(time, thermal.as_ref(), &mut mech)?;
             summary.outputs += 1;
             next += 1;
+        }
+        // 6. checkpoint: on a stop signal, and every checkpoint_interval (simulated) or
+        // checkpoint_wall (wall-clock) seconds; only where the thermal topology is current
+        if let (Some(plan), true) = (&control.checkpoints, check_now) {
+            let signal = match control.stop_on_signal {
+                true => comm.max_u64(crate::signals::requested().unwrap_or(0) as u64),
+                false => 0,
+            };
+            let sim_due = plan
+                .interval
+                .is_some_and(|i| time - last_checkpoint.0 >= i * (1.0 - 1e-12));
+            let wall_due = plan
+                .wall
+                .is_some_and(|w| comm.any(last_checkpoint.1.elapsed().as_secs_f64() >= w));
+            if signal > 0 || sim_due || wall_due {
+                summary.checkpoints += 1;
+                summary.wall_s = wall_before + start.elapsed().as_secs_f64();
+                let loop_state = LoopState {
+                    time,
+                    next,
+                    dt,
+                    ledger: &ledger,
+                    guard_initial: guard.initial,
+                    summary: &summary,
+                };
+                let path = write_checkpoint(
+                    comm,
+                    plan,
+                    sub,
+                    &control.case_text,
+                    &mut mech,
+                    thermal.as_ref(),
+                    equilibrium.newton.as_ref(),
+                    loop_state,
+                )?;
+                summary.last_checkpoint = Some(path);
+                last_checkpoint = (time, Instant::now());
+                if signal > 0 {
+                    summary.interrupted = Some(signal as i32);
+                    break;
+                }
+            }
         }
     }
     if let Some(b) = bar {
@@ -880,8 +941,237 @@ pub fn run_coupled(
             work: summary.energy.contact_work,
         }
     });
-    summary.wall_s = start.elapsed().as_secs_f64();
+    summary.wall_s = wall_before + start.elapsed().as_secs_f64();
     Ok(summary)
+}
+
+/// A thermal problem on `sub` whose temperatures are `corners` (3 per owned triangle, of the
+/// state before: a rebuild after breakage, a restart), fixed nodes at their value at `time`.
+fn thermal_from_corners(
+    comm: &Comm,
+    scene: &Scene,
+    sub: &Subdomain,
+    corners: &[f64],
+    time: f64,
+) -> Result<ThermalProblem, String> {
+    let mut p = assemble(comm, scene, sub)?;
+    for i in 0..p.n_owned {
+        // the lowest corner of an owned thermal node is local: its old temperature
+        let c = p.slot_src[p.slot_ptr[i] as usize] as usize;
+        p.temperature[i] = corners[c];
+    }
+    for &(i, f) in &p.fixed {
+        p.temperature[i as usize] = f.at(time);
+    }
+    p.halo.forward(comm, &mut p.temperature, 1);
+    Ok(p)
+}
+
+/// The loop variables a checkpoint stores beside the fields.
+struct LoopState<'a> {
+    time: f64,
+    next: usize,
+    dt: f64,
+    ledger: &'a HeatLedger,
+    guard_initial: Option<f64>,
+    summary: &'a CoupledSummary,
+}
+
+/// Collective: the state of the run into a checkpoint of `plan`.
+#[allow(clippy::too_many_arguments)]
+fn write_checkpoint(
+    comm: &Comm,
+    plan: &CheckpointPlan,
+    sub: &Subdomain,
+    case_text: &str,
+    mech: &mut MechanicalProblem,
+    thermal: Option<&ThermalProblem>,
+    newton: Option<&NewtonSolver>,
+    l: LoopState,
+) -> Result<std::path::PathBuf, RunFailure> {
+    let n = mech.n_tri;
+    let mut joint_damage = vec![0.0; 3 * n];
+    let mut joint_broken = vec![0.0; 3 * n];
+    for (t, edges) in mech.tri_edge_joint.iter().enumerate() {
+        for (e, &j) in edges.iter().enumerate() {
+            if j != u32::MAX {
+                joint_damage[3 * t + e] = mech.state.damage[j as usize];
+                joint_broken[3 * t + e] = f64::from(u8::from(mech.state.broken[j as usize]));
+            }
+        }
+    }
+    let events: Vec<f64> = gather_events(comm, mech)
+        .iter()
+        .flat_map(event_row)
+        .collect();
+    let contact_history = comm.all_gather(
+        &mech
+            .contact
+            .as_ref()
+            .map(|c| c.history_rows())
+            .unwrap_or_default(),
+    );
+    let e = mech.energies(comm);
+    let newton_load = newton.and_then(|n| n.load_path()).map(<[f64]>::to_vec);
+    let state = CheckpointState {
+        scalars: Scalars {
+            format: crate::checkpoint::FORMAT,
+            n_triangles: sub.n_triangles_global,
+            ranks: comm.size(),
+            time: l.time,
+            next_output: l.next,
+            dt: l.dt,
+            mechanical_steps: mech.steps,
+            work: [e.external_work, e.damping, e.contact_work],
+            ledger: [
+                l.ledger.stored_start,
+                l.ledger.boundary_in,
+                l.ledger.fixed_in,
+            ],
+            guard_initial: l.guard_initial,
+            wall_s: l.summary.wall_s,
+            has_temperature: thermal.is_some(),
+            has_newton_load: comm.any(newton_load.is_some()),
+            summary: l.summary.clone(),
+        },
+        x: mech.x[..3 * n].to_vec(),
+        y: mech.y[..3 * n].to_vec(),
+        vx: mech.vx[..3 * n].to_vec(),
+        vy: mech.vy[..3 * n].to_vec(),
+        temperature: thermal.map(|th| th.corner_temperatures()),
+        joint_damage,
+        joint_broken,
+        newton_load: newton_load.or_else(|| comm.any(false).then(Vec::new)),
+        events,
+        contact_history,
+    };
+    crate::checkpoint::write(comm, plan, sub, case_text, &state).map_err(RunFailure::from)
+}
+
+/// Collective: puts a checkpoint's state into the freshly assembled problems of a restart and
+/// returns its scalars. The thermal topology is rebuilt from the broken joints, the ghost
+/// positions forwarded, and (dynamic) the forces of the state evaluated, which changes
+/// nothing else: no step is taken and no friction increment is added.
+#[allow(clippy::too_many_arguments)]
+fn restore(
+    comm: &Comm,
+    scene: &Scene,
+    sub: &Subdomain,
+    info: Option<&ModelInfo>,
+    ck: CheckpointState,
+    mech: &mut MechanicalProblem,
+    thermal: &mut Option<ThermalProblem>,
+    newton: Option<&mut NewtonSolver>,
+) -> Result<Scalars, RunFailure> {
+    let s = ck.scalars;
+    let me = scene
+        .mechanics
+        .as_ref()
+        .ok_or("the case has no mechanics")?;
+    if s.has_temperature != thermal.is_some() {
+        return Err("the checkpoint and the case disagree on whether heat runs".into());
+    }
+    let n = mech.n_tri;
+    mech.x[..3 * n].copy_from_slice(&ck.x);
+    mech.y[..3 * n].copy_from_slice(&ck.y);
+    mech.vx[..3 * n].copy_from_slice(&ck.vx);
+    mech.vy[..3 * n].copy_from_slice(&ck.vy);
+    for t in 0..n {
+        for e in 0..3 {
+            let j = mech.tri_edge_joint[t][e];
+            if j != u32::MAX {
+                mech.state.damage[j as usize] = ck.joint_damage[3 * t + e];
+                mech.state.broken[j as usize] = ck.joint_broken[3 * t + e] != 0.0;
+            }
+        }
+    }
+    // the events of owned joints
+    mech.events = ck
+        .events
+        .chunks_exact(8)
+        .map(event_from_row)
+        .filter(|e| {
+            mech.joint_gid
+                .binary_search(&(e.joint as u64))
+                .is_ok_and(|j| (mech.joint_tri[j][0] as usize) < n)
+        })
+        .collect();
+    mech.steps = s.mechanical_steps;
+    if comm.is_root() {
+        [
+            mech.energy.external_work,
+            mech.energy.damping,
+            mech.energy.contact_work,
+        ] = s.work;
+    }
+    let owned = |g: f64| mech.tri_gid[..n].binary_search(&(g as u64)).is_ok();
+    let rows: Vec<f64> = ck
+        .contact_history
+        .chunks_exact(4)
+        .filter(|r| owned(r[0]))
+        .flatten()
+        .copied()
+        .collect();
+    if let Some(cs) = mech.contact.as_mut() {
+        cs.restore_history(&rows);
+    }
+    if let Some(nw) = newton {
+        nw.set_load_path(ck.newton_load);
+    }
+    mech.forward_positions(comm);
+    if let (Some(th), Some(corners)) = (thermal.as_mut(), ck.temperature.as_ref()) {
+        let broken = mech.broken_owned();
+        let rebuilt = match comm.any(!broken.is_empty()) {
+            true => Some(rebuild_after_breakage(comm, info, &broken)?),
+            false => None,
+        };
+        *th = thermal_from_corners(
+            comm,
+            scene,
+            rebuilt.as_ref().unwrap_or(sub),
+            corners,
+            s.time,
+        )?;
+        thermal_load(mech, th, me.reference_temperature);
+    }
+    if me.coupling == Coupling::Dynamic {
+        mech.compute_forces(comm, s.time);
+    }
+    if let Some(th) = thermal.as_mut() {
+        update_crack_closure(comm, th, mech);
+    }
+    Ok(s)
+}
+
+/// A crack event as a checkpoint row (the order [`event_from_row`] reads).
+fn event_row(e: &BreakEvent) -> [f64; 8] {
+    [
+        e.joint as f64,
+        e.time,
+        e.x,
+        e.y,
+        mode_code(e.mode),
+        e.d_mode1,
+        e.d_mode2,
+        e.step as f64,
+    ]
+}
+
+fn event_from_row(c: &[f64]) -> BreakEvent {
+    BreakEvent {
+        joint: c[0] as usize,
+        time: c[1],
+        step: c[7] as u64,
+        x: c[2],
+        y: c[3],
+        mode: match c[4] as u8 {
+            0 => BreakMode::Tensile,
+            1 => BreakMode::Shear,
+            _ => BreakMode::Mixed,
+        },
+        d_mode1: c[5],
+        d_mode2: c[6],
+    }
 }
 
 #[cfg(test)]

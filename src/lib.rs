@@ -4,6 +4,7 @@
 
 pub mod bench;
 pub mod case;
+pub mod checkpoint;
 pub mod comm;
 pub mod contact;
 pub mod coupled;
@@ -11,6 +12,7 @@ pub mod io;
 pub mod mechanics;
 pub mod mesh;
 pub mod model;
+pub mod signals;
 pub mod solve;
 pub mod solver;
 pub mod subdomain;

@@ -30,7 +30,7 @@ fn main() {
         fdemtm::solve::finalize();
         // every HDF5 handle is dropped inside dispatch, before the universe finalises MPI
         match result {
-            Ok(()) => 0,
+            Ok(code) => code,
             Err(msg) => {
                 // collective failures (every rank has rank 0's message) are printed once
                 let collective =

@@ -93,6 +93,9 @@ pub struct OutputSetup {
     pub interval: Option<f64>,
     pub times: Vec<f64>,
     pub fields: bool,
+    /// Simulated and wall-clock seconds between checkpoints (runs with mechanics).
+    pub checkpoint_interval: Option<f64>,
+    pub checkpoint_wall: Option<f64>,
 }
 
 /// A validated case.
@@ -114,7 +117,8 @@ pub struct Scene {
     pub end_time: f64,
     pub output: OutputSetup,
     pub verify: Option<VerifySpec>,
-    text: String,
+    /// The case file's text as read (checkpoints store it, restarts compare it).
+    pub text: String,
 }
 
 /// Reads and validates a case file.
@@ -252,6 +256,8 @@ pub fn load_str(text: &str, path: &Path) -> Result<Scene, CaseError> {
     };
     let out = &raw.output;
     v.positive_opt("interval", out.interval)?;
+    v.positive_opt("checkpoint_interval", out.checkpoint_interval)?;
+    v.positive_opt("checkpoint_wall", out.checkpoint_wall)?;
     let mut times = out.times.clone().unwrap_or_default();
     for &t in &times {
         if !(t >= 0.0 && t <= end_time) {
@@ -268,6 +274,8 @@ pub fn load_str(text: &str, path: &Path) -> Result<Scene, CaseError> {
         interval: out.interval,
         times,
         fields: out.fields.unwrap_or(true),
+        checkpoint_interval: out.checkpoint_interval,
+        checkpoint_wall: out.checkpoint_wall,
     };
     Ok(Scene {
         name,

@@ -199,6 +199,11 @@ pub struct OutputTable {
     pub times: Option<Vec<f64>>,
     /// Write HDF5/XDMF fields (default true).
     pub fields: Option<bool>,
+    /// Simulated time between checkpoints (s); runs with mechanics. Default: none (a stop
+    /// signal still writes one).
+    pub checkpoint_interval: Option<f64>,
+    /// Wall-clock time between checkpoints (s).
+    pub checkpoint_wall: Option<f64>,
 }
 
 /// What `fdemtm verify` checks for this case (the analytic solution is chosen by `kind`).

@@ -264,6 +264,33 @@ impl ContactSet {
         self.dirty = true;
     }
 
+    /// The pairs that carry friction history, as rows `[gid a, gid b, h0, h1]` (for a
+    /// checkpoint; each pair is held by one rank, the owner of its lower-gid triangle).
+    pub fn history_rows(&self) -> Vec<f64> {
+        self.pair_gid
+            .iter()
+            .zip(&self.history)
+            .filter(|(_, h)| h[0] != 0.0 || h[1] != 0.0)
+            .flat_map(|(g, h)| [g[0] as f64, g[1] as f64, h[0], h[1]])
+            .collect()
+    }
+
+    /// Restores friction history from checkpoint rows (`[gid a, gid b, h0, h1]`, those of
+    /// the pairs this rank holds) and forces a rebuild at the next evaluation, which carries
+    /// the history onto the rebuilt candidate pairs.
+    pub fn restore_history(&mut self, rows: &[f64]) {
+        let mut v: Vec<([u64; 2], [f64; 2])> = rows
+            .chunks_exact(4)
+            .map(|r| ([r[0] as u64, r[1] as u64], [r[2], r[3]]))
+            .collect();
+        v.sort_by_key(|p| p.0);
+        self.pair_gid = v.iter().map(|p| p.0).collect();
+        self.history = v.iter().map(|p| p.1).collect();
+        self.pairs.clear();
+        self.touching.clear();
+        self.dirty = true;
+    }
+
     /// The contributions of the last evaluation, for assembly (shareable across threads).
     pub fn sources(&self) -> ContactSources<'_> {
         ContactSources {

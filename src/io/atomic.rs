@@ -97,8 +97,51 @@ impl Drop for TempFileGuard {
     }
 }
 
-/// Writes a file atomically: `fill` writes the content into a buffered temporary file, which
-/// is flushed, synced and renamed onto `path`. Returns `path`.
+/// Creates `path` exclusively for writing: whatever sits at that name (a stale temporary
+/// file, or a link planted there) is removed first, never followed, and the file is created
+/// with `O_EXCL` (so a link planted between the two steps makes this fail, not write through).
+pub fn create_new(path: &Path) -> Result<File, OutputError> {
+    let io_err = |what: &str, source| OutputError::Io {
+        path: path.to_path_buf(),
+        what: what.to_string(),
+        source,
+    };
+    match std::fs::remove_file(path) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+            return Err(io_err("removing a stale file at the temporary name", e))
+        }
+        _ => {}
+    }
+    std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(path)
+        .map_err(|e| io_err("creating", e))
+}
+
+/// Writes `bytes` into a file created by [`create_new`], synced. On failure the file is
+/// removed.
+pub fn write_new(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
+    let file = create_new(path)?;
+    let r = (|| {
+        let mut w = BufWriter::new(file);
+        w.write_all(bytes)?;
+        let file = w.into_inner().map_err(|e| e.into_error())?;
+        file.sync_data()
+    })();
+    r.map_err(|source| {
+        let _ = std::fs::remove_file(path);
+        OutputError::Io {
+            path: path.to_path_buf(),
+            what: "writing".into(),
+            source,
+        }
+    })
+}
+
+/// Writes a file atomically: `fill` writes the content into a buffered temporary file
+/// (created by [`create_new`]), which is flushed, synced and renamed onto `path`. Returns
+/// `path`. On failure nothing at `path` changes.
 pub fn write_atomic<F>(path: &Path, fill: F) -> Result<PathBuf, OutputError>
 where
     F: FnOnce(&mut BufWriter<File>) -> std::io::Result<()>,
@@ -109,7 +152,7 @@ where
         what: what.to_string(),
         source,
     };
-    let file = File::create(guard.temp_path()).map_err(|e| io_err("creating", e))?;
+    let file = create_new(guard.temp_path())?;
     let mut w = BufWriter::new(file);
     fill(&mut w).map_err(|e| io_err("writing", e))?;
     let file = w
@@ -213,6 +256,19 @@ mod tests {
         assert!(err.to_string().contains("simulated failure"), "{err}");
         assert!(!target2.exists());
         assert!(!temp_path(&target2).exists());
+    }
+
+    #[test]
+    fn a_link_planted_at_the_temporary_name_is_not_followed() {
+        let dir = tempfile::tempdir().unwrap();
+        let victim = dir.path().join("victim.txt");
+        std::fs::write(&victim, b"precious").unwrap();
+        let target = dir.path().join("g.csv");
+        std::os::unix::fs::symlink(&victim, temp_path(&target)).unwrap();
+        write_bytes_atomic(&target, b"new").unwrap();
+        assert_eq!(std::fs::read(&victim).unwrap(), b"precious");
+        assert_eq!(std::fs::read(&target).unwrap(), b"new");
+        assert!(!temp_path(&target).exists());
     }
 
     #[test]

@@ -30,10 +30,21 @@
 //! All methods are collective over the communicator given to [`FieldWriter::create`]. After
 //! every collective HDF5 operation the ranks agree (one small all-reduce) on success, so a
 //! local failure makes every rank return an error instead of leaving the others blocked in
-//! the next collective call. The file is written as `<path>.tmp`; [`FieldWriter::finish`]
-//! renames it and writes `<path stem>.xdmf`; dropping the writer unfinished removes the
-//! temporary file. The writer holds HDF5 handles and a duplicated communicator: it must be
-//! finished or dropped (on all ranks) before the MPI `Universe` is dropped.
+//! the next collective call.
+//!
+//! Readable at every instant: a running writer writes `<stem>.partial.h5` ([`live_path`]),
+//! created exclusively (a stale file or a link planted at that name is removed first, never
+//! followed). After the mesh and after every step the file is flushed (valid on disk) and rank
+//! 0 rewrites `<stem>.partial.xdmf` atomically, naming only the steps complete in it, so
+//! ParaView or meshio can open a running or a killed run. [`FieldWriter::finish`] closes the
+//! file and commits the pair: the final XDMF is written under a temporary name, the partial
+//! XDMF and the previous run's final XDMF are removed, the HDF5 file is renamed onto `path`,
+//! then the XDMF onto `<stem>.xdmf`; at no instant does an XDMF name a dataset its HDF5 file
+//! lacks, and a failure never deletes an earlier complete output. [`FieldWriter::reopen`]
+//! continues a partial file after a restart (later steps dropped). Dropping an unfinished
+//! writer leaves the partial pair as it was after its last step. The writer holds HDF5
+//! handles and a duplicated communicator: it must be finished or dropped (on all ranks)
+//! before the MPI `Universe` is dropped.
 
 use std::cell::Cell;
 use std::os::raw::c_int;
@@ -51,7 +62,7 @@ use hdf5_sys::h5s::{
     H5S_seloper_t, H5Sclose, H5Scombine_select, H5Screate_simple, H5Sget_select_npoints,
     H5Sselect_hyperslab, H5Sselect_none,
 };
-use hdf5_sys::h5t::{H5T_NATIVE_DOUBLE, H5T_NATIVE_INT64, H5T_NATIVE_UINT32};
+use hdf5_sys::h5t::{H5T_NATIVE_DOUBLE, H5T_NATIVE_INT64, H5T_NATIVE_UINT32, H5T_NATIVE_UINT8};
 use mpi::collective::SystemOperation;
 use mpi::datatype::{Equivalence, Partition, PartitionMut};
 use mpi::raw::AsRaw;
@@ -59,7 +70,7 @@ use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
 use mpi::Count;
 
-use super::atomic::{temp_path, TempFileGuard};
+use super::atomic::{write_bytes_atomic, write_new, TempFileGuard};
 use super::xdmf::{temporal_xdmf, Center, NumberType, XdmfAttribute, XdmfMesh, XdmfStep};
 use super::OutputError;
 
@@ -82,6 +93,28 @@ pub const AUTO_DIRECT_MAX_RUNS: usize = 1024;
 /// The XDMF file written beside an HDF5 field file: same directory and stem, `.xdmf`.
 pub fn xdmf_path_for(h5_path: &Path) -> PathBuf {
     h5_path.with_extension("xdmf")
+}
+
+/// `<stem>.partial.h5` beside `path` (`out/run.h5` -> `out/run.partial.h5`): the file a
+/// running writer writes; its index is [`xdmf_path_for`] of it (`out/run.partial.xdmf`).
+pub fn live_path(path: &Path) -> PathBuf {
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let ext = path
+        .extension()
+        .map(|e| format!(".{}", e.to_string_lossy()))
+        .unwrap_or_default();
+    path.with_file_name(format!("{stem}.partial{ext}"))
+}
+
+/// Removes whatever is at `path` (a file or a link, never a link's target); absent is fine.
+pub(crate) fn remove_if_present(path: &Path) -> std::io::Result<()> {
+    match std::fs::remove_file(path) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(e),
+        _ => Ok(()),
+    }
 }
 
 /// How the rows of the owned triangles reach the file (see the module documentation).
@@ -111,8 +144,8 @@ pub struct IoModeStats {
 }
 
 /// An HDF5 identifier closed on drop.
-struct Hid {
-    id: hid_t,
+pub(super) struct Hid {
+    pub(super) id: hid_t,
     close: unsafe extern "C" fn(hid_t) -> herr_t,
 }
 
@@ -126,13 +159,19 @@ impl Drop for Hid {
 }
 
 /// Element types written by this module: the HDF5 native memory type and MPI equivalence.
-trait Native: Copy + Default + Equivalence + hdf5::H5Type {
+pub(super) trait Native: Copy + Default + Equivalence + hdf5::H5Type {
     fn mem_type() -> hid_t;
 }
 
 impl Native for f64 {
     fn mem_type() -> hid_t {
         *H5T_NATIVE_DOUBLE
+    }
+}
+
+impl Native for u8 {
+    fn mem_type() -> hid_t {
+        *H5T_NATIVE_UINT8
     }
 }
 
@@ -150,19 +189,19 @@ impl Native for u32 {
 
 /// The file dataspace with this rank's selection and the matching memory dataspace for one
 /// dataset shape.
-struct Shape {
+pub(super) struct Shape {
     /// Global dataset dimensions.
-    dims: Vec<hsize_t>,
-    file_space: Hid,
-    mem_space: Hid,
+    pub(super) dims: Vec<hsize_t>,
+    pub(super) file_space: Hid,
+    pub(super) mem_space: Hid,
     /// Elements this rank writes (all columns counted).
-    n_local: usize,
+    pub(super) n_local: usize,
 }
 
 impl Shape {
     /// Rows `rows_per_tri * t .. rows_per_tri * (t + 1)` (all `cols` columns; 1-D when `cols`
     /// is `None`) of every triangle `t` in `runs` (`(first, count)` of consecutive ids).
-    fn per_triangle(
+    pub(super) fn per_triangle(
         n_tri: u64,
         runs: &[(u64, u64)],
         rows_per_tri: u64,
@@ -315,7 +354,7 @@ unsafe fn select_groups(dims: &[hsize_t], groups: &[Strided]) -> hdf5::Result<Hi
 }
 
 /// Runs `(first, count)` of consecutive ids of a sorted id list.
-fn runs_of(ids: &[u64]) -> Vec<(u64, u64)> {
+pub(super) fn runs_of(ids: &[u64]) -> Vec<(u64, u64)> {
     let mut runs: Vec<(u64, u64)> = Vec::new();
     for &t in ids {
         match runs.last_mut() {
@@ -423,6 +462,22 @@ impl Exchange {
     }
 }
 
+/// A dataset transfer property list for collective MPI-IO transfers.
+pub(super) fn collective_dxpl() -> hdf5::Result<Hid> {
+    hdf5::sync::sync(|| unsafe {
+        let id = hdf5::h5check(H5Pcreate(*H5P_CLS_DATASET_XFER))?;
+        let dxpl = Hid {
+            id,
+            close: H5Pclose,
+        };
+        hdf5::h5check(H5Pset_dxpl_mpio(
+            dxpl.id,
+            H5FD_mpio_xfer_t::H5FD_MPIO_COLLECTIVE,
+        ))?;
+        Ok(dxpl)
+    })
+}
+
 /// The open HDF5 state. Field order is the close order: spaces and groups before the file.
 struct H5State {
     cell: Shape,
@@ -446,16 +501,19 @@ struct StepRecord {
 /// Collective writer of one HDF5 field file (+ XDMF) for a partitioned triangle mesh. See the
 /// module documentation for the layout and the collective protocol.
 pub struct FieldWriter {
-    /// Closed first (declaration order), before the temporary file is removed.
     h5: Option<H5State>,
-    /// Rank 0 only: removes `<path>.tmp` unless the file was committed.
-    guard: Option<TempFileGuard>,
     comm: SimpleCommunicator,
+    /// The final name and the name written while running ([`live_path`]).
     path: PathBuf,
+    live: PathBuf,
+    /// Write the XDMF index (the partial one after every step, the final one at `finish`).
+    index: bool,
     n_tri: u64,
     n_owned: usize,
     /// `Some` with [`WriteStrategy::Redistribute`].
     exchange: Option<Exchange>,
+    /// The `(first, count)` runs of triangles this rank's selections cover in the file.
+    file_runs: Vec<(u64, u64)>,
     steps: Vec<StepRecord>,
     stats: Cell<IoModeStats>,
 }
@@ -539,10 +597,221 @@ impl FieldWriter {
         triangle_region: &[u32],
         strategy: WriteStrategy,
     ) -> Result<Self, OutputError> {
+        Self::create_full(
+            comm,
+            path,
+            n_triangles_global,
+            owned_triangles,
+            node_xy,
+            triangle_region,
+            strategy,
+            true,
+        )
+    }
+
+    /// [`create_with`](Self::create_with); `index: false` writes no XDMF (checkpoints).
+    #[allow(clippy::too_many_arguments)]
+    pub fn create_full(
+        comm: &SimpleCommunicator,
+        path: &Path,
+        n_triangles_global: u64,
+        owned_triangles: &[u64],
+        node_xy: &[[f64; 2]],
+        triangle_region: &[u32],
+        strategy: WriteStrategy,
+        index: bool,
+    ) -> Result<Self, OutputError> {
+        let mut w = Self::prepare(
+            comm,
+            path,
+            n_triangles_global,
+            owned_triangles,
+            Some((node_xy, triangle_region)),
+            strategy,
+            index,
+        )?;
+        // whatever sits at the live name (a stale file, a planted link) is removed, never
+        // followed, and the file is created exclusively
+        let live = w.live.clone();
+        let removed = match w.comm.rank() {
+            0 => remove_if_present(&live).map_err(|source| OutputError::Io {
+                path: live.clone(),
+                what: "removing a stale file at the temporary name".into(),
+                source,
+            }),
+            _ => Ok(()),
+        };
+        w.agree_io(removed, "removing a stale file at the temporary name")?;
+        let raw_comm = w.comm.as_raw();
+        let file = w.collective("creating the file (MPI-IO driver)", || {
+            File::with_options()
+                .with_fapl(|p| {
+                    p.mpio(raw_comm, None)
+                        .all_coll_metadata_ops(true)
+                        .coll_metadata_write(true)
+                })
+                .create_excl(&live)
+        })?;
+        let n = w.n_tri;
+        w.collective("writing attribute n_triangles", || {
+            file.new_attr::<u64>()
+                .create("n_triangles")?
+                .write_scalar(&n)
+        })?;
+        let steps_group = w.collective("creating /steps", || file.create_group("steps"))?;
+        w.open_state(file, steps_group)?;
+
+        // The mesh.
+        let mesh = w.collective("creating /mesh", || w.state().file.create_group("mesh"))?;
+        let conn: Vec<i64> = owned_triangles
+            .iter()
+            .flat_map(|&t| {
+                let p = 3 * t as i64;
+                [p, p + 1, p + 2]
+            })
+            .collect();
+        w.write_dataset(&mesh, "points", Which::NodeVec, node_xy.as_flattened())?;
+        w.write_dataset(&mesh, "triangles", Which::Tri, &conn)?;
+        w.write_dataset(&mesh, "region", Which::Cell, triangle_region)?;
+        drop(mesh);
+        w.publish()?;
+        Ok(w)
+    }
+
+    /// Collective. Continues the partial file of `path` ([`live_path`]) that an interrupted
+    /// run left (closed or not): its first `keep` steps stay, later ones are dropped, and
+    /// steps are appended from there. Without a partial file, a copy of the complete file at
+    /// `path` is continued (a finished run extended or redone from a checkpoint). The file must have `n_triangles_global` triangles and
+    /// at least `keep` complete steps. The partition may differ from the run that wrote it.
+    pub fn reopen(
+        comm: &SimpleCommunicator,
+        path: &Path,
+        n_triangles_global: u64,
+        owned_triangles: &[u64],
+        keep: usize,
+    ) -> Result<Self, OutputError> {
+        let mut w = Self::prepare(
+            comm,
+            path,
+            n_triangles_global,
+            owned_triangles,
+            None,
+            WriteStrategy::Auto,
+            true,
+        )?;
+        let live = w.live.clone();
+        let copied =
+            match w.comm.rank() {
+                0 if !live.exists() && path.exists() => std::fs::copy(path, &live)
+                    .map(|_| ())
+                    .map_err(|source| OutputError::Io {
+                        path: live.clone(),
+                        what: format!("copying {} to continue it", path.display()),
+                        source,
+                    }),
+                _ => Ok(()),
+            };
+        w.agree_io(copied, "copying the complete output to continue it")?;
+        let raw_comm = w.comm.as_raw();
+        let file = w.collective("opening the partial output of the interrupted run", || {
+            File::with_options()
+                .with_fapl(|p| {
+                    p.mpio(raw_comm, None)
+                        .all_coll_metadata_ops(true)
+                        .coll_metadata_write(true)
+                })
+                .open_rw(&live)
+        })?;
+        let n_file: u64 = w.collective("reading attribute n_triangles", || {
+            file.attr("n_triangles")?.read_scalar()
+        })?;
+        if n_file != n_triangles_global {
+            return Err(OutputError::Invalid {
+                path: live,
+                what: format!("it has {n_file} triangles, the restarted run {n_triangles_global}"),
+            });
+        }
+        let steps_group = w.collective("opening /steps", || file.group("steps"))?;
+        let n3 = 3 * n_triangles_global as usize;
+        let (records, later) = w.collective("reading the steps", || {
+            let mut records = Vec::new();
+            for k in 0..keep {
+                let name = k.to_string();
+                if !steps_group.link_exists(&name) {
+                    break;
+                }
+                let g = steps_group.group(&name)?;
+                let mut r = StepRecord {
+                    time: g.attr("time")?.read_scalar()?,
+                    node: Vec::new(),
+                    node_vectors: Vec::new(),
+                    cell: Vec::new(),
+                };
+                for f in g.member_names()? {
+                    match g.dataset(&f)?.shape().as_slice() {
+                        [m] if *m == n3 => r.node.push(f),
+                        [m] if *m == n3 / 3 => r.cell.push(f),
+                        [m, 2] if *m == n3 => r.node_vectors.push(f),
+                        _ => {}
+                    }
+                }
+                records.push(r);
+            }
+            let mut later: Vec<String> = steps_group
+                .member_names()?
+                .into_iter()
+                .filter(|m| m.parse::<usize>().map_or(true, |k| k >= keep))
+                .collect();
+            later.sort();
+            Ok((records, later))
+        })?;
+        if records.len() < keep {
+            return Err(OutputError::Invalid {
+                path: live,
+                what: format!(
+                    "it has {} complete output steps, the checkpoint needs {keep}",
+                    records.len()
+                ),
+            });
+        }
+        w.collective("dropping the steps after the checkpoint", || {
+            for m in &later {
+                steps_group.unlink(m)?;
+            }
+            // what `finish` or the caller added at the root (`/time`, tables) goes too
+            for m in file.member_names()? {
+                if m != "mesh" && m != "steps" {
+                    file.unlink(&m)?;
+                }
+            }
+            if file.attr_names()?.iter().any(|a| a == "n_steps") {
+                file.delete_attr("n_steps")?;
+            }
+            Ok(())
+        })?;
+        w.steps = records;
+        w.open_state(file, steps_group)?;
+        w.publish()?;
+        Ok(w)
+    }
+
+    /// Validation, agreement and the transfer plan shared by [`create_full`] and [`reopen`].
+    ///
+    /// [`create_full`]: Self::create_full
+    /// [`reopen`]: Self::reopen
+    fn prepare(
+        comm: &SimpleCommunicator,
+        path: &Path,
+        n_triangles_global: u64,
+        owned_triangles: &[u64],
+        mesh: Option<(&[[f64; 2]], &[u32])>,
+        strategy: WriteStrategy,
+        index: bool,
+    ) -> Result<Self, OutputError> {
         let comm = comm.duplicate();
         let rank = comm.rank();
         let path = path.to_path_buf();
-        let tmp = temp_path(&path);
+        let live = live_path(&path);
 
         // Local validation, then one agreement (also on the arguments that must be equal).
         let n_owned = owned_triangles.len();
@@ -559,15 +828,15 @@ impl FieldWriter {
             .is_none_or(|n| n.contains(':'))
         {
             problem = Some("the file name must be UTF-8 without ':' (XDMF syntax)".into());
-        } else if node_xy.len() != 3 * n_owned {
+        } else if mesh.is_some_and(|(xy, _)| xy.len() != 3 * n_owned) {
             problem = Some(format!(
                 "node_xy has {} points, expected 3 x {n_owned} owned triangles",
-                node_xy.len()
+                mesh.map_or(0, |m| m.0.len())
             ));
-        } else if triangle_region.len() != n_owned {
+        } else if mesh.is_some_and(|(_, r)| r.len() != n_owned) {
             problem = Some(format!(
                 "triangle_region has {} entries, expected {n_owned}",
-                triangle_region.len()
+                mesh.map_or(0, |m| m.1.len())
             ));
         } else if owned_triangles.windows(2).any(|w| w[0] >= w[1]) {
             problem = Some("owned_triangles is not strictly increasing".into());
@@ -586,7 +855,7 @@ impl FieldWriter {
         fnv(&mut h, &n_triangles_global.to_le_bytes());
         fnv(&mut h, path.as_os_str().as_encoded_bytes());
         fnv(&mut h, format!("{strategy:?}").as_bytes());
-        Self::agree_on(&comm, &tmp, "checking the arguments", problem, h)?;
+        Self::agree_on(&comm, &live, "checking the arguments", problem, h)?;
 
         // Exact partition check (and the redistribution plan): every triangle once.
         let plan = Exchange::plan(&comm, n_triangles_global, owned_triangles);
@@ -594,7 +863,7 @@ impl FieldWriter {
             Ok(p) => (Some(p), None),
             Err(e) => (None, Some(e)),
         };
-        Self::agree_on(&comm, &tmp, "checking the partition", problem, 0)?;
+        Self::agree_on(&comm, &live, "checking the partition", problem, 0)?;
         let owned_runs = runs_of(owned_triangles);
         let mut max_runs = 0u64;
         comm.all_reduce_into(
@@ -614,73 +883,71 @@ impl FieldWriter {
         } else {
             (None, owned_runs)
         };
-
-        let guard = (rank == 0).then(|| TempFileGuard::new(&path));
-        let mut w = FieldWriter {
+        Ok(FieldWriter {
             h5: None,
-            guard,
             comm,
             path,
+            live,
+            index,
             n_tri: n_triangles_global,
             n_owned,
             exchange,
+            file_runs,
             steps: Vec::new(),
             stats: Cell::new(IoModeStats::default()),
-        };
+        })
+    }
 
-        let raw_comm = w.comm.as_raw();
-        let file = w.collective("creating the file (MPI-IO driver)", || {
-            File::with_options()
-                .with_fapl(|p| {
-                    p.mpio(raw_comm, None)
-                        .all_coll_metadata_ops(true)
-                        .coll_metadata_write(true)
-                })
-                .create(&tmp)
-        })?;
-        let n = w.n_tri;
-        let state = w.collective("creating the dataspaces and groups", || {
-            let dxpl = hdf5::sync::sync(|| unsafe {
-                let id = hdf5::h5check(H5Pcreate(*H5P_CLS_DATASET_XFER))?;
-                let dxpl = Hid {
-                    id,
-                    close: H5Pclose,
-                };
-                hdf5::h5check(H5Pset_dxpl_mpio(
-                    dxpl.id,
-                    H5FD_mpio_xfer_t::H5FD_MPIO_COLLECTIVE,
-                ))?;
-                Ok::<_, hdf5::Error>(dxpl)
-            })?;
-            file.new_attr::<u64>()
-                .create("n_triangles")?
-                .write_scalar(&n)?;
-            let steps_group = file.create_group("steps")?;
+    /// The dataspaces and the transfer property list of an open file (collective).
+    fn open_state(&mut self, file: File, steps_group: Group) -> Result<(), OutputError> {
+        let n = self.n_tri;
+        let runs = &self.file_runs;
+        let state = self.collective("creating the dataspaces", || {
             Ok(H5State {
-                cell: Shape::per_triangle(n, &file_runs, 1, None)?,
-                node: Shape::per_triangle(n, &file_runs, 3, None)?,
-                node_vec: Shape::per_triangle(n, &file_runs, 3, Some(2))?,
-                tri: Shape::per_triangle(n, &file_runs, 1, Some(3))?,
-                dxpl,
+                cell: Shape::per_triangle(n, runs, 1, None)?,
+                node: Shape::per_triangle(n, runs, 3, None)?,
+                node_vec: Shape::per_triangle(n, runs, 3, Some(2))?,
+                tri: Shape::per_triangle(n, runs, 1, Some(3))?,
+                dxpl: collective_dxpl()?,
                 steps_group,
                 file,
             })
         })?;
-        w.h5 = Some(state);
+        self.h5 = Some(state);
+        Ok(())
+    }
 
-        // The mesh.
-        let mesh = w.collective("creating /mesh", || w.state().file.create_group("mesh"))?;
-        let conn: Vec<i64> = owned_triangles
-            .iter()
-            .flat_map(|&t| {
-                let p = 3 * t as i64;
-                [p, p + 1, p + 2]
-            })
-            .collect();
-        w.write_dataset(&mesh, "points", Which::NodeVec, node_xy.as_flattened())?;
-        w.write_dataset(&mesh, "triangles", Which::Tri, &conn)?;
-        w.write_dataset(&mesh, "region", Which::Cell, triangle_region)?;
-        Ok(w)
+    /// Collective: flushes the file (valid on disk from here) and, with an index, rank 0
+    /// rewrites the partial XDMF atomically with the steps written so far.
+    fn publish(&self) -> Result<(), OutputError> {
+        self.collective("flushing the file", || self.state().file.flush())?;
+        if !self.index {
+            return Ok(());
+        }
+        let r = match self.comm.rank() {
+            0 => {
+                let text = temporal_xdmf(&self.xdmf_mesh(&self.live), &self.xdmf_steps());
+                write_bytes_atomic(&xdmf_path_for(&self.live), text.as_bytes()).map(|_| ())
+            }
+            _ => Ok(()),
+        };
+        self.agree_io(r, "writing the partial XDMF index")
+    }
+
+    /// All ranks learn whether a rank-local file operation succeeded.
+    fn agree_io(&self, r: Result<(), OutputError>, what: &str) -> Result<(), OutputError> {
+        let ok = i32::from(r.is_ok());
+        let mut all = 0i32;
+        self.comm
+            .all_reduce_into(&ok, &mut all, SystemOperation::min());
+        match r {
+            Err(e) => Err(e),
+            Ok(()) if all == 0 => Err(OutputError::OtherRank {
+                path: self.live.clone(),
+                what: what.to_string(),
+            }),
+            Ok(()) => Ok(()),
+        }
     }
 
     /// Collective. Appends output step `k = n_steps()` at `time` with node scalar fields (3
@@ -738,8 +1005,13 @@ impl FieldWriter {
             fnv(&mut h, name.as_bytes());
             fnv(&mut h, &[0]);
         }
-        let tmp = temp_path(&self.path);
-        Self::agree_on(&self.comm, &tmp, &format!("checking step {k}"), problem, h)?;
+        Self::agree_on(
+            &self.comm,
+            &self.live,
+            &format!("checking step {k}"),
+            problem,
+            h,
+        )?;
 
         let group = self.collective(&format!("creating /steps/{k}"), || {
             let g = self.state().steps_group.create_group(&k.to_string())?;
@@ -761,12 +1033,9 @@ impl FieldWriter {
             node_vectors: node_vectors.iter().map(|(n, _)| n.to_string()).collect(),
             cell: cell_fields.iter().map(|(n, _)| n.to_string()).collect(),
         });
-        Ok(())
+        self.publish()
     }
 
-    /// Collective. Writes `/time`, closes the file, renames `<path>.tmp` to `path` and writes
-    /// the XDMF index ([`xdmf_path_for`]`(path)`, atomically, by rank 0). Returns the XDMF
-    /// path (the HDF5 file is `path`). On any failure no final file appears.
     /// Writes a small table `/<name>` of `cols` columns (f64 [rows, cols]) whose rows rank 0
     /// holds (the crack event list, say); other ranks pass `&[]`. Collective.
     pub fn write_root_table(
@@ -775,16 +1044,36 @@ impl FieldWriter {
         cols: u64,
         rows: &[f64],
     ) -> Result<(), OutputError> {
+        self.write_root(name, Some(cols), rows)
+    }
+
+    /// Writes `/<name>`, u8 [len], from rank 0's `bytes` (text: a JSON record, a case file);
+    /// other ranks pass `&[]`. Collective.
+    pub fn write_root_bytes(&mut self, name: &str, bytes: &[u8]) -> Result<(), OutputError> {
+        self.write_root(name, None, bytes)
+    }
+
+    fn write_root<T: Native>(
+        &mut self,
+        name: &str,
+        cols: Option<u64>,
+        rows: &[T],
+    ) -> Result<(), OutputError> {
         let is_root = self.comm.rank() == 0;
-        let mut n_rows = if is_root { rows.len() as u64 / cols } else { 0 };
+        let ncol = cols.unwrap_or(1);
+        let mut n_rows = if is_root { rows.len() as u64 / ncol } else { 0 };
         self.comm.process_at_rank(0).broadcast_into(&mut n_rows);
         let shape = self.collective(&format!("preparing /{name}"), || {
-            Shape::root_only(n_rows, Some(cols), is_root)
+            Shape::root_only(n_rows, cols, is_root)
         })?;
-        let d = self.create_dataset::<f64>(&self.state().file, name, &[n_rows, cols])?;
+        let dims: Vec<hsize_t> = match cols {
+            Some(c) => vec![n_rows, c],
+            None => vec![n_rows],
+        };
+        let d = self.create_dataset::<T>(&self.state().file, name, &dims)?;
         if n_rows > 0 {
-            let mine: &[f64] = if is_root {
-                &rows[..(n_rows * cols) as usize]
+            let mine: &[T] = if is_root {
+                &rows[..(n_rows * ncol) as usize]
             } else {
                 &[]
             };
@@ -793,7 +1082,79 @@ impl FieldWriter {
         Ok(())
     }
 
+    /// Collective. Writes this rank's node values (3 per owned triangle) as `/<name>` [3N]
+    /// at the root of the file (checkpoint state, not a step).
+    pub fn write_node_dataset(&mut self, name: &str, values: &[f64]) -> Result<(), OutputError> {
+        assert_eq!(
+            values.len(),
+            3 * self.n_owned,
+            "{name}: 3 values per owned triangle"
+        );
+        self.write_dataset(&self.state().file, name, Which::Node, values)
+    }
+
+    /// Collective. Writes this rank's cell values (1 per owned triangle) as `/<name>` [N].
+    pub fn write_cell_dataset(&mut self, name: &str, values: &[f64]) -> Result<(), OutputError> {
+        assert_eq!(
+            values.len(),
+            self.n_owned,
+            "{name}: 1 value per owned triangle"
+        );
+        self.write_dataset(&self.state().file, name, Which::Cell, values)
+    }
+
+    /// Collective. Writes `/time`, closes the file and commits the run's pair (see the
+    /// module documentation): the HDF5 file becomes `path`, its index
+    /// [`xdmf_path_for`]`(path)` (written atomically by rank 0; none without an index).
+    /// Returns the XDMF path (the HDF5 path without an index). On failure the partial pair
+    /// stays as it was and no earlier complete output is touched.
     pub fn finish(mut self) -> Result<PathBuf, OutputError> {
+        self.close()?;
+        // All ranks have closed the file (the agreement in `close` is a barrier). Rank 0
+        // commits.
+        let xdmf_path = xdmf_path_for(&self.path);
+        let r = match self.comm.rank() {
+            0 => self.commit(&xdmf_path),
+            _ => Ok(()),
+        };
+        self.agree_io(r, "committing the file")?;
+        Ok(if self.index { xdmf_path } else { self.path })
+    }
+
+    /// Collective. Writes `/time` and closes the file, leaving the partial pair (the state
+    /// of an interrupted run that a restart continues with [`reopen`](Self::reopen)).
+    /// Returns the partial XDMF path.
+    pub fn close_partial(mut self) -> Result<PathBuf, OutputError> {
+        self.close()?;
+        Ok(xdmf_path_for(&self.live))
+    }
+
+    /// Rank 0: the renames that turn the closed partial pair into the final one.
+    fn commit(&self, xdmf_path: &Path) -> Result<(), OutputError> {
+        let io = |path: &Path, what: &str| {
+            let path = path.to_path_buf();
+            let what = what.to_string();
+            move |source| OutputError::Io { path, what, source }
+        };
+        let rename = |from: &Path, to: &Path| {
+            std::fs::rename(from, to)
+                .map_err(io(to, &format!("renaming {} onto it", from.display())))
+        };
+        if !self.index {
+            return rename(&self.live, &self.path);
+        }
+        let text = temporal_xdmf(&self.xdmf_mesh(&self.path), &self.xdmf_steps());
+        let xguard = TempFileGuard::new(xdmf_path);
+        write_new(xguard.temp_path(), text.as_bytes())?;
+        remove_if_present(&xdmf_path_for(&self.live))
+            .map_err(io(&xdmf_path_for(&self.live), "removing the partial index"))?;
+        remove_if_present(xdmf_path).map_err(io(xdmf_path, "removing the previous index"))?;
+        rename(&self.live, &self.path)?;
+        xguard.commit().map(|_| ())
+    }
+
+    /// Collective: `/time`, attribute `n_steps`, and the file closed.
+    fn close(&mut self) -> Result<(), OutputError> {
         let n_steps = self.steps.len() as u64;
         let times: Vec<f64> = self.steps.iter().map(|s| s.time).collect();
         let is_root = self.comm.rank() == 0;
@@ -828,39 +1189,7 @@ impl FieldWriter {
             } = state;
             drop((cell, node, node_vec, tri, dxpl, steps_group));
             file.close()
-        })?;
-
-        // All ranks have closed the file (the agreement above is a barrier). Rank 0 commits.
-        let xdmf_path = xdmf_path_for(&self.path);
-        let mut result: Option<OutputError> = None;
-        if let Some(guard) = self.guard.take() {
-            let text = temporal_xdmf(&self.xdmf_mesh(), &self.xdmf_steps());
-            // XDMF first under its temporary name, then the HDF5 rename, then the XDMF rename:
-            // a failure anywhere leaves neither final file from this run.
-            let xguard = TempFileGuard::new(&xdmf_path);
-            let r = std::fs::write(xguard.temp_path(), text.as_bytes())
-                .map_err(|source| OutputError::Io {
-                    path: xguard.temp_path().to_path_buf(),
-                    what: "writing the XDMF index".into(),
-                    source,
-                })
-                .and_then(|_| guard.commit())
-                .and_then(|_| xguard.commit());
-            if let Err(e) = r {
-                let _ = std::fs::remove_file(&self.path);
-                result = Some(e);
-            }
-        }
-        let mut ok: i32 = i32::from(result.is_none());
-        self.comm.process_at_rank(0).broadcast_into(&mut ok);
-        match result {
-            Some(e) => Err(e),
-            None if ok == 0 => Err(OutputError::OtherRank {
-                path: self.path.clone(),
-                what: "committing the file".into(),
-            }),
-            None => Ok(xdmf_path),
-        }
+        })
     }
 
     /// Number of steps written so far.
@@ -937,7 +1266,7 @@ impl FieldWriter {
         let mut all = 0i32;
         self.comm
             .all_reduce_into(&ok, &mut all, SystemOperation::min());
-        let path = temp_path(&self.path);
+        let path = self.live.clone();
         match r {
             Err(source) => Err(OutputError::Hdf5 {
                 path,
@@ -1040,9 +1369,9 @@ impl FieldWriter {
         r
     }
 
-    fn xdmf_mesh(&self) -> XdmfMesh {
-        let h5_file = self
-            .path
+    /// The XDMF mesh section of an index for the HDF5 file `h5` (the live or the final name).
+    fn xdmf_mesh(&self, h5: &Path) -> XdmfMesh {
+        let h5_file = h5
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_default();

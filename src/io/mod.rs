@@ -5,12 +5,14 @@
 //! This file owns the module list and [`OutputError`], the one error type of all output.
 
 pub mod atomic;
+pub mod hdf5_input;
 pub mod hdf5_output;
 pub mod plot;
 pub mod xdmf;
 
-pub use atomic::{write_bytes_atomic, write_json_atomic, TempFileGuard};
-pub use hdf5_output::{xdmf_path_for, FieldWriter, IoModeStats, WriteStrategy};
+pub use atomic::{create_new, write_bytes_atomic, write_json_atomic, write_new, TempFileGuard};
+pub use hdf5_input::FieldReader;
+pub use hdf5_output::{live_path, xdmf_path_for, FieldWriter, IoModeStats, WriteStrategy};
 pub use plot::{plot_profiles, Series, SeriesStyle};
 
 use std::path::PathBuf;

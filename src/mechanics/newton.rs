@@ -112,6 +112,17 @@ pub struct NewtonSolver {
 }
 
 impl NewtonSolver {
+    /// The temperature rise per owned triangle at the last equilibrium (where the next load
+    /// path starts); None before the first. For checkpoints.
+    pub fn load_path(&self) -> Option<&[f64]> {
+        self.last_delta_t.as_deref()
+    }
+
+    /// Restores [`load_path`](Self::load_path) (a restart).
+    pub fn set_load_path(&mut self, delta_t: Option<Vec<f64>>) {
+        self.last_delta_t = delta_t;
+    }
+
     /// Builds the tangent's pattern for the subdomain (collective).
     pub fn new(
         comm: &Comm,
@@ -604,6 +615,9 @@ pub fn newton_equilibrium(
     mech.vy[..n].fill(0.0);
     let target = mech.delta_t.clone();
     solver.direct_now = false;
+    // every equilibrium sets its solvers up afresh: its result depends on its own state only
+    // (a restart from a checkpoint continues bitwise)
+    solver.system.reset()?;
     let from = solver
         .last_delta_t
         .take()

@@ -33,6 +33,7 @@ pub fn run_mech(
         overrides,
         false,
         &mut |t, th, m| at(t, &sub, th, m),
+        &mut Default::default(),
     )
     .map_err(|f| f.msg)?;
     Ok((sub, s))
