@@ -7,6 +7,7 @@ pub mod case;
 pub mod comm;
 pub mod contact;
 pub mod coupled;
+pub mod guard;
 pub mod io;
 pub mod mechanics;
 pub mod mesh;

@@ -12,15 +12,21 @@
 //! - Clockwise triangles are flipped to counter-clockwise; zero-area ones are kept for
 //!   `quality::check` to reject.
 //!
-//! Parsing is done by the `mshio` crate (ASCII and binary). `$PhysicalNames`, which mshio does
-//! not read, is read here (Gmsh writes it as text in binary files too). mshio drops node tags
-//! when they are dense (`max - min + 1 == count`); they are then taken as consecutive from the
-//! smallest tag in file order, which is how Gmsh writes them.
+//! `$Entities` and `$Elements` are parsed by the `mshio` crate (ASCII and binary); a panic in it
+//! is caught and becomes one error line. `$PhysicalNames`, which mshio does not read, is read
+//! here (Gmsh writes it as text in binary files too), and so is `$Nodes` (`msh_scan`): mshio
+//! drops node tags when they are dense, and nodes must be found by their tags, listed in any
+//! order. Before mshio runs, every count in the `$Nodes` and `$Elements` headers is checked
+//! against the file's size and the blocks; refused are: tag 0 or negative, duplicate node tags,
+//! counts that do not add up, non-finite coordinates, elements referring to undefined nodes,
+//! line and triangle blocks of an entity that `$Entities` does not define (such as tag -1), and
+//! names with control characters.
 
+use super::msh_scan::{self, Format};
 use super::quality::{edge_key, find_edge, sorted_edges};
 use super::{Boundary, Mesh, MeshError};
 use mshio::ElementType;
-use std::collections::{BTreeMap, HashMap};
+use std::collections::{BTreeMap, HashMap, HashSet};
 use std::path::Path;
 
 /// Reads a Gmsh MSH 4.1 file (ASCII or binary).
@@ -33,24 +39,33 @@ pub fn read_msh(path: &Path) -> Result<Mesh, MeshError> {
     read_msh_bytes(&bytes).map_err(ferr)
 }
 
-/// Parses the contents of a Gmsh MSH 4.1 file; errors are plain messages (no path).
+/// Parses the contents of a Gmsh MSH 4.1 file; errors are plain messages (no path), one line.
 pub fn read_msh_bytes(bytes: &[u8]) -> Result<Mesh, String> {
-    check_header(bytes)?;
+    let fmt = check_header(bytes)?;
     let names = physical_names(bytes)?;
+    // Our own reading of the nodes (with their tags) and check of the element counts, before
+    // mshio reads the file.
+    let nodes = msh_scan::nodes(bytes, fmt)?;
+    let blocks = msh_scan::element_blocks(bytes, fmt)?;
 
-    let parsed = std::panic::catch_unwind(|| match mshio::parse_msh_bytes(bytes) {
+    let parsed = crate::guard::catch_quietly(|| match mshio::parse_msh_bytes(bytes) {
         Ok(f) => Ok(f),
         Err(e) => Err(describe_parse_error(bytes, &e)),
     });
     let msh = match parsed {
         Ok(Ok(f)) => f,
         Ok(Err(msg)) => return Err(msg),
-        Err(_) => return Err("the MSH parser failed on this file (garbled or unsupported)".into()),
+        Err(panic) => {
+            return Err(format!(
+                "the MSH parser failed on this file (garbled or unsupported MSH 4.1): {panic}"
+            ))
+        }
     };
 
-    // Physical tags of curves and surfaces.
+    // Physical tags of curves and surfaces; the entities that exist, by dimension.
     let mut curve_groups: HashMap<i32, Vec<i32>> = HashMap::new();
     let mut surface_groups: HashMap<i32, Vec<i32>> = HashMap::new();
+    let mut entities: HashSet<(i32, i32)> = HashSet::new();
     if let Some(ent) = &msh.data.entities {
         for c in &ent.curves {
             curve_groups.insert(c.tag, c.physical_tags.iter().map(|t| t.abs()).collect());
@@ -58,6 +73,10 @@ pub fn read_msh_bytes(bytes: &[u8]) -> Result<Mesh, String> {
         for s in &ent.surfaces {
             surface_groups.insert(s.tag, s.physical_tags.iter().map(|t| t.abs()).collect());
         }
+        entities.extend(ent.points.iter().map(|p| (0, p.tag)));
+        entities.extend(ent.curves.iter().map(|c| (1, c.tag)));
+        entities.extend(ent.surfaces.iter().map(|s| (2, s.tag)));
+        entities.extend(ent.volumes.iter().map(|v| (3, v.tag)));
     }
     let group_name = |dim: i32, tag: i32| -> String {
         names
@@ -66,44 +85,42 @@ pub fn read_msh_bytes(bytes: &[u8]) -> Result<Mesh, String> {
             .unwrap_or_else(|| format!("physical_{tag}"))
     };
 
-    // Nodes: tag -> (x, y, z).
-    let nodes = msh
-        .data
-        .nodes
-        .as_ref()
-        .ok_or_else(|| "the file has no $Nodes section".to_string())?;
-    let mut node_index: HashMap<u64, usize> = HashMap::new();
-    let mut coords: Vec<[f64; 3]> = Vec::new();
-    let mut coord_tag: Vec<u64> = Vec::new();
-    let mut running = nodes.min_node_tag;
-    for block in &nodes.node_blocks {
-        match &block.node_tags {
-            Some(map) => {
-                let mut by_index: Vec<(usize, u64)> = map.iter().map(|(&t, &i)| (i, t)).collect();
-                by_index.sort_unstable();
-                for (i, tag) in by_index {
-                    let n = &block.nodes[i];
-                    node_index.insert(tag, coords.len());
-                    coords.push([n.x, n.y, n.z]);
-                    coord_tag.push(tag);
-                }
-            }
-            None => {
-                for n in &block.nodes {
-                    node_index.insert(running, coords.len());
-                    coords.push([n.x, n.y, n.z]);
-                    coord_tag.push(running);
-                    running += 1;
-                }
-            }
-        }
-    }
+    let node_index = &nodes.index;
+    let coords = &nodes.coords;
+    let coord_tag = &nodes.tags;
 
     let elements = msh
         .data
         .elements
         .as_ref()
         .ok_or_else(|| "the file has no $Elements section".to_string())?;
+    let listed: u64 = elements
+        .element_blocks
+        .iter()
+        .map(|b| b.elements.len() as u64)
+        .sum();
+    if listed != elements.num_elements {
+        return Err(format!(
+            "$Elements: the element blocks list {listed} elements but the header declares {}",
+            elements.num_elements
+        ));
+    }
+    for (i, block) in elements.element_blocks.iter().enumerate() {
+        // points are ignored, whatever their entity
+        let used = !matches!(block.element_type, ElementType::Pnt);
+        if used && !entities.contains(&(block.entity_dim, block.entity_tag)) {
+            let which = if i < blocks.blocks.len() {
+                blocks.describe(bytes, fmt, i)
+            } else {
+                format!("element block {}", i + 1)
+            };
+            return Err(format!(
+                "$Elements: {which} belongs to entity {} of dimension {}, which $Entities does \
+                 not define",
+                block.entity_tag, block.entity_dim
+            ));
+        }
+    }
 
     // Triangles (in file order) and lines.
     let mut tri_nodes: Vec<[usize; 3]> = Vec::new();
@@ -304,8 +321,9 @@ fn seen_in(edges: &[[u32; 2]], e: [u32; 2]) -> bool {
     edges.iter().any(|f| edge_key(f[0], f[1]) == k)
 }
 
-/// Checks the `$MeshFormat` header for version 4.1 (before mshio, for a clear message).
-fn check_header(bytes: &[u8]) -> Result<(), String> {
+/// Checks the `$MeshFormat` header for version 4.1 (before mshio, for a clear message) and
+/// returns how the file is written.
+fn check_header(bytes: &[u8]) -> Result<Format, String> {
     let start = bytes
         .iter()
         .position(|c| !c.is_ascii_whitespace())
@@ -314,19 +332,51 @@ fn check_header(bytes: &[u8]) -> Result<(), String> {
     if !rest.starts_with(b"$MeshFormat") {
         return Err("not a Gmsh MSH file (it does not start with $MeshFormat)".into());
     }
-    let line = rest[b"$MeshFormat".len()..]
-        .split(|&c| c == b'\n')
-        .map(|l| String::from_utf8_lossy(l).trim().to_string())
-        .find(|l| !l.is_empty())
-        .unwrap_or_default();
-    let version = line.split_whitespace().next().unwrap_or("");
+    let body = &rest[b"$MeshFormat".len()..];
+    let body = &body[body.iter().take_while(|c| c.is_ascii_whitespace()).count()..];
+    let line_len = body.iter().position(|&c| c == b'\n').unwrap_or(body.len());
+    let line = String::from_utf8_lossy(&body[..line_len])
+        .trim()
+        .to_string();
+    let mut words = line.split_whitespace();
+    let version = words.next().unwrap_or("");
     if version.parse::<f64>().ok() != Some(4.1) {
         return Err(format!(
-            "MSH format version '{version}' is not supported: only version 4.1 is read (in Gmsh: \
-             -format msh41, or Mesh.MshFileVersion = 4.1)"
+            "MSH format version '{}' is not supported: only version 4.1 is read (in Gmsh: \
+             -format msh41, or Mesh.MshFileVersion = 4.1)",
+            version.escape_debug()
         ));
     }
-    Ok(())
+    let bad = || {
+        format!(
+            "$MeshFormat: cannot read the line '{}'",
+            line.escape_debug()
+        )
+    };
+    let file_type: u32 = words.next().and_then(|w| w.parse().ok()).ok_or_else(bad)?;
+    let size_t: usize = words.next().and_then(|w| w.parse().ok()).ok_or_else(bad)?;
+    if file_type > 1 || !(size_t == 4 || size_t == 8) {
+        return Err(format!(
+            "$MeshFormat: file type {file_type} with data size {size_t} is not supported \
+             (expected 0 for ASCII or 1 for binary, and 4 or 8)"
+        ));
+    }
+    let mut little_endian = true;
+    if file_type == 1 {
+        let one = body.get(line_len + 1..line_len + 5).unwrap_or(&[]);
+        if one == 1i32.to_be_bytes() {
+            little_endian = false;
+        } else if one != 1i32.to_le_bytes() {
+            return Err(
+                "$MeshFormat: a binary file must have the integer 1 after the header line".into(),
+            );
+        }
+    }
+    Ok(Format {
+        binary: file_type == 1,
+        little_endian,
+        size_t,
+    })
 }
 
 /// Reads the `$PhysicalNames` section: (dimension, tag) -> name.
@@ -354,7 +404,12 @@ fn physical_names(bytes: &[u8]) -> Result<HashMap<(i32, i32), String>, String> {
         let line = lines
             .next()
             .ok_or_else(|| format!("$PhysicalNames: expected {count} names"))?;
-        let bad = || format!("$PhysicalNames: cannot read the line '{line}'");
+        let bad = || {
+            format!(
+                "$PhysicalNames: cannot read the line '{}'",
+                line.escape_debug()
+            )
+        };
         let mut it = line.splitn(3, char::is_whitespace);
         let dim: i32 = it.next().and_then(|s| s.parse().ok()).ok_or_else(bad)?;
         let tag: i32 = it
@@ -367,6 +422,12 @@ fn physical_names(bytes: &[u8]) -> Result<HashMap<(i32, i32), String>, String> {
             (Some(a), Some(b)) if b > a => rest[a + 1..b].to_string(),
             _ => return Err(bad()),
         };
+        if name.chars().any(char::is_control) {
+            return Err(format!(
+                "$PhysicalNames: the name '{}' has a control character",
+                name.escape_debug()
+            ));
+        }
         out.insert((dim, tag), name);
     }
     Ok(out)
@@ -514,6 +575,11 @@ mod tests {
 
     /// The square of `square_4tri.msh` in binary MSH 4.1 (little endian, 8-byte size_t).
     fn binary_square() -> Vec<u8> {
+        binary_square_nodes(&[1, 2, 3, 4, 5])
+    }
+
+    /// `binary_square` with its one node block listed in the order of `tags`.
+    fn binary_square_nodes(tags: &[u64]) -> Vec<u8> {
         let mut b: Vec<u8> = Vec::new();
         let int = |b: &mut Vec<u8>, v: i32| b.extend_from_slice(&v.to_le_bytes());
         let size = |b: &mut Vec<u8>, v: u64| b.extend_from_slice(&v.to_le_bytes());
@@ -566,10 +632,11 @@ mod tests {
         int(&mut b, 1);
         int(&mut b, 0);
         size(&mut b, 5);
-        for t in 1..=5 {
+        for &t in tags {
             size(&mut b, t);
         }
-        for (x, y) in corners.iter().copied().chain([(0.5, 0.5)]) {
+        for &t in tags {
+            let (x, y) = SQUARE_NODES[t as usize - 1];
             for v in [x, y, 0.0] {
                 dbl(&mut b, v);
             }
@@ -600,6 +667,181 @@ mod tests {
         b
     }
 
+    /// The coordinates of the nodes 1 to 5 of `square_4tri.msh`.
+    const SQUARE_NODES: [(f64, f64); 5] =
+        [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0), (0.5, 0.5)];
+
+    /// `square_4tri.msh` with its nodes in one block listed in the order of `tags` (the header
+    /// as given).
+    fn square_nodes(tags: &[&str], header: &str) -> String {
+        let text = std::fs::read_to_string(data("square_4tri.msh")).unwrap();
+        let a = text.find("$Nodes\n").unwrap();
+        let b = text.find("$EndNodes").unwrap();
+        let mut nodes = format!("$Nodes\n{header}\n2 1 0 {}\n", tags.len());
+        for t in tags {
+            nodes.push_str(&format!("{t}\n"));
+        }
+        for t in tags {
+            let (x, y) = t
+                .parse::<usize>()
+                .ok()
+                .and_then(|i| SQUARE_NODES.get(i.wrapping_sub(1)))
+                .unwrap_or(&(0.25, 0.25));
+            nodes.push_str(&format!("{x} {y} 0\n"));
+        }
+        format!("{}{nodes}{}", &text[..a], &text[b..])
+    }
+
+    fn same_mesh(a: &Mesh, b: &Mesh) {
+        assert_eq!(a.x, b.x);
+        assert_eq!(a.y, b.y);
+        assert_eq!(a.triangles, b.triangles);
+        assert_eq!(a.triangle_region, b.triangle_region);
+        assert_eq!(a.regions, b.regions);
+        let edges = |m: &Mesh| -> Vec<(String, Vec<[u32; 2]>)> {
+            m.boundaries
+                .iter()
+                .map(|b| (b.name.clone(), b.edges.clone()))
+                .collect()
+        };
+        assert_eq!(edges(a), edges(b));
+    }
+
+    /// Node tags are honoured in any order: a reversed and a shuffled node block give the
+    /// same mesh (the vertices are numbered by first use in the triangles).
+    #[test]
+    fn node_blocks_in_any_order_read_the_same() {
+        let original = read_msh(&data("square_4tri.msh")).unwrap();
+        check_square(&original);
+        for order in [
+            ["1", "2", "3", "4", "5"],
+            ["5", "4", "3", "2", "1"],
+            ["3", "1", "5", "2", "4"],
+        ] {
+            let m = read_msh_bytes(square_nodes(&order, "1 5 1 5").as_bytes()).unwrap();
+            check_square(&m);
+            same_mesh(&m, &original);
+        }
+        for order in [[5, 4, 3, 2, 1], [2, 5, 1, 4, 3]] {
+            let m = read_msh_bytes(&binary_square_nodes(&order)).unwrap();
+            check_square(&m);
+            same_mesh(&m, &original);
+        }
+    }
+
+    #[test]
+    fn node_tag_and_count_errors() {
+        let err = |order: &[&str], header: &str| {
+            read_msh_bytes(square_nodes(order, header).as_bytes()).unwrap_err()
+        };
+        let msg = err(&["1", "2", "4", "4", "5"], "1 5 1 5");
+        assert_eq!(
+            msg,
+            "$Nodes: node tag 4 is defined twice (at line 29 and at line 30)"
+        );
+        let msg = err(&["1", "2", "0", "4", "5"], "1 5 1 5");
+        assert_eq!(
+            msg,
+            "$Nodes: node tag 0 at line 29 (tag 0 is reserved: tags start at 1)"
+        );
+        let msg = err(&["1", "2", "-3", "4", "5"], "1 5 1 5");
+        assert_eq!(msg, "$Nodes: a node tag at line 29 is negative (-3)");
+        let msg = err(&["1", "2", "3", "4", "5"], "1 5 0 4");
+        assert!(msg.contains("declares 5 nodes with tags 0 to 4"), "{msg}");
+        let msg = err(&["1", "2", "3", "4", "5"], "1 6 1 6");
+        assert_eq!(
+            msg,
+            "$Nodes: the node blocks list 5 nodes but the $Nodes header (line 25) declares 6"
+        );
+        let msg = err(&["1", "2", "3", "4", "5"], "1 4 1 5");
+        assert!(
+            msg.contains("node block 1 of 1 (line 26) lists 5 nodes")
+                && msg.contains("above the 4 that the $Nodes header (line 25) declares"),
+            "{msg}"
+        );
+        // more blocks in the file than the header says: the section does not end there
+        let msg = err(&["1", "2", "3", "4", "5"], "2 5 1 5");
+        assert!(
+            msg.ends_with(
+                "expected the entity dimension of a node block at line 37, found '$EndNodes'"
+            ),
+            "{msg}"
+        );
+        // a huge declared count is refused before anything is allocated
+        let msg = err(&["1"], "1 1000000000000 1 1000000000000");
+        assert!(
+            msg.contains("declares 1000000000000 nodes, more than the rest of the file"),
+            "{msg}"
+        );
+        let msg = err(&["1"], "1000000000000 1 1 1");
+        assert!(msg.contains("declares 1000000000000 node blocks"), "{msg}");
+        let msg = err(&["1", "2", "3", "4", "nan"], "1 5 1 5");
+        assert!(
+            msg.contains("expected a node tag at line 31, found 'nan'"),
+            "{msg}"
+        );
+        // a node coordinate that is not a number
+        let text =
+            square_nodes(&["1", "2", "3", "4", "5"], "1 5 1 5").replace("0.5 0.5 0", "0.5 inf 0");
+        let msg = read_msh_bytes(text.as_bytes()).unwrap_err();
+        assert!(
+            msg.contains("node 5 (line 31) has a coordinate that is not a finite number"),
+            "{msg}"
+        );
+
+        // binary: a huge count
+        let mut b = binary_square();
+        let at = msh_scan::find_section(&b, b"$Nodes", 0).unwrap() + 8;
+        b[at..at + 8].copy_from_slice(&(1u64 << 40).to_le_bytes());
+        let msg = read_msh_bytes(&b).unwrap_err();
+        assert!(msg.contains("declares 1099511627776 nodes"), "{msg}");
+        // binary: duplicate tags
+        let msg = read_msh_bytes(&binary_square_nodes(&[1, 2, 2, 4, 5])).unwrap_err();
+        assert!(
+            msg.contains("node tag 2 is defined twice (at byte"),
+            "{msg}"
+        );
+    }
+
+    #[test]
+    fn element_block_and_count_errors() {
+        let text = std::fs::read_to_string(data("square_4tri.msh")).unwrap();
+        let err = |from: &str, to: &str| {
+            let t = text.replace(from, to);
+            assert_ne!(t, text);
+            read_msh_bytes(t.as_bytes()).unwrap_err()
+        };
+        assert_eq!(
+            err("2 1 2 4\n", "2 -1 2 4\n"),
+            "$Elements: element block 5 of 5 (line 52) belongs to entity -1 of dimension 2, \
+             which $Entities does not define"
+        );
+        assert!(err("1 3 1 1\n", "1 9 1 1\n")
+            .contains("element block 3 of 5 (line 48) belongs to entity 9 of dimension 1"));
+        assert_eq!(
+            err("5 8 1 8\n", "5 9 1 9\n"),
+            "$Elements: the element blocks list 8 elements but the $Elements header (line 43) \
+             declares 9"
+        );
+        let msg = err("2 1 2 4\n", "2 1 2 5\n");
+        assert!(
+            msg.contains("element block 5 of 5 (line 52) lists 5 elements"),
+            "{msg}"
+        );
+        let msg = err("5 8 1 8\n", "5 80000000000 1 80000000000\n");
+        assert!(
+            msg.contains("declares 80000000000 elements, more than the rest"),
+            "{msg}"
+        );
+        let msg = err("5 8 1 8\n", "5 0 1 8\n");
+        assert!(msg.contains("declares no elements"), "{msg}");
+        let msg = err("5 8 1 8\n", "5 8 9 1\n");
+        assert!(msg.contains("not a valid range"), "{msg}");
+        // the element refers to a node tag that is not defined
+        let msg = err("8 4 1 5\n", "8 4 1 6\n");
+        assert_eq!(msg, "element 8 refers to node 6, which is not defined");
+    }
+
     #[test]
     fn binary_square_reads() {
         let mut f = tempfile::NamedTempFile::new().unwrap();
@@ -626,7 +868,10 @@ mod tests {
         let text = String::from_utf8(good).unwrap();
         // Garbled node section.
         let msg = file_error(text.replace("0.5 0.5 0", "0.5 abc 0").as_bytes());
-        assert!(msg.contains("parse error"), "{msg}");
+        assert!(
+            msg.contains("expected a y coordinate (node 5) at line 40, found 'abc'"),
+            "{msg}"
+        );
         // Misspelt section end.
         let msg = file_error(text.replace("$EndNodes", "$EndNodez").as_bytes());
         assert!(msg.contains("$Nodes") && msg.contains("$EndNodez"), "{msg}");

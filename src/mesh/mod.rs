@@ -5,6 +5,7 @@
 pub mod fdem;
 pub mod generate;
 pub mod gmsh;
+mod msh_scan;
 pub mod quality;
 
 pub use fdem::{BoundaryEdge, FdemMesh, Joint};
