@@ -3,6 +3,7 @@
 use crate::cli::{Command, MeshArgs, PartitionArgs, RunArgs, VerifyArgs};
 use fdemtm::case;
 use fdemtm::comm::Comm;
+use fdemtm::guard::print_line;
 use fdemtm::io::{write_bytes_atomic, FieldWriter};
 use fdemtm::model::{build_mesh, distribute, partition};
 use fdemtm::solver::{run_thermal, Overrides};
@@ -40,7 +41,7 @@ pub fn dispatch(comm: &Comm, cmd: &Command) -> Result<(), String> {
 
 fn say(comm: &Comm, s: impl AsRef<str>) {
     if comm.is_root() {
-        println!("{}", s.as_ref());
+        print_line(s.as_ref());
     }
 }
 
@@ -281,15 +282,15 @@ fn partition_cmd(comm: &Comm, a: &PartitionArgs) -> Result<(), String> {
     let pairs: Vec<[u32; 2]> = g.fdem.joints.iter().map(|j| j.tri).collect();
     let rep = fdemtm_partition::PartitionReport::new(&part, a.ranks, &pairs, None)
         .map_err(|e| e.to_string())?;
-    println!(
+    print_line(&format!(
         "partition of {} into {} parts (METIS k-way, seed {}):\n{rep}",
         scene.name,
         a.ranks,
         fdemtm_partition::METIS_SEED
-    );
+    ));
     if let Some(p) = &a.write {
         write_partition(p, &part, a.ranks)?;
-        println!("wrote {}", p.display());
+        print_line(&format!("wrote {}", p.display()));
     }
     Ok(())
 }

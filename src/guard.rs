@@ -1,5 +1,6 @@
-//! Catching a panic of a library we call (a parser that panics on garbled input) without the
-//! panic message reaching the terminal: the caller turns it into one clean error line.
+//! Guards against what surrounds the code: a library we call that panics on garbled input
+//! (caught without its message reaching the terminal; the caller turns it into one clean error
+//! line), and a closed stdout.
 
 use std::cell::Cell;
 use std::panic::UnwindSafe;
@@ -33,6 +34,13 @@ pub fn catch_quietly<T>(f: impl FnOnce() -> T + UnwindSafe) -> Result<T, String>
             .unwrap_or_else(|| "unknown panic".into());
         msg.lines().next().unwrap_or("").escape_debug().to_string()
     })
+}
+
+/// Prints a line on stdout, ignoring errors: a closed pipe (`fdemtm run CASE | head -1`) must
+/// not stop a run before it has written its files (`println!` panics on it).
+pub fn print_line(s: &str) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stdout().lock(), "{s}");
 }
 
 #[cfg(test)]

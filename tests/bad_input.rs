@@ -15,6 +15,7 @@ fn expect_failure(case_text: &str, needles: &[&str]) {
         assert!(err.contains(n), "stderr lacks {n:?}\n{}", text(&o));
     }
     assert!(!err.contains("panicked"), "panic\n{}", text(&o));
+    assert_eq!(err.trim().lines().count(), 1, "not one line\n{}", text(&o));
     let left = files_in(&d.path().join("out"));
     assert!(left.is_empty(), "files left behind: {left:?}");
 }
@@ -193,4 +194,313 @@ fn bad_mechanical_materials_are_refused_before_any_step() {
 fn mechanical_time_step_above_the_limit_is_refused() {
     let t = mech_case().replace("[mechanics]\n", "[mechanics]\ntime_step = 1e-3\n");
     expect_failure(&t, &["mechanics.time_step", "above the stable limit"]);
+}
+
+/// `expect_failure` for each (from, to, needles) replacement of `base`, with the message on
+/// exactly one line.
+fn expect_failures(base: &str, cases: &[(&str, &str, &[&str])]) {
+    for (from, to, needles) in cases {
+        let t = base.replacen(from, to, 1);
+        assert_ne!(t, base, "replacement of {from:?} did not apply");
+        expect_failure(&t, needles);
+    }
+}
+
+#[test]
+fn non_finite_numbers_are_refused_wherever_they_are() {
+    let nan = "must be a finite number, got NaN";
+    expect_failures(
+        &good(),
+        &[
+            (
+                "value = 100.0",
+                "value = nan",
+                &["case.toml:21: `thermal.boundary.value`", nan],
+            ),
+            (
+                "initial_temperature = 20.0",
+                "initial_temperature = inf",
+                &["case.toml:15: `thermal.initial_temperature`", "got inf"],
+            ),
+            (
+                "ambient_temperature = 0.0",
+                "ambient_temperature = -inf",
+                &[
+                    "case.toml:27: `thermal.boundary.ambient_temperature`",
+                    "got -inf",
+                ],
+            ),
+            (
+                "end = 200.0",
+                "end = 1e999",
+                &["case.toml:35", "invalid floating-point number"],
+            ),
+            (
+                "width = 0.1",
+                "width = nan",
+                &["case.toml:4: `mesh.width`", nan],
+            ),
+        ],
+    );
+    let extra = "fracture_energy_mode2 = 20.0\n";
+    expect_failures(
+        &mech_case(),
+        &[
+            (
+                extra,
+                "fracture_energy_mode2 = 20.0\ninitial_velocity = [nan, 0.0]\n",
+                &["case.toml:23: `material.initial_velocity`", nan],
+            ),
+            (
+                "plane = \"stress\"\n",
+                "plane = \"stress\"\ngravity = [0.0, -inf]\n",
+                &["`mechanics.gravity`", "got -inf"],
+            ),
+            (
+                "plane = \"stress\"\n",
+                "plane = \"stress\"\ninitial_stress = [0.0, nan, 0.0]\n",
+                &["`mechanics.initial_stress`", nan],
+            ),
+            (
+                "type = \"fixed\"\n",
+                "type = \"traction\"\ntx = nan\n",
+                &["`mechanics.boundary.tx`", nan],
+            ),
+            (
+                "type = \"fixed\"\n",
+                "type = \"pressure\"\nvalue = inf\n",
+                &["`mechanics.boundary.value`", "got inf"],
+            ),
+            (
+                "type = \"fixed\"\n",
+                "type = \"velocity\"\nvy = nan\n",
+                &["`mechanics.boundary.vy`", nan],
+            ),
+        ],
+    );
+}
+
+#[test]
+fn numbers_out_of_range_are_refused() {
+    let kelvin = "must be an absolute temperature (K): finite and >= 0";
+    expect_failures(
+        &good(),
+        &[
+            (
+                "initial_temperature = 20.0",
+                "initial_temperature = -5.0",
+                &["case.toml:15: `initial_temperature`", kelvin, "got -5"],
+            ),
+            (
+                "value = 100.0",
+                "value = -1.0",
+                &["case.toml:21: `value`", kelvin],
+            ),
+            (
+                "ambient_temperature = 0.0",
+                "ambient_temperature = -10.0",
+                &["case.toml:27: `ambient_temperature`", kelvin],
+            ),
+            (
+                "scheme = \"explicit\"",
+                "scheme = \"explicit\"\ntolerance = 2.0",
+                &["`tolerance`", "must lie in (0, 1), got 2"],
+            ),
+            (
+                "heat_transfer_coefficient = 50.0",
+                "heat_transfer_coefficient = -50.0",
+                &[
+                    "case.toml:26: `heat_transfer_coefficient`",
+                    "zero or positive",
+                ],
+            ),
+            (
+                "interval = 50.0",
+                "interval = -1.0",
+                &["`interval`", "must be positive"],
+            ),
+        ],
+    );
+    expect_failures(
+        &mech_case(),
+        &[
+            (
+                "plane = \"stress\"\n",
+                "plane = \"stress\"\nreference_temperature = -1.0\n",
+                &["`reference_temperature`", kelvin],
+            ),
+            (
+                "max_relaxation_steps = 4000",
+                "max_relaxation_steps = 0",
+                &["`max_relaxation_steps`", "at least 1"],
+            ),
+        ],
+    );
+}
+
+#[test]
+fn arrays_of_the_wrong_length_are_refused() {
+    expect_failures(
+        &mech_case(),
+        &[
+            (
+                "plane = \"stress\"\n",
+                "plane = \"stress\"\ngravity = [0.0, 0.0, 5.0]\n",
+                &[
+                    "case.toml:32",
+                    "invalid length 3, expected an array of 2 numbers",
+                ],
+            ),
+            (
+                "plane = \"stress\"\n",
+                "plane = \"stress\"\ninitial_stress = [1.0, 2.0]\n",
+                &["invalid length 2, expected an array of 3 numbers"],
+            ),
+            (
+                "fracture_energy_mode2 = 20.0\n",
+                "fracture_energy_mode2 = 20.0\ninitial_velocity = [1.0]\n",
+                &[
+                    "case.toml:23",
+                    "invalid length 1, expected an array of 2 numbers",
+                ],
+            ),
+        ],
+    );
+}
+
+#[test]
+fn two_material_tables_for_one_region_are_refused() {
+    let t = good().replace(
+        "[thermal]",
+        "[[material]]\ndensity = 2000.0\nspecific_heat = 900.0\nconductivity = 2.0\n\n[thermal]",
+    );
+    expect_failure(
+        &t,
+        &[
+            "case.toml:13: `region`",
+            "a second [[material]] table for region '*'",
+        ],
+    );
+}
+
+#[test]
+fn output_schedules_beyond_the_step_limit_are_refused() {
+    for interval in ["1e-300", "1e-9", "0.01"] {
+        let t = good().replace("interval = 50.0", &format!("interval = {interval}"));
+        expect_failure(
+            &t,
+            &[
+                "case.toml:39: `interval`",
+                "output steps, more than the limit of 10000",
+            ],
+        );
+    }
+}
+
+#[test]
+fn names_with_control_characters_or_paths_are_refused() {
+    let one_line = "must be one line of printable text";
+    let plain = "must be a plain file name";
+    expect_failures(
+        &good(),
+        &[
+            (
+                "name = \"strip\"",
+                "name = \"strip\\nsecond line\"",
+                &["case.toml:1: `name`", one_line, "'\\n'"],
+            ),
+            (
+                "name = \"strip\"",
+                "name = \"../other/strip\"",
+                &["case.toml:1: `name`", plain],
+            ),
+            ("name = \"strip\"", "name = \"a/b\"", &["`name`", plain]),
+            (
+                "interval = 50.0",
+                "interval = 50.0\nprefix = \"../../escape\"",
+                &["case.toml:40: `prefix`", plain],
+            ),
+            (
+                "interval = 50.0",
+                "interval = 50.0\nprefix = \"x\\u001b[31m\"",
+                &["`prefix`", one_line],
+            ),
+            (
+                "name = \"left\"",
+                "name = \"le\\tft\"",
+                &["case.toml:19: `name`", one_line],
+            ),
+            (
+                "density = 2700.0",
+                "region = \"gran\\u0007ite\"\ndensity = 2700.0",
+                &["case.toml:9: `region`", one_line],
+            ),
+        ],
+    );
+    // an unknown value is echoed on one line, its newline escaped
+    let t = good().replace("scheme = \"explicit\"", "scheme = \"leap\\nfrog\"");
+    expect_failure(&t, &["unknown scheme 'leap\\nfrog'"]);
+}
+
+#[test]
+fn element_sizes_that_make_too_many_triangles_are_refused() {
+    let t = good().replace("element_size = 0.005", "element_size = 1e-6");
+    expect_failure(
+        &t,
+        &[
+            "case.toml:6: `element_size`",
+            "more than the limit of 2e7",
+            "mesh.allow_large = true",
+        ],
+    );
+    // allowed, the generator's own limit still holds
+    let t = good().replace(
+        "element_size = 0.005",
+        "element_size = 1e-6\nallow_large = true",
+    );
+    expect_failure(&t, &["more than the limit of 5e7"]);
+}
+
+#[test]
+fn msh_files_with_bad_node_tags_are_refused_in_one_line() {
+    let d = tempdir();
+    let text = std::fs::read_to_string(root().join("tests/data/square_4tri.msh")).unwrap();
+    let bad = text.replace("0 4 0 1\n4\n", "0 4 0 1\n3\n");
+    assert_ne!(bad, text);
+    let msh = write(d.path(), "dup.msh", &bad);
+    let t = good().replace(
+        "generator = \"rectangle\"\nwidth = 0.1\nheight = 0.02\nelement_size = 0.005",
+        &format!("file = \"{}\"", msh.display()),
+    );
+    expect_failure(
+        &t,
+        &["dup.msh: $Nodes: node tag 3 is defined twice (at line 33 and at line 36)"],
+    );
+}
+
+/// `fdemtm run CASE | head -1`: the closed pipe is ignored and the run writes all its files.
+#[test]
+fn a_closed_stdout_does_not_stop_the_run() {
+    use std::process::{Command, Stdio};
+    let d = tempdir();
+    let case = write(d.path(), "case.toml", &mech_case());
+    let mut child = Command::new(BIN)
+        .args(["run", case.to_str().unwrap(), "--quiet"])
+        .current_dir(d.path())
+        .env("RAYON_NUM_THREADS", "1")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let o = child.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(!String::from_utf8_lossy(&o.stderr).contains("panicked"));
+    let names: Vec<String> = files_in(&d.path().join("out"))
+        .iter()
+        .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+        .collect();
+    for f in ["crack.h5", "crack.xdmf", "crack_cracks.csv"] {
+        assert!(names.iter().any(|n| n == f), "{f} missing: {names:?}");
+    }
 }

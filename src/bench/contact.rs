@@ -330,7 +330,7 @@ fields = false
     };
     if comm.is_root() {
         let j = serde_json::to_string_pretty(&r).unwrap();
-        println!("{j}");
+        crate::guard::print_line(&j);
         if let Some(p) = json {
             crate::io::write_bytes_atomic(p, j.as_bytes()).map_err(|e| e.to_string())?;
         }

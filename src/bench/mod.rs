@@ -162,7 +162,7 @@ fields = false
         rss_bytes_per_triangle: rss,
     };
     if comm.is_root() {
-        println!("{}", serde_json::to_string_pretty(&r).unwrap());
+        crate::guard::print_line(&serde_json::to_string_pretty(&r).unwrap());
         if let Some(j) = json {
             crate::io::write_bytes_atomic(j, serde_json::to_string_pretty(&r).unwrap().as_bytes())
                 .map_err(|e| e.to_string())?;

@@ -156,7 +156,10 @@ pub(super) fn setup(
     if !(m.safety > 0.0 && m.safety <= 1.0) {
         return Err(v.err("safety", "must be in (0, 1]"));
     }
-    v.positive("residual_tolerance", m.residual_tolerance)?;
+    v.fraction("residual_tolerance", m.residual_tolerance)?;
+    if m.max_relaxation_steps == 0 {
+        return Err(v.err("max_relaxation_steps", "must be at least 1"));
+    }
     let equilibrium = match m.equilibrium.as_deref() {
         None | Some("newton") => Equilibrium::Newton,
         Some("relaxation") => Equilibrium::Relaxation,
@@ -173,12 +176,17 @@ pub(super) fn setup(
     if !(m.damage_tolerance > 0.0 && m.damage_tolerance < 1.0) {
         return Err(v.err("damage_tolerance", "must be in (0, 1)"));
     }
+    if let Some(t) = m.reference_temperature {
+        v.temperature("reference_temperature", t)?;
+    }
     let reference_temperature = m
         .reference_temperature
         .or(thermal.map(|t| t.initial_temperature))
         .unwrap_or(0.0);
     let mut conditions = Vec::new();
-    for b in &m.boundaries {
+    for (i, b) in m.boundaries.iter().enumerate() {
+        let v = &v.within("mechanics.boundary", i);
+        v.text_name("name", &b.name)?;
         if conditions
             .iter()
             .any(|(n, _): &(String, MechanicalCondition)| *n == b.name)

@@ -10,5 +10,8 @@ mod schema;
 
 pub use contact::ContactSetup;
 pub use mechanics::{Coupling, Equilibrium, MechanicsSetup};
-pub use scene::{load, load_str, CaseError, MeshSource, OutputSetup, Scene, Scheme, ThermalSetup};
+pub use scene::{
+    load, load_str, CaseError, MeshSource, OutputSetup, Scene, Scheme, ThermalSetup,
+    MAX_OUTPUT_STEPS,
+};
 pub use schema::{FractureTable, PatchTable, PreCrackTable, VerifySpec};

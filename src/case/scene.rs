@@ -7,7 +7,7 @@ use super::schema::{
 };
 use crate::mechanics::material::{ElasticConstants, ElasticMaterial, JointMaterial};
 use crate::mechanics::problem::MechanicalCondition;
-use crate::mesh::generate::Shape;
+use crate::mesh::generate::{Shape, DEFAULT_MAX_TRIANGLES, MAX_TRIANGLES};
 use crate::thermal::problem::ThermalMaterial;
 use crate::thermal::{BoundaryCondition, TimeFunction};
 use std::fmt;
@@ -23,15 +23,39 @@ pub struct CaseError {
 }
 
 impl fmt::Display for CaseError {
+    /// One line: control characters (a newline in a quoted value, say) are escaped.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match (self.line, self.key.is_empty()) {
-            (Some(l), false) => write!(f, "{}:{}: `{}`: {}", self.file, l, self.key, self.msg),
-            (Some(l), true) => write!(f, "{}:{}: {}", self.file, l, self.msg),
-            (None, false) => write!(f, "{}: `{}`: {}", self.file, self.key, self.msg),
-            (None, true) => write!(f, "{}: {}", self.file, self.msg),
+        let (file, key, msg) = (
+            one_line(&self.file),
+            one_line(&self.key),
+            one_line(&self.msg),
+        );
+        match (self.line, key.is_empty()) {
+            (Some(l), false) => write!(f, "{file}:{l}: `{key}`: {msg}"),
+            (Some(l), true) => write!(f, "{file}:{l}: {msg}"),
+            (None, false) => write!(f, "{file}: `{key}`: {msg}"),
+            (None, true) => write!(f, "{file}: {msg}"),
         }
     }
 }
+
+/// `s` with its control characters escaped (`\n`, `\u{1b}`).
+fn one_line(s: &str) -> String {
+    s.chars()
+        .map(|c| {
+            if c.is_control() {
+                c.escape_debug().to_string()
+            } else {
+                c.to_string()
+            }
+        })
+        .collect()
+}
+
+/// Most output steps (field writes, start and end included) a case may ask for: an
+/// `output.interval` or `output.times` beyond it is refused (a mistyped interval would
+/// otherwise fill the disk or the memory).
+pub const MAX_OUTPUT_STEPS: usize = 10_000;
 
 impl std::error::Error for CaseError {}
 
@@ -140,12 +164,31 @@ pub fn load_str(text: &str, path: &Path) -> Result<Scene, CaseError> {
             msg: e.message().trim().replace('\n', " "),
         }
     })?;
-    let v = Validator { file: &file, text };
-    let name = raw.name.clone().unwrap_or_else(|| {
-        path.file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_else(|| "case".into())
-    });
+    let v = Validator {
+        file: &file,
+        text,
+        scope: None,
+    };
+    v.finite_numbers()?;
+    let name = match &raw.name {
+        Some(n) => {
+            v.file_name("name", n)?;
+            n.clone()
+        }
+        None => {
+            let stem = path
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "case".into());
+            if stem.chars().any(char::is_control) {
+                return Err(v.err(
+                    "name",
+                    "the case file's name has a control character: give a `name`",
+                ));
+            }
+            stem
+        }
+    };
     let dir = path.parent().unwrap_or(Path::new("."));
 
     let phys = raw.physics.clone();
@@ -187,7 +230,21 @@ pub fn load_str(text: &str, path: &Path) -> Result<Scene, CaseError> {
     if raw.materials.is_empty() {
         return Err(v.err("material", "at least one [[material]] table is required"));
     }
-    for m in &raw.materials {
+    for (i, m) in raw.materials.iter().enumerate() {
+        let v = v.within("material", i);
+        v.text_name("region", &m.region)?;
+        if raw.materials[..i].iter().any(|o| o.region == m.region) {
+            return Err(v.err(
+                "region",
+                &format!(
+                    "a second [[material]] table for region '{}': give each region one table",
+                    m.region
+                ),
+            ));
+        }
+        if let Some(t) = m.initial_temperature {
+            v.temperature("initial_temperature", t)?;
+        }
         if phys.thermal {
             v.material(m)?;
         } else {
@@ -196,6 +253,11 @@ pub fn load_str(text: &str, path: &Path) -> Result<Scene, CaseError> {
         if phys.mechanics {
             super::mechanics::check_material(&v, m, phys.fracture)?;
         }
+    }
+    for (i, p) in raw.mesh.patches.iter().enumerate() {
+        let v = v.within("mesh.patch", i);
+        v.text_name("name", &p.name)?;
+        v.text_name("from", &p.from)?;
     }
     let thermal = match &raw.thermal {
         Some(th) => Some(v.thermal(th)?),
@@ -231,7 +293,8 @@ pub fn load_str(text: &str, path: &Path) -> Result<Scene, CaseError> {
                 seed: 1,
                 pre_cracks: Vec::new(),
             });
-        for c in &f.pre_cracks {
+        for (i, c) in f.pre_cracks.iter().enumerate() {
+            let v = v.within("fracture.pre_crack", i);
             let l = (c.to[0] - c.from[0]).hypot(c.to[1] - c.from[1]);
             if !(l > 0.0 && l.is_finite()) {
                 return Err(v.err(
@@ -251,7 +314,16 @@ pub fn load_str(text: &str, path: &Path) -> Result<Scene, CaseError> {
         None
     };
     let out = &raw.output;
-    v.positive_opt("interval", out.interval)?;
+    v.output_schedule(out, end_time)?;
+    if let Some(p) = &out.prefix {
+        v.file_name("prefix", p)?;
+    }
+    if let Some(d) = &out.directory {
+        v.text_name("directory", d)?;
+    }
+    if let Some(spec) = &raw.verify {
+        v.verify(spec)?;
+    }
     let mut times = out.times.clone().unwrap_or_default();
     for &t in &times {
         if !(t >= 0.0 && t <= end_time) {
@@ -303,12 +375,18 @@ impl Validator<'_> {
         if !(th.safety > 0.0 && th.safety <= 1.0) {
             return Err(v.err("safety", "must be in (0, 1]"));
         }
-        v.positive("tolerance", th.tolerance)?;
+        v.fraction("tolerance", th.tolerance)?;
+        if th.max_iterations == 0 {
+            return Err(v.err("max_iterations", "must be at least 1"));
+        }
+        v.temperature("initial_temperature", th.initial_temperature)?;
         if let Some(g) = th.gap_conductance {
             v.non_negative("gap_conductance", g)?;
         }
         let mut conditions = Vec::new();
-        for b in &th.boundaries {
+        for (i, b) in th.boundaries.iter().enumerate() {
+            let v = v.within("thermal.boundary", i);
+            v.text_name("name", &b.name)?;
             if conditions.iter().any(|(n, _): &(String, _)| *n == b.name) {
                 return Err(v.err_at_value(
                     "name",
@@ -358,6 +436,7 @@ impl Scene {
         Validator {
             file: self.file.to_str().unwrap_or("case"),
             text: &self.text,
+            scope: None,
         }
     }
 
@@ -489,22 +568,58 @@ impl Scene {
     }
 }
 
+#[derive(Clone, Copy)]
 pub(super) struct Validator<'a> {
     file: &'a str,
     text: &'a str,
+    /// The array of tables being checked and the index of the table (`material`, 2): lines are
+    /// then searched in that table first.
+    scope: Option<(&'a str, usize)>,
 }
 
-impl Validator<'_> {
+/// Whether `line` (a line of the case text) sets `key`.
+fn sets(line: &str, key: &str) -> bool {
+    let l = line.trim_start();
+    l.starts_with(key) && l[key.len()..].trim_start().starts_with('=')
+}
+
+impl<'a> Validator<'a> {
+    /// The same validator looking up lines in the `index`-th `[[table]]` first.
+    pub(super) fn within(&self, table: &'a str, index: usize) -> Validator<'a> {
+        Validator {
+            scope: Some((table, index)),
+            ..*self
+        }
+    }
+
+    /// Line of `key = ...` in the scope's table, else the table's header line.
+    fn line_in_scope(&self, leaf: &str) -> Option<usize> {
+        let (table, index) = self.scope?;
+        let header = format!("[[{table}]]");
+        let lines: Vec<&str> = self.text.lines().collect();
+        let start = lines
+            .iter()
+            .enumerate()
+            .filter(|(_, l)| l.split('#').next().unwrap_or("").trim() == header)
+            .nth(index)?
+            .0;
+        let found = lines[start + 1..]
+            .iter()
+            .take_while(|l| !l.trim_start().starts_with('['))
+            .position(|l| sets(l, leaf));
+        Some(found.map_or(start, |i| start + 1 + i) + 1)
+    }
+
     /// Line of the first `key = ...` in the text (best effort).
     fn line_of(&self, key: &str) -> Option<usize> {
         let leaf = key.rsplit('.').next().unwrap_or(key);
+        if let Some(l) = self.line_in_scope(leaf) {
+            return Some(l);
+        }
         self.text
             .lines()
             .position(|l| {
-                let l = l.trim_start();
-                l.starts_with(leaf) && l[leaf.len()..].trim_start().starts_with('=')
-                    || l.trim() == format!("[{key}]")
-                    || l.trim() == format!("[[{key}]]")
+                sets(l, leaf) || l.trim() == format!("[{key}]") || l.trim() == format!("[[{key}]]")
             })
             .map(|i| i + 1)
     }
@@ -547,6 +662,138 @@ impl Validator<'_> {
         } else {
             Err(self.err(key, &format!("must be zero or positive, got {x}")))
         }
+    }
+    /// A number in (0, 1) (a relative tolerance).
+    pub(super) fn fraction(&self, key: &str, x: f64) -> Result<(), CaseError> {
+        if x > 0.0 && x < 1.0 {
+            Ok(())
+        } else {
+            Err(self.err(key, &format!("must lie in (0, 1), got {x}")))
+        }
+    }
+    /// An absolute temperature (K): finite and >= 0.
+    pub(super) fn temperature(&self, key: &str, x: f64) -> Result<(), CaseError> {
+        if x >= 0.0 && x.is_finite() {
+            Ok(())
+        } else {
+            Err(self.err(
+                key,
+                &format!("must be an absolute temperature (K): finite and >= 0, got {x}"),
+            ))
+        }
+    }
+    /// A name printed in messages and files: not empty, one line, no control characters.
+    pub(super) fn text_name(&self, key: &str, s: &str) -> Result<(), CaseError> {
+        let err = |what: &str| Err(self.err(key, what));
+        if s.trim().is_empty() {
+            return err("must not be empty");
+        }
+        if let Some(c) = s.chars().find(|c| c.is_control()) {
+            return err(&format!(
+                "must be one line of printable text, but it has the control character {:?}",
+                c
+            ));
+        }
+        Ok(())
+    }
+    /// A name that becomes part of a file name in the output folder: also no path separator
+    /// and no `..` (it must not lead out of the folder).
+    pub(super) fn file_name(&self, key: &str, s: &str) -> Result<(), CaseError> {
+        self.text_name(key, s)?;
+        if s.contains(['/', '\\']) || s.contains("..") {
+            return Err(self.err(
+                key,
+                &format!(
+                    "'{s}' must be a plain file name, without '/', '\\' or '..' (output files \
+                     must stay in the output folder)"
+                ),
+            ));
+        }
+        Ok(())
+    }
+    /// Every number anywhere in the file is finite (no `nan`, `inf`, or a literal that
+    /// overflows to infinity); the keys' ranges are checked where they are used.
+    fn finite_numbers(&self) -> Result<(), CaseError> {
+        fn walk(path: &str, v: &toml::Value) -> Option<(String, f64)> {
+            match v {
+                toml::Value::Float(x) if !x.is_finite() => Some((path.to_string(), *x)),
+                toml::Value::Array(a) => a.iter().find_map(|e| walk(path, e)),
+                toml::Value::Table(t) => t.iter().find_map(|(k, e)| {
+                    let p = if path.is_empty() {
+                        k.clone()
+                    } else {
+                        format!("{path}.{k}")
+                    };
+                    walk(&p, e)
+                }),
+                _ => None,
+            }
+        }
+        let Ok(table) = self.text.parse::<toml::Table>() else {
+            return Ok(());
+        };
+        let Some((key, x)) = walk("", &toml::Value::Table(table)) else {
+            return Ok(());
+        };
+        // the line: that key with a literal nan or inf, else the key's first line
+        let leaf = key.rsplit('.').next().unwrap_or(&key);
+        let line = self
+            .text
+            .lines()
+            .position(|l| {
+                let lower = l.to_ascii_lowercase();
+                sets(l, leaf) && (lower.contains("nan") || lower.contains("inf"))
+            })
+            .map(|i| i + 1)
+            .or_else(|| self.line_of(leaf));
+        Err(CaseError {
+            file: self.file.to_string(),
+            line,
+            key,
+            msg: format!("must be a finite number, got {x}"),
+        })
+    }
+    /// The output schedule writes at most `MAX_OUTPUT_STEPS` steps.
+    fn output_schedule(
+        &self,
+        out: &super::schema::OutputTable,
+        end_time: f64,
+    ) -> Result<(), CaseError> {
+        self.positive_opt("interval", out.interval)?;
+        let listed = out.times.as_ref().map_or(0, Vec::len);
+        if listed + 2 > MAX_OUTPUT_STEPS {
+            return Err(self.err(
+                "times",
+                &format!(
+                    "{listed} output times are more than the limit of {MAX_OUTPUT_STEPS} output \
+                     steps"
+                ),
+            ));
+        }
+        if let Some(dt) = out.interval {
+            let steps = (end_time / dt).floor() + (listed + 2) as f64;
+            if steps > MAX_OUTPUT_STEPS as f64 {
+                return Err(self.err(
+                    "interval",
+                    &format!(
+                        "an output every {dt} s up to t = {end_time} s makes {steps:.3e} output \
+                         steps, more than the limit of {MAX_OUTPUT_STEPS}: use a larger interval"
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+    /// The numbers of a `[verify]` table.
+    fn verify(&self, spec: &VerifySpec) -> Result<(), CaseError> {
+        self.positive("verify.tolerance", spec.tolerance)?;
+        for &h in spec.convergence_sizes.iter().flatten() {
+            self.positive("convergence_sizes", h)?;
+        }
+        for &t in spec.times.iter().flatten() {
+            self.non_negative("verify.times", t)?;
+        }
+        Ok(())
     }
     pub(super) fn positive_opt(&self, key: &str, x: Option<f64>) -> Result<(), CaseError> {
         x.map_or(Ok(()), |x| self.positive(key, x))
@@ -608,6 +855,17 @@ impl Validator<'_> {
                     }
                 };
                 let h = self.required("element_size", m.element_size, &what)?;
+                let estimate = shape.estimated_triangles(h);
+                if estimate > DEFAULT_MAX_TRIANGLES && !m.allow_large {
+                    return Err(self.err(
+                        "element_size",
+                        &format!(
+                            "h = {h} m makes about {estimate:.2e} triangles, more than the \
+                             limit of {DEFAULT_MAX_TRIANGLES:.0e}: use a larger element_size, \
+                             or set mesh.allow_large = true (up to {MAX_TRIANGLES:.0e})"
+                        ),
+                    ));
+                }
                 Ok(MeshSource::Generated {
                     shape,
                     element_size: h,
@@ -656,7 +914,9 @@ impl Validator<'_> {
             "insulated" => None,
             "temperature" => {
                 let end = value("a temperature condition")?;
+                self.temperature("value", end)?;
                 let start = b.start_value.unwrap_or(initial);
+                self.temperature("start_value", start)?;
                 let f = match b.function.as_deref().unwrap_or("constant") {
                     "constant" => TimeFunction::Constant(end),
                     "ramp" => {
@@ -689,6 +949,7 @@ impl Validator<'_> {
                 let amb = b.ambient_temperature.ok_or_else(|| {
                     self.err("ambient_temperature", "missing: required for convection")
                 })?;
+                self.temperature("ambient_temperature", amb)?;
                 Some(BoundaryCondition::Convection { h, ambient: amb })
             }
             other => {

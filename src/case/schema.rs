@@ -1,7 +1,23 @@
 //! The TOML schema of a case file, as serde types. Unknown keys are errors
 //! (`deny_unknown_fields`); optional keys have documented defaults.
 
-use serde::Deserialize;
+use serde::{Deserialize, Deserializer};
+
+/// `[f64; N]` from an array of exactly `N` numbers (serde's fixed-size arrays take the first
+/// `N` elements of a longer array and drop the rest without a word).
+fn exact<'de, D: Deserializer<'de>, const N: usize>(d: D) -> Result<[f64; N], D::Error> {
+    let v = Vec::<f64>::deserialize(d)?;
+    v.try_into().map_err(|v: Vec<f64>| {
+        serde::de::Error::invalid_length(v.len(), &format!("an array of {N} numbers").as_str())
+    })
+}
+
+/// `exact` for an optional key (used with `#[serde(default)]`).
+fn exact_opt<'de, D: Deserializer<'de>, const N: usize>(
+    d: D,
+) -> Result<Option<[f64; N]>, D::Error> {
+    exact::<D, N>(d).map(Some)
+}
 
 #[derive(Deserialize, Debug, Clone)]
 #[serde(deny_unknown_fields)]
@@ -41,6 +57,10 @@ pub struct MeshTable {
     /// Named patches cut out of existing boundaries (loading platens, heated windows).
     #[serde(rename = "patch", default)]
     pub patches: Vec<PatchTable>,
+    /// Allow a generated mesh of more than `generate::DEFAULT_MAX_TRIANGLES` (estimated)
+    /// triangles (default false).
+    #[serde(default)]
+    pub allow_large: bool,
 }
 
 /// A new named boundary made of the edges of boundary `from` whose midpoints lie in a box
@@ -113,6 +133,7 @@ pub struct MaterialTable {
     pub normal_penalty: Option<f64>,
     pub tangential_penalty: Option<f64>,
     /// Initial velocity of the region's nodes [vx, vy] (m/s), default at rest.
+    #[serde(default, deserialize_with = "exact_opt::<_, 2>")]
     pub initial_velocity: Option<[f64; 2]>,
 }
 
@@ -258,8 +279,10 @@ pub struct MechanicsTable {
     #[serde(default = "damage_tol")]
     pub damage_tolerance: f64,
     /// Gravity (m/s^2), default none.
+    #[serde(default, deserialize_with = "exact_opt::<_, 2>")]
     pub gravity: Option<[f64; 2]>,
     /// Initial stress [sxx, syy, sxy] (Pa), default none.
+    #[serde(default, deserialize_with = "exact_opt::<_, 3>")]
     pub initial_stress: Option<[f64; 3]>,
     /// Refuse a time step above the stable limit (default true). Switching it off is for
     /// stability studies: the energy guard then stops a diverging run.
@@ -324,7 +347,9 @@ pub struct FractureTable {
 #[derive(Deserialize, Debug, Clone, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct PreCrackTable {
+    #[serde(deserialize_with = "exact::<_, 2>")]
     pub from: [f64; 2],
+    #[serde(deserialize_with = "exact::<_, 2>")]
     pub to: [f64; 2],
 }
 

@@ -41,6 +41,10 @@ pub enum Shape {
 /// Most triangles a generated mesh may have (a guard against a mistyped `h`).
 pub const MAX_TRIANGLES: f64 = 5e7;
 
+/// Most (estimated) triangles a case may ask the generator for without `mesh.allow_large =
+/// true` (an estimate of 5e7 took 2.2 GB in meshing alone).
+pub const DEFAULT_MAX_TRIANGLES: f64 = 2e7;
+
 /// Fewest segments on a circle, whatever `h`.
 const MIN_CIRCLE_SEGMENTS: usize = 8;
 
