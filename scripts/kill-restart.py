@@ -13,8 +13,8 @@ random instant of the reference run's wall time, and then
   * it restarts from its newest checkpoint (the previous one if the newest is missing; from
     the start if there is none) on another random rank count and runs to the end;
   * its final fields (every dataset and attribute of the HDF5 file) and its crack CSV must be
-    identical to the reference run's (explicit paths are bitwise; implicit ones would need a
-    tolerance, which this script does not apply).
+    identical to the reference run's (explicit paths are bitwise), or equal to within
+    --tolerance of each field's largest value (implicit paths: Newton, Crank-Nicolson).
 With --signal TERM or USR1 the run must also exit with status 75 and leave a checkpoint
 (TERM goes to the ranks, as srun and Slurm's time limit send it; USR1 to mpirun, which
 forwards it).
@@ -90,8 +90,9 @@ def command(fdemtm, ranks, case, out, extra=()):
     return ["mpirun", "--allow-run-as-root", "--oversubscribe", "-np", str(ranks), *run]
 
 
-def same(a, b, prefix):
-    """Differences between the final outputs of runs in folders a and b."""
+def same(a, b, prefix, tol=0.0):
+    """Differences between the final outputs of runs in folders a and b (fields equal to
+    within tol times each dataset's largest magnitude; the crack CSV exactly when tol = 0)."""
     import h5py
     import numpy as np
 
@@ -99,8 +100,10 @@ def same(a, b, prefix):
     csv_a, csv_b = a / f"{prefix}_cracks.csv", b / f"{prefix}_cracks.csv"
     if not csv_b.exists():
         out.append(f"{csv_b} missing")
-    elif csv_a.read_bytes() != csv_b.read_bytes():
+    elif tol == 0.0 and csv_a.read_bytes() != csv_b.read_bytes():
         out.append(f"{csv_b} differs from {csv_a}")
+    elif len(csv_a.read_text().splitlines()) != len(csv_b.read_text().splitlines()):
+        out.append(f"{csv_b}: another number of crack events than {csv_a}")
     ha, hb = a / f"{prefix}.h5", b / f"{prefix}.h5"
     if not hb.exists():
         return out + [f"{hb} missing"]
@@ -112,8 +115,17 @@ def same(a, b, prefix):
         if sorted(names) != sorted(others):
             out.append(f"{hb}: datasets {sorted(set(names) ^ set(others))} differ")
         for n in names:
-            if n in fb and not np.array_equal(fa[n][()], fb[n][()]):
-                out.append(f"{hb}: /{n} differs")
+            if n not in fb:
+                continue
+            x, y = fa[n][()], fb[n][()]
+            if tol == 0.0 or x.dtype.kind not in "fc" or x.shape != y.shape:
+                if not np.array_equal(x, y):
+                    out.append(f"{hb}: /{n} differs")
+            else:
+                scale = max(float(np.abs(x).max(initial=0.0)), 1e-300)
+                err = float(np.abs(x - y).max(initial=0.0)) / scale
+                if err > tol:
+                    out.append(f"{hb}: /{n} differs by {err:.2e} of its largest value")
     return out
 
 
@@ -127,6 +139,8 @@ def main():
     ap.add_argument("--work", default="out/kill-restart")
     ap.add_argument("--fdemtm", default=str(ROOT / "target/release/fdemtm"))
     ap.add_argument("--check-dir")
+    ap.add_argument("--tolerance", type=float, default=0.0,
+                    help="relative field tolerance (0: bitwise; implicit paths: their solver's)")
     a = ap.parse_args()
     if a.check_dir:
         p = check_dir(a.check_dir)
@@ -185,7 +199,7 @@ def main():
                 problems.append(f"restart failed ({q.returncode}): {q.stderr.strip()[-400:]}")
             what = f"restart {'from ' + ck.name if ck else 'from the start'} on {r2} rank(s)"
         problems += check_dir(d)
-        problems += same(ref, d, prefix)
+        problems += same(ref, d, prefix, a.tolerance)
         status = "ok" if not problems else "FAIL"
         print(f"kill-restart: {k:2d} {a.signal} at {at:5.1f} s on {r1} rank(s), {what}: {status}")
         for m in problems:

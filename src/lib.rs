@@ -8,6 +8,7 @@ pub mod checkpoint;
 pub mod comm;
 pub mod contact;
 pub mod coupled;
+pub mod guard;
 pub mod io;
 pub mod mechanics;
 pub mod mesh;

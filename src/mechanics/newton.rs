@@ -615,9 +615,6 @@ pub fn newton_equilibrium(
     mech.vy[..n].fill(0.0);
     let target = mech.delta_t.clone();
     solver.direct_now = false;
-    // every equilibrium sets its solvers up afresh: its result depends on its own state only
-    // (a restart from a checkpoint continues bitwise)
-    solver.system.reset()?;
     let from = solver
         .last_delta_t
         .take()

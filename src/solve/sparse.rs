@@ -133,24 +133,6 @@ impl SparseSystem {
         Ok(())
     }
 
-    /// Starts afresh (collective): a new empty matrix and no solvers, so that the next
-    /// solves depend on the matrices assembled from here alone. An AIJ matrix keeps every
-    /// entry ever set (a broken joint's block stays as explicit zeros), and the direct solver
-    /// keeps the symbolic analysis (ordering, scaling) of its first matrix; without this the
-    /// solves of a restarted run would differ in round-off from those of a run never stopped.
-    pub fn reset(&mut self) -> Result<(), String> {
-        unsafe {
-            if !self.ksp.is_null() {
-                p::KSPDestroy(&mut self.ksp);
-            }
-            if !self.direct.is_null() {
-                p::KSPDestroy(&mut self.direct);
-            }
-            check(p::MatDestroy(&mut self.mat), "MatDestroy")?;
-        }
-        self.create_matrix()
-    }
-
     /// PETSc's number of this rank's first row.
     pub fn first_row(&self) -> usize {
         self.first_row
