@@ -243,8 +243,9 @@ pub fn read(
     })
 }
 
-/// Keys a restart may change: where and how often outputs and checkpoints go, and the end.
-const RESTART_MAY_CHANGE: [&str; 3] = ["output", "end_time", "name"];
+/// Keys a restart may change: where and how often outputs and checkpoints go, the end time,
+/// and the description.
+const RESTART_MAY_CHANGE: [&str; 4] = ["output", "time.end", "name", "description"];
 
 /// The first difference between two case texts that matters for a restart (`None`: same),
 /// as `key: 'old' in the checkpoint, 'new' now`.
@@ -258,13 +259,27 @@ pub fn case_difference(saved: &str, now: &str) -> Option<String> {
     let mut a = toml::Value::Table(a);
     let mut b = toml::Value::Table(b);
     for v in [&mut a, &mut b] {
-        if let toml::Value::Table(t) = v {
-            for k in RESTART_MAY_CHANGE {
-                t.remove(k);
-            }
+        for k in RESTART_MAY_CHANGE {
+            remove_dotted(v, k);
         }
     }
     first_difference("", &a, &b)
+}
+
+/// Removes `a.b.c` from nested tables (nothing where a part is missing).
+fn remove_dotted(v: &mut toml::Value, key: &str) {
+    match key.split_once('.') {
+        Some((head, rest)) => {
+            if let Some(inner) = v.get_mut(head) {
+                remove_dotted(inner, rest);
+            }
+        }
+        None => {
+            if let toml::Value::Table(t) = v {
+                t.remove(key);
+            }
+        }
+    }
 }
 
 fn first_difference(key: &str, a: &toml::Value, b: &toml::Value) -> Option<String> {
@@ -302,13 +317,10 @@ mod tests {
     #[test]
     fn case_differences_name_the_key() {
         let a =
-            "name = \"a\"\nend_time = 10.0\n[mechanics]\nsafety = 0.5\n[[material]]\nyoung = 1e9\n";
+            "name = \"a\"\n[time]\nend = 10.0\n[mechanics]\nsafety = 0.5\n[[material]]\nyoung = 1e9\n";
         assert_eq!(case_difference(a, a), None);
         // the end, the name and the output settings may change
-        let b = a.replace(
-            "end_time = 10.0",
-            "end_time = 20.0\n[output]\ninterval = 1.0",
-        );
+        let b = a.replace("end = 10.0", "end = 20.0\n[output]\ninterval = 1.0");
         assert_eq!(case_difference(a, &b.replace("\"a\"", "\"b\"")), None);
         let c = a.replace("safety = 0.5", "safety = 0.25");
         assert_eq!(

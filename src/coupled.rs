@@ -759,7 +759,8 @@ pub fn run_coupled(
             equilibrium.newton.as_mut(),
         )?;
         time = s.time;
-        next = s.next_output;
+        // the outputs up to the checkpoint are written (the schedule may have changed)
+        next = times.iter().take_while(|&&t| t <= time).count();
         dt = s.dt;
         wall_before = s.wall_s;
         ledger = HeatLedger {
@@ -1031,7 +1032,7 @@ fn write_checkpoint(
             guard_initial: l.guard_initial,
             wall_s: l.summary.wall_s,
             has_temperature: thermal.is_some(),
-            has_newton_load: comm.any(newton_load.is_some()),
+            has_newton_load: newton_load.is_some(),
             summary: l.summary.clone(),
         },
         x: mech.x[..3 * n].to_vec(),
@@ -1041,7 +1042,7 @@ fn write_checkpoint(
         temperature: thermal.map(|th| th.corner_temperatures()),
         joint_damage,
         joint_broken,
-        newton_load: newton_load.or_else(|| comm.any(false).then(Vec::new)),
+        newton_load,
         events,
         contact_history,
     };
