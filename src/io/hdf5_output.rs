@@ -518,6 +518,19 @@ pub struct FieldWriter {
     stats: Cell<IoModeStats>,
 }
 
+/// A writer dropped without a step written (a run refused before its first output, a failed
+/// checkpoint) leaves nothing: its partial files are removed (after the file is closed, on
+/// every rank). One with steps leaves its partial pair, readable up to its last step.
+impl Drop for FieldWriter {
+    fn drop(&mut self) {
+        drop(self.h5.take());
+        if self.steps.is_empty() && self.comm.rank() == 0 {
+            let _ = remove_if_present(&self.live);
+            let _ = remove_if_present(&xdmf_path_for(&self.live));
+        }
+    }
+}
+
 /// FNV-1a, for cheap cross-rank agreement checks.
 fn fnv(hash: &mut u64, bytes: &[u8]) {
     for &b in bytes {
@@ -1118,7 +1131,11 @@ impl FieldWriter {
             _ => Ok(()),
         };
         self.agree_io(r, "committing the file")?;
-        Ok(if self.index { xdmf_path } else { self.path })
+        Ok(if self.index {
+            xdmf_path
+        } else {
+            self.path.clone()
+        })
     }
 
     /// Collective. Writes `/time` and closes the file, leaving the partial pair (the state
