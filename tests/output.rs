@@ -106,8 +106,9 @@ fn partition_command_reports_parts() {
     assert!(lines > 100);
 }
 
-/// A rank that fails while writing: every rank reports an error, nothing is left that looks
-/// complete (no final .h5/.xdmf, no temporary file).
+/// A rank that fails while writing step 1: every rank reports an error, nothing is left that
+/// looks complete (no final .h5/.xdmf, no temporary file), and the partial pair holds step 0,
+/// its XDMF naming only what its HDF5 file has (readable with meshio and h5py).
 #[test]
 fn a_rank_failing_while_writing_leaves_no_complete_file() {
     let d = tempdir();
@@ -123,8 +124,31 @@ fn a_rank_failing_while_writing_leaves_no_complete_file() {
         .env("OMPI_MCA_btl_vader_single_copy_mechanism", "none");
     let o = c.output().unwrap();
     assert!(!o.status.success(), "{}", text(&o));
-    let left = files_in(d.path());
-    assert!(left.is_empty(), "files left: {left:?}\n{}", text(&o));
+    let mut left: Vec<String> = files_in(d.path())
+        .iter()
+        .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+        .collect();
+    left.sort();
+    assert_eq!(
+        left,
+        ["fail.partial.h5", "fail.partial.xdmf"],
+        "{}",
+        text(&o)
+    );
+    let xdmf = std::fs::read_to_string(d.path().join("fail.partial.xdmf")).unwrap();
+    assert!(
+        xdmf.contains("/steps/0/") && !xdmf.contains("/steps/1/"),
+        "{xdmf}"
+    );
+    let check = std::process::Command::new("python3")
+        .arg(root().join("scripts/kill-restart.py"))
+        .args(["--check-dir", d.path().to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(check.status.success(), "{}", text(&check));
+    for f in ["fail.partial.h5", "fail.partial.xdmf"] {
+        std::fs::remove_file(d.path().join(f)).unwrap();
+    }
     // and the same tool succeeds without the fault, with real readers agreeing
     let ok = d.path().join("ok.h5");
     let mut c = std::process::Command::new("mpirun");
