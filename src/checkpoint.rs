@@ -66,9 +66,9 @@ pub struct Scalars {
     pub format: u32,
     pub n_triangles: u64,
     pub ranks: usize,
-    /// Simulated time and the index of the next output time.
+    /// Simulated time (the outputs up to it are written; a restart finds the next one in its
+    /// schedule, which may differ).
     pub time: f64,
-    pub next_output: usize,
     /// The heat step (it shrinks where the thermal topology changes, explicit heat).
     pub dt: f64,
     /// Mechanical step counter (orders crack events).

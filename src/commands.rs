@@ -4,7 +4,7 @@ use crate::cli::{Command, MeshArgs, PartitionArgs, RunArgs, VerifyArgs};
 use fdemtm::case;
 use fdemtm::comm::Comm;
 use fdemtm::guard::print_line;
-use fdemtm::io::{write_bytes_atomic, FieldWriter};
+use fdemtm::io::{remove_if_present, write_bytes_atomic, FieldWriter};
 use fdemtm::model::{build_mesh, distribute, partition};
 use fdemtm::solver::{run_thermal, Overrides};
 use fdemtm::verify::{self, report, VerifyOptions};
@@ -15,15 +15,8 @@ use std::path::Path;
 ///
 /// [`EXIT_INTERRUPTED`]: fdemtm::signals::EXIT_INTERRUPTED
 pub fn dispatch(comm: &Comm, cmd: &Command) -> Result<i32, String> {
-    match cmd {
-        Command::Run(a) => run(comm, a),
-        _ => dispatch_other(comm, cmd).map(|_| 0),
-    }
-}
-
-fn dispatch_other(comm: &Comm, cmd: &Command) -> Result<(), String> {
-    match cmd {
-        Command::Run(_) => unreachable!("handled by dispatch"),
+    let done = match cmd {
+        Command::Run(a) => return run(comm, a),
         Command::Verify(a) => verify_cmd(comm, a),
         Command::Mesh(a) => mesh(comm, a),
         Command::Partition(a) => partition_cmd(comm, a),
@@ -47,7 +40,8 @@ fn dispatch_other(comm: &Comm, cmd: &Command) -> Result<(), String> {
             a.json.as_deref(),
         )
         .map(|_| ()),
-    }
+    };
+    done.map(|()| 0)
 }
 
 fn say(comm: &Comm, s: impl AsRef<str>) {
@@ -509,11 +503,7 @@ fn run_mechanics(
     if comm.is_root() && out.fields {
         write_bytes_atomic(&csv, crack_csv(&s.crack_events).as_bytes())
             .map_err(|e| e.to_string())?;
-        std::fs::remove_file(&partial_csv)
-            .or_else(|e| match e.kind() {
-                std::io::ErrorKind::NotFound => Ok(()),
-                _ => Err(e),
-            })
+        remove_if_present(&partial_csv)
             .map_err(|e| format!("{}: removing: {e}", partial_csv.display()))?;
         say(
             comm,

@@ -892,7 +892,6 @@ pub fn run_coupled(
                 summary.wall_s = wall_before + start.elapsed().as_secs_f64();
                 let loop_state = LoopState {
                     time,
-                    next,
                     dt,
                     ledger: &ledger,
                     guard_initial: guard.initial,
@@ -971,7 +970,6 @@ fn thermal_from_corners(
 /// The loop variables a checkpoint stores beside the fields.
 struct LoopState<'a> {
     time: f64,
-    next: usize,
     dt: f64,
     ledger: &'a HeatLedger,
     guard_initial: Option<f64>,
@@ -1020,7 +1018,6 @@ fn write_checkpoint(
             n_triangles: sub.n_triangles_global,
             ranks: comm.size(),
             time: l.time,
-            next_output: l.next,
             dt: l.dt,
             mechanical_steps: mech.steps,
             work: [e.external_work, e.damping, e.contact_work],

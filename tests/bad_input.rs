@@ -481,17 +481,9 @@ fn msh_files_with_bad_node_tags_are_refused_in_one_line() {
 /// `fdemtm run CASE | head -1`: the closed pipe is ignored and the run writes all its files.
 #[test]
 fn a_closed_stdout_does_not_stop_the_run() {
-    use std::process::{Command, Stdio};
     let d = tempdir();
     let case = write(d.path(), "case.toml", &mech_case());
-    let mut child = Command::new(BIN)
-        .args(["run", case.to_str().unwrap(), "--quiet"])
-        .current_dir(d.path())
-        .env("RAYON_NUM_THREADS", "1")
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let mut child = spawn(&["run", case.to_str().unwrap(), "--quiet"], d.path());
     drop(child.stdout.take());
     let o = child.wait_with_output().unwrap();
     assert!(o.status.success(), "{}", text(&o));

@@ -43,20 +43,13 @@ fn same_csv(a: &Path, b: &Path) {
 #[test]
 fn sigterm_checkpoints_and_restarts_on_2_and_3_ranks_continue_bitwise() {
     let d = tempdir();
-    let case = write(d.path(), "case.toml", &long_case("ref"));
+    write(d.path(), "case.toml", &long_case("ref"));
     let o = fdemtm(&["run", "case.toml", "--quiet"], d.path());
     assert!(o.status.success(), "{}", text(&o));
 
     // the same run, stopped by SIGTERM once its first checkpoint is on disk
     let cut = write(d.path(), "cut.toml", &long_case("cut"));
-    let child = Command::new(BIN)
-        .args(["run", cut.to_str().unwrap(), "--quiet"])
-        .current_dir(d.path())
-        .env("RAYON_NUM_THREADS", "1")
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
+    let child = spawn(&["run", cut.to_str().unwrap(), "--quiet"], d.path());
     let first = d.path().join("cut/crack.checkpoint.h5");
     let start = Instant::now();
     while !first.exists() && start.elapsed() < Duration::from_secs(60) {
@@ -118,7 +111,6 @@ fn sigterm_checkpoints_and_restarts_on_2_and_3_ranks_continue_bitwise() {
             &d.path().join("ref/crack_cracks.csv"),
         );
     }
-    let _ = case;
 }
 
 #[test]

@@ -97,6 +97,14 @@ impl Drop for TempFileGuard {
     }
 }
 
+/// Removes whatever is at `path` (a file or a link, never a link's target); absent is fine.
+pub fn remove_if_present(path: &Path) -> std::io::Result<()> {
+    match std::fs::remove_file(path) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(e),
+        _ => Ok(()),
+    }
+}
+
 /// Creates `path` exclusively for writing: whatever sits at that name (a stale temporary
 /// file, or a link planted there) is removed first, never followed, and the file is created
 /// with `O_EXCL` (so a link planted between the two steps makes this fail, not write through).
@@ -106,12 +114,8 @@ pub fn create_new(path: &Path) -> Result<File, OutputError> {
         what: what.to_string(),
         source,
     };
-    match std::fs::remove_file(path) {
-        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
-            return Err(io_err("removing a stale file at the temporary name", e))
-        }
-        _ => {}
-    }
+    remove_if_present(path)
+        .map_err(|e| io_err("removing a stale file at the temporary name", e))?;
     std::fs::OpenOptions::new()
         .write(true)
         .create_new(true)

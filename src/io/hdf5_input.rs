@@ -11,12 +11,11 @@ use std::path::{Path, PathBuf};
 
 use hdf5::File;
 use hdf5_sys::h5d::H5Dread;
-use mpi::collective::SystemOperation;
 use mpi::raw::AsRaw;
 use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
 
-use super::hdf5_output::{collective_dxpl, runs_of, Hid, Native, Shape};
+use super::hdf5_output::{agree, collective_dxpl, mpio_builder, runs_of, Hid, Native, Shape};
 use super::OutputError;
 
 /// An open HDF5 file read by owned triangles.
@@ -43,15 +42,13 @@ impl FieldReader {
     ) -> Result<FieldReader, OutputError> {
         let comm = comm.duplicate();
         let raw = comm.as_raw();
-        let file = agree(
+        let file = agree_h5(
             &comm,
             path,
-            File::with_options()
-                .with_fapl(|p| p.mpio(raw, None).all_coll_metadata_ops(true))
-                .open(path),
+            mpio_builder(raw).open(path),
             "opening the file (MPI-IO driver)",
         )?;
-        let n: u64 = agree(
+        let n: u64 = agree_h5(
             &comm,
             path,
             file.attr("n_triangles").and_then(|a| a.read_scalar()),
@@ -64,7 +61,7 @@ impl FieldReader {
             });
         }
         let runs = runs_of(owned_triangles);
-        let shapes = agree(
+        let shapes = agree_h5(
             &comm,
             path,
             (|| {
@@ -123,11 +120,11 @@ impl FieldReader {
 
     fn whole<T: Native>(&self, name: &str) -> Result<Vec<T>, OutputError> {
         let r = self.file.dataset(name).and_then(|d| d.read_raw::<T>());
-        agree(&self.comm, &self.path, r, &format!("reading /{name}"))
+        agree_h5(&self.comm, &self.path, r, &format!("reading /{name}"))
     }
 
     fn read_rows(&self, name: &str, shape: &Shape, n: usize) -> Result<Vec<f64>, OutputError> {
-        let d = agree(
+        let d = agree_h5(
             &self.comm,
             &self.path,
             self.file.dataset(name),
@@ -152,31 +149,22 @@ impl FieldReader {
         let r = hdf5::sync::sync(|| unsafe {
             hdf5::h5check(H5Dread(dset, f64::mem_type(), ms, fs, dxpl, buf)).map(|_| ())
         });
-        agree(&self.comm, &self.path, r, &format!("reading /{name}"))?;
+        agree_h5(&self.comm, &self.path, r, &format!("reading /{name}"))?;
         Ok(out)
     }
 }
 
-/// All ranks learn whether every rank's operation succeeded.
-fn agree<T>(
+/// [`agree`] on an HDF5 result: a local HDF5 error names `path` and `what`.
+fn agree_h5<T>(
     comm: &SimpleCommunicator,
     path: &Path,
     r: hdf5::Result<T>,
     what: &str,
 ) -> Result<T, OutputError> {
-    let ok = i32::from(r.is_ok());
-    let mut all = 0i32;
-    comm.all_reduce_into(&ok, &mut all, SystemOperation::min());
-    match r {
-        Err(source) => Err(OutputError::Hdf5 {
-            path: path.to_path_buf(),
-            what: what.to_string(),
-            source,
-        }),
-        Ok(_) if all == 0 => Err(OutputError::OtherRank {
-            path: path.to_path_buf(),
-            what: what.to_string(),
-        }),
-        Ok(v) => Ok(v),
-    }
+    let r = r.map_err(|source| OutputError::Hdf5 {
+        path: path.to_path_buf(),
+        what: what.to_string(),
+        source,
+    });
+    agree(comm, path, r, what)
 }

@@ -70,7 +70,7 @@ use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
 use mpi::Count;
 
-use super::atomic::{write_bytes_atomic, write_new, TempFileGuard};
+use super::atomic::{remove_if_present, write_bytes_atomic, write_new, TempFileGuard};
 use super::xdmf::{temporal_xdmf, Center, NumberType, XdmfAttribute, XdmfMesh, XdmfStep};
 use super::OutputError;
 
@@ -109,11 +109,36 @@ pub fn live_path(path: &Path) -> PathBuf {
     path.with_file_name(format!("{stem}.partial{ext}"))
 }
 
-/// Removes whatever is at `path` (a file or a link, never a link's target); absent is fine.
-pub(crate) fn remove_if_present(path: &Path) -> std::io::Result<()> {
-    match std::fs::remove_file(path) {
-        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(e),
-        _ => Ok(()),
+/// The MPI-IO file access of every file this module and the reader open: collective
+/// transfers of metadata too, so that all ranks issue the same calls.
+pub(super) fn mpio_builder(comm: mpi::ffi::MPI_Comm) -> hdf5::FileBuilder {
+    let mut b = File::with_options();
+    b.with_fapl(|p| {
+        p.mpio(comm, None)
+            .all_coll_metadata_ops(true)
+            .coll_metadata_write(true)
+    });
+    b
+}
+
+/// All ranks learn whether every rank's step succeeded: a local error is returned as is, a
+/// remote one as `OtherRank` naming `path`, so that no rank is left waiting in the next
+/// collective call.
+pub(super) fn agree<T>(
+    comm: &SimpleCommunicator,
+    path: &Path,
+    r: Result<T, OutputError>,
+    what: &str,
+) -> Result<T, OutputError> {
+    let ok = i32::from(r.is_ok());
+    let mut all = 0i32;
+    comm.all_reduce_into(&ok, &mut all, SystemOperation::min());
+    match r {
+        Ok(_) if all == 0 => Err(OutputError::OtherRank {
+            path: path.to_path_buf(),
+            what: what.to_string(),
+        }),
+        r => r,
     }
 }
 
@@ -646,24 +671,16 @@ impl FieldWriter {
         // whatever sits at the live name (a stale file, a planted link) is removed, never
         // followed, and the file is created exclusively
         let live = w.live.clone();
-        let removed = match w.comm.rank() {
-            0 => remove_if_present(&live).map_err(|source| OutputError::Io {
+        let what = "removing a stale file at the temporary name";
+        w.on_root(what, || {
+            remove_if_present(&live).map_err(|source| OutputError::Io {
                 path: live.clone(),
-                what: "removing a stale file at the temporary name".into(),
+                what: what.into(),
                 source,
-            }),
-            _ => Ok(()),
-        };
-        w.agree_io(removed, "removing a stale file at the temporary name")?;
-        let raw_comm = w.comm.as_raw();
+            })
+        })?;
         let file = w.collective("creating the file (MPI-IO driver)", || {
-            File::with_options()
-                .with_fapl(|p| {
-                    p.mpio(raw_comm, None)
-                        .all_coll_metadata_ops(true)
-                        .coll_metadata_write(true)
-                })
-                .create_excl(&live)
+            mpio_builder(w.comm.as_raw()).create_excl(&live)
         })?;
         let n = w.n_tri;
         w.collective("writing attribute n_triangles", || {
@@ -694,8 +711,9 @@ impl FieldWriter {
     /// Collective. Continues the partial file of `path` ([`live_path`]) that an interrupted
     /// run left (closed or not): its first `keep` steps stay, later ones are dropped, and
     /// steps are appended from there. Without a partial file, a copy of the complete file at
-    /// `path` is continued (a finished run extended or redone from a checkpoint). The file must have `n_triangles_global` triangles and
-    /// at least `keep` complete steps. The partition may differ from the run that wrote it.
+    /// `path` is continued (a finished run extended or redone from a checkpoint). The file
+    /// must have `n_triangles_global` triangles and at least `keep` complete steps. The
+    /// partition may differ from the run that wrote it.
     pub fn reopen(
         comm: &SimpleCommunicator,
         path: &Path,
@@ -713,27 +731,20 @@ impl FieldWriter {
             true,
         )?;
         let live = w.live.clone();
-        let copied =
-            match w.comm.rank() {
-                0 if !live.exists() && path.exists() => std::fs::copy(path, &live)
-                    .map(|_| ())
-                    .map_err(|source| OutputError::Io {
-                        path: live.clone(),
-                        what: format!("copying {} to continue it", path.display()),
-                        source,
-                    }),
-                _ => Ok(()),
-            };
-        w.agree_io(copied, "copying the complete output to continue it")?;
-        let raw_comm = w.comm.as_raw();
-        let file = w.collective("opening the partial output of the interrupted run", || {
-            File::with_options()
-                .with_fapl(|p| {
-                    p.mpio(raw_comm, None)
-                        .all_coll_metadata_ops(true)
-                        .coll_metadata_write(true)
+        w.on_root("copying the complete output to continue it", || {
+            if live.exists() || !path.exists() {
+                return Ok(());
+            }
+            std::fs::copy(path, &live)
+                .map(|_| ())
+                .map_err(|source| OutputError::Io {
+                    path: live.clone(),
+                    what: format!("copying {} to continue it", path.display()),
+                    source,
                 })
-                .open_rw(&live)
+        })?;
+        let file = w.collective("opening the partial output of the interrupted run", || {
+            mpio_builder(w.comm.as_raw()).open_rw(&live)
         })?;
         let n_file: u64 = w.collective("reading attribute n_triangles", || {
             file.attr("n_triangles")?.read_scalar()
@@ -937,30 +948,24 @@ impl FieldWriter {
         if !self.index {
             return Ok(());
         }
-        let r = match self.comm.rank() {
-            0 => {
-                let text = temporal_xdmf(&self.xdmf_mesh(&self.live), &self.xdmf_steps());
-                write_bytes_atomic(&xdmf_path_for(&self.live), text.as_bytes()).map(|_| ())
-            }
-            _ => Ok(()),
-        };
-        self.agree_io(r, "writing the partial XDMF index")
+        self.on_root("writing the partial XDMF index", || {
+            let text = temporal_xdmf(&self.xdmf_mesh(&self.live), &self.xdmf_steps());
+            write_bytes_atomic(&xdmf_path_for(&self.live), text.as_bytes()).map(|_| ())
+        })
     }
 
-    /// All ranks learn whether a rank-local file operation succeeded.
-    fn agree_io(&self, r: Result<(), OutputError>, what: &str) -> Result<(), OutputError> {
-        let ok = i32::from(r.is_ok());
-        let mut all = 0i32;
-        self.comm
-            .all_reduce_into(&ok, &mut all, SystemOperation::min());
-        match r {
-            Err(e) => Err(e),
-            Ok(()) if all == 0 => Err(OutputError::OtherRank {
-                path: self.live.clone(),
-                what: what.to_string(),
-            }),
-            Ok(()) => Ok(()),
-        }
+    /// Collective: runs the file operation `f` on rank 0 only and lets every rank know how it
+    /// went.
+    fn on_root(
+        &self,
+        what: &str,
+        f: impl FnOnce() -> Result<(), OutputError>,
+    ) -> Result<(), OutputError> {
+        let r = match self.comm.rank() {
+            0 => f(),
+            _ => Ok(()),
+        };
+        agree(&self.comm, &self.live, r, what)
     }
 
     /// Collective. Appends output step `k = n_steps()` at `time` with node scalar fields (3
@@ -1126,11 +1131,7 @@ impl FieldWriter {
         // All ranks have closed the file (the agreement in `close` is a barrier). Rank 0
         // commits.
         let xdmf_path = xdmf_path_for(&self.path);
-        let r = match self.comm.rank() {
-            0 => self.commit(&xdmf_path),
-            _ => Ok(()),
-        };
-        self.agree_io(r, "committing the file")?;
+        self.on_root("committing the file", || self.commit(&xdmf_path))?;
         Ok(if self.index {
             xdmf_path
         } else {
@@ -1278,24 +1279,12 @@ impl FieldWriter {
         what: &str,
         op: impl FnOnce() -> hdf5::Result<T>,
     ) -> Result<T, OutputError> {
-        let r = op();
-        let ok = i32::from(r.is_ok());
-        let mut all = 0i32;
-        self.comm
-            .all_reduce_into(&ok, &mut all, SystemOperation::min());
-        let path = self.live.clone();
-        match r {
-            Err(source) => Err(OutputError::Hdf5 {
-                path,
-                what: what.to_string(),
-                source,
-            }),
-            Ok(_) if all == 0 => Err(OutputError::OtherRank {
-                path,
-                what: what.to_string(),
-            }),
-            Ok(v) => Ok(v),
-        }
+        let r = op().map_err(|source| OutputError::Hdf5 {
+            path: self.live.clone(),
+            what: what.to_string(),
+            source,
+        });
+        agree(&self.comm, &self.live, r, what)
     }
 
     fn create_dataset<T: hdf5::H5Type>(

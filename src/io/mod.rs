@@ -10,7 +10,9 @@ pub mod hdf5_output;
 pub mod plot;
 pub mod xdmf;
 
-pub use atomic::{create_new, write_bytes_atomic, write_json_atomic, write_new, TempFileGuard};
+pub use atomic::{
+    create_new, remove_if_present, write_bytes_atomic, write_json_atomic, write_new, TempFileGuard,
+};
 pub use hdf5_input::FieldReader;
 pub use hdf5_output::{live_path, xdmf_path_for, FieldWriter, IoModeStats, WriteStrategy};
 pub use plot::{plot_profiles, Series, SeriesStyle};

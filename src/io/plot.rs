@@ -175,7 +175,7 @@ pub fn plot_profiles(
 
     let guard = TempFileGuard::with_temp_path(path, temp_path_keep_extension(path));
     // a stale file or a planted link at the temporary name goes first (never followed)
-    super::hdf5_output::remove_if_present(guard.temp_path()).map_err(|source| OutputError::Io {
+    super::atomic::remove_if_present(guard.temp_path()).map_err(|source| OutputError::Io {
         path: guard.temp_path().to_path_buf(),
         what: "removing a stale file at the temporary name".into(),
         source,

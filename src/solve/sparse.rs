@@ -43,9 +43,6 @@ pub struct SparseSystem {
     n_local: usize,
     first_row: usize,
     comm: mpi::ffi::MPI_Comm,
-    /// The preallocation (entries per local row, own and other ranks' columns).
-    d_nnz: Vec<p::PetscInt>,
-    o_nnz: Vec<p::PetscInt>,
 }
 
 impl SparseSystem {
@@ -63,6 +60,7 @@ impl SparseSystem {
             .as_raw();
         ensure_initialized()?;
         assert!(d_nnz.len() == n_local && o_nnz.len() == n_local && n_local.is_multiple_of(2));
+        let n = n_local as p::PetscInt;
         let mut s = SparseSystem {
             mat: std::ptr::null_mut(),
             ksp: std::ptr::null_mut(),
@@ -72,11 +70,40 @@ impl SparseSystem {
             n_local,
             first_row: 0,
             comm: c,
-            d_nnz: d_nnz.iter().map(|&v| v as p::PetscInt).collect(),
-            o_nnz: o_nnz.iter().map(|&v| v as p::PetscInt).collect(),
         };
-        s.create_matrix()?;
+        let aij = CString::new("aij").unwrap();
         unsafe {
+            check(p::MatCreate(c, &mut s.mat), "MatCreate")?;
+            check(p::MatSetSizes(s.mat, n, n, -1, -1), "MatSetSizes")?;
+            check(p::MatSetType(s.mat, aij.as_ptr()), "MatSetType")?;
+            check(p::MatSetBlockSize(s.mat, 2), "MatSetBlockSize")?;
+            let d: Vec<p::PetscInt> = d_nnz.iter().map(|&v| v as p::PetscInt).collect();
+            let o: Vec<p::PetscInt> = o_nnz.iter().map(|&v| v as p::PetscInt).collect();
+            check(
+                p::MatSeqAIJSetPreallocation(s.mat, 0, d.as_ptr()),
+                "MatSeqAIJSetPreallocation",
+            )?;
+            check(
+                p::MatMPIAIJSetPreallocation(s.mat, 0, d.as_ptr(), 0, o.as_ptr()),
+                "MatMPIAIJSetPreallocation",
+            )?;
+            // rows are only ever set by their owner; a pattern change is tolerated
+            check(
+                p::MatSetOption(
+                    s.mat,
+                    p::MatOption_MAT_NO_OFF_PROC_ENTRIES,
+                    p::PetscBool_PETSC_TRUE,
+                ),
+                "MatSetOption",
+            )?;
+            check(
+                p::MatSetOption(
+                    s.mat,
+                    p::MatOption_MAT_NEW_NONZERO_ALLOCATION_ERR,
+                    p::PetscBool_PETSC_FALSE,
+                ),
+                "MatSetOption",
+            )?;
             let mut lo: p::PetscInt = 0;
             let mut hi: p::PetscInt = 0;
             check(
@@ -87,50 +114,6 @@ impl SparseSystem {
             check(p::MatCreateVecs(s.mat, &mut s.x, &mut s.b), "MatCreateVecs")?;
         }
         Ok(s)
-    }
-
-    /// A new, empty matrix with the preallocation (collective).
-    fn create_matrix(&mut self) -> Result<(), String> {
-        let aij = CString::new("aij").unwrap();
-        let n = self.n_local as p::PetscInt;
-        unsafe {
-            check(p::MatCreate(self.comm, &mut self.mat), "MatCreate")?;
-            check(p::MatSetSizes(self.mat, n, n, -1, -1), "MatSetSizes")?;
-            check(p::MatSetType(self.mat, aij.as_ptr()), "MatSetType")?;
-            check(p::MatSetBlockSize(self.mat, 2), "MatSetBlockSize")?;
-            check(
-                p::MatSeqAIJSetPreallocation(self.mat, 0, self.d_nnz.as_ptr()),
-                "MatSeqAIJSetPreallocation",
-            )?;
-            check(
-                p::MatMPIAIJSetPreallocation(
-                    self.mat,
-                    0,
-                    self.d_nnz.as_ptr(),
-                    0,
-                    self.o_nnz.as_ptr(),
-                ),
-                "MatMPIAIJSetPreallocation",
-            )?;
-            // rows are only ever set by their owner; a pattern change is tolerated
-            check(
-                p::MatSetOption(
-                    self.mat,
-                    p::MatOption_MAT_NO_OFF_PROC_ENTRIES,
-                    p::PetscBool_PETSC_TRUE,
-                ),
-                "MatSetOption",
-            )?;
-            check(
-                p::MatSetOption(
-                    self.mat,
-                    p::MatOption_MAT_NEW_NONZERO_ALLOCATION_ERR,
-                    p::PetscBool_PETSC_FALSE,
-                ),
-                "MatSetOption",
-            )?;
-        }
-        Ok(())
     }
 
     /// PETSc's number of this rank's first row.

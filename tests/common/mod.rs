@@ -25,6 +25,16 @@ pub fn fdemtm(args: &[&str], cwd: &Path) -> Output {
     c.output().expect("start fdemtm")
 }
 
+/// Starts `fdemtm ARGS` as one process in the background, stdout and stderr piped.
+pub fn spawn(args: &[&str], cwd: &Path) -> std::process::Child {
+    let mut c = with_env(Command::new(BIN));
+    c.args(args)
+        .current_dir(cwd)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped());
+    c.spawn().expect("start fdemtm")
+}
+
 /// Runs `mpirun -np N fdemtm ARGS`.
 pub fn mpirun(n: usize, args: &[&str], cwd: &Path) -> Output {
     let mut c = with_env(Command::new("mpirun"));
