@@ -83,6 +83,46 @@ def check_dir(d):
     return problems
 
 
+def descendants(pid):
+    """Every process below pid (from /proc: mpirun's ranks may leave its process group)."""
+    parent = {}
+    for d in Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                stat = (d / "stat").read_text()
+                parent[int(d.name)] = int(stat.rsplit(")", 1)[1].split()[1])
+            except (OSError, ValueError, IndexError):
+                pass
+    out, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        kids = [c for c, pp in parent.items() if pp == p]
+        out += kids
+        todo += kids
+    return out
+
+
+def kill_all(pids, sig):
+    for q in pids:
+        try:
+            os.kill(q, sig)
+        except ProcessLookupError:
+            pass
+
+
+def wait_gone(pids, timeout=30.0):
+    """Waits until none of pids is alive (a killed rank must not write on after its restart)."""
+    def running(q):
+        try:
+            return Path(f"/proc/{q}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+        except (OSError, IndexError):
+            return False
+
+    end = time.time() + timeout
+    while time.time() < end and any(running(q) for q in pids):
+        time.sleep(0.05)
+
+
 def command(fdemtm, ranks, case, out, extra=()):
     run = [str(fdemtm), "run", str(case), "--output-dir", str(out), "--quiet", *extra]
     if ranks == 1:
@@ -175,16 +215,18 @@ def main():
                              stderr=subprocess.DEVNULL, start_new_session=True)
         time.sleep(at)
         finished = p.poll() is not None
+        tree = descendants(p.pid)
         if not finished:
             if a.signal == "KILL":
-                os.killpg(p.pid, sig)
+                kill_all([p.pid] + tree, sig)
             elif a.signal == "TERM" and r1 > 1:
                 # what srun and Slurm's time limit do: TERM to every rank (mpirun would end
                 # the job itself on a TERM of its own)
-                subprocess.run(["pkill", "-TERM", "-P", str(p.pid)], check=False)
+                kill_all(tree, sig)
             else:
                 p.send_signal(sig)  # one rank; or USR1, which mpirun forwards to the ranks
         rc = p.wait()
+        wait_gone(tree)
         problems = check_dir(d)
         if a.signal != "KILL" and not finished and rc not in (0, 75):
             problems.append(f"exit status {rc} after SIG{a.signal}, expected 75")

@@ -56,8 +56,9 @@ fn sigterm_checkpoints_and_restarts_on_2_and_3_ranks_continue_bitwise() {
         std::thread::sleep(Duration::from_millis(20));
     }
     assert!(first.exists(), "no checkpoint after 60 s");
-    let k = Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
+    // the shell's kill builtin (no procps needed)
+    let k = Command::new("sh")
+        .args(["-c", &format!("kill -TERM {}", child.id())])
         .status()
         .unwrap();
     assert!(k.success());
