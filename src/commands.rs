@@ -665,7 +665,10 @@ fn write_summary_json(
             "equilibrium": s.equilibrium_s,
             "assembly": s.assembly_s,
             "linear_solves": s.linear_s,
+            "checkpoints": s.checkpoint_s,
         },
+        "checkpoints": s.checkpoints,
+        "restarts": s.restarts,
     });
     let text = serde_json::to_string_pretty(&v).map_err(|e| e.to_string())? + "\n";
     write_bytes_atomic(path, text.as_bytes())

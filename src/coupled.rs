@@ -74,8 +74,10 @@ pub struct CoupledSummary {
     /// Contact (None when it does not run).
     #[serde(skip)]
     pub contact: Option<ContactSummary>,
-    /// Checkpoints written and restarts taken (over all segments of the run).
+    /// Checkpoints written and restarts taken (over all segments of the run), and the seconds
+    /// spent writing the checkpoints.
     pub checkpoints: u64,
+    pub checkpoint_s: f64,
     pub restarts: u64,
     /// The newest checkpoint this segment wrote.
     #[serde(skip)]
@@ -888,6 +890,7 @@ pub fn run_coupled(
                 .wall
                 .is_some_and(|w| comm.any(last_checkpoint.1.elapsed().as_secs_f64() >= w));
             if signal > 0 || sim_due || wall_due {
+                let t_checkpoint = Instant::now();
                 summary.checkpoints += 1;
                 summary.wall_s = wall_before + start.elapsed().as_secs_f64();
                 let loop_state = LoopState {
@@ -908,6 +911,7 @@ pub fn run_coupled(
                     loop_state,
                 )?;
                 summary.last_checkpoint = Some(path);
+                summary.checkpoint_s += t_checkpoint.elapsed().as_secs_f64();
                 last_checkpoint = (time, Instant::now());
                 if signal > 0 {
                     summary.interrupted = Some(signal as i32);
