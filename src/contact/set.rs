@@ -384,7 +384,7 @@ impl ContactSet {
 
     /// The stiffness `-df/dx` of every pair that touched at the last evaluation, by central
     /// differences of the pair kernel at positions `x`, `y` with velocities zero and no
-    /// friction increment, symmetrised (the Newton equilibrium's contact tangent): 12 x 12,
+    /// friction increment, not symmetrised (the Newton equilibrium's contact tangent): 12 x 12,
     /// rows and columns a's nodes then b's, x and y interleaved. Parallel over the touching
     /// pairs.
     /// `n_tri`, `mass`, `size`: the owned triangles (as in `MechanicsView`).
@@ -431,15 +431,6 @@ impl ContactSet {
                     for row in 0..12 {
                         let (q, r) = (row / 2, row % 2);
                         kb[12 * row + col] = -(fp[q][r] - fm[q][r]) / (2.0 * eps);
-                    }
-                }
-                // the potential contact force is not a gradient in general: its tangent's
-                // symmetric part (CG needs a symmetric operator; Newton converges with it)
-                for r in 0..12 {
-                    for c in r + 1..12 {
-                        let v = 0.5 * (kb[12 * r + c] + kb[12 * c + r]);
-                        kb[12 * r + c] = v;
-                        kb[12 * c + r] = v;
                     }
                 }
                 ([a, b], kb)

@@ -6,7 +6,7 @@
 //! where that fails, in sub-steps. At every load level the joint damage settles in *passes*:
 //! in a pass the damage is frozen (`joint_response_frozen`: an undamaged joint on its
 //! hardening parabola, a damaged one on the secant through its softening curve, the shear
-//! strength held at the pass's compression), so the pass problem is symmetric, positive and
+//! strength held at the pass's compression), so the pass problem is positive and
 //! has an equilibrium; Newton solves it; then the damage is updated once from the converged
 //! positions (growth, breakage, crack events, as the explicit path does at every step). Passes
 //! repeat until none breaks a joint nor grows a damage by more than `damage_tolerance` (a
@@ -17,7 +17,9 @@
 //!
 //! The tangent is the central difference of the same kernels the residual uses
 //! (`cst_response`, `joint_response_frozen`, the contact pair kernel through
-//! `ContactSet::pair_tangents`), element by element and symmetrised: no second copy of the
+//! `ContactSet::pair_tangents`), element by element and not symmetrised (the co-rotated joints
+//! and the potential contact are not gradients of an energy: their symmetric part made Newton
+//! stagnate in crack cascades, measured in BENCHMARKS.md): no second copy of the
 //! physics. Contact pairs whose partner triangle is another rank's contribute only their own
 //! rows; friction enters with its held history (no stick stiffness). Each linear step is CG +
 //! GAMG (`crate::solve`); where CG misses its tolerance the rest of the equilibrium is solved by
@@ -302,7 +304,7 @@ struct TangentView<'a> {
 /// FD step for the tangent, relative to the element size.
 const FD_REL: f64 = 1e-8;
 
-/// The symmetrised 6 x 6 tangent of triangle `t` (rows and columns: x0, y0, x1, y1, x2, y2).
+/// The 6 x 6 tangent of triangle `t` (rows and columns: x0, y0, x1, y1, x2, y2).
 fn triangle_tangent(mech: &TangentView<'_>, t: usize, x: &[f64], y: &[f64]) -> [f64; 36] {
     let m = &mech.mats[mech.tri_mat[t] as usize];
     let (inv0, area, dt) = (&mech.geom.inv0[t], mech.geom.area[t], mech.delta_t[t]);
@@ -325,7 +327,6 @@ fn triangle_tangent(mech: &TangentView<'_>, t: usize, x: &[f64], y: &[f64]) -> [
             k[6 * row + col] = -(fp[row / 2][row % 2] - fm[row / 2][row % 2]) / (2.0 * eps);
         }
     }
-    symmetrise(&mut k, 6);
     k
 }
 
@@ -348,7 +349,7 @@ fn freeze_compression(mech: &mut MechanicalProblem) {
         });
 }
 
-/// The symmetrised 8 x 8 tangent of intact joint `j` with frozen damage (None when broken).
+/// The 8 x 8 tangent of intact joint `j` with frozen damage (None when broken).
 fn joint_tangent(mech: &TangentView<'_>, j: usize, x: &[f64], y: &[f64]) -> Option<[f64; 64]> {
     if mech.state.broken[j] {
         return None;
@@ -370,18 +371,7 @@ fn joint_tangent(mech: &TangentView<'_>, j: usize, x: &[f64], y: &[f64]) -> Opti
             k[8 * row + col] = -(fp[row] - fm[row]) / (2.0 * eps);
         }
     }
-    symmetrise(&mut k, 8);
     Some(k)
-}
-
-fn symmetrise(k: &mut [f64], n: usize) {
-    for r in 0..n {
-        for c in r + 1..n {
-            let v = 0.5 * (k[n * r + c] + k[n * c + r]);
-            k[n * r + c] = v;
-            k[n * c + r] = v;
-        }
-    }
 }
 
 /// Global L2 norm of the unbalanced force on free components.
@@ -455,6 +445,12 @@ fn newton_pass(
             solver.system.solve(&rhs, &mut du, s.linear)?
         };
         if !lin.converged {
+            if std::env::var_os("FDEMTM_NEWTON_DEBUG").is_some() && comm.is_root() {
+                eprintln!(
+                    "newton t = {time:.4e}: Krylov failed after {} its (reason {})",
+                    lin.iterations, lin.reason
+                );
+            }
             // from here to the end of this equilibrium the tangent stays hard: direct
             solver.direct_now = true;
             // the Krylov solve missed its tolerance: a direct factorisation of this tangent
