@@ -151,7 +151,7 @@ impl NewtonSolver {
                 }
             }
         }
-        let system = SparseSystem::new(comm, 6 * n, &d_nnz, &o_nnz)?;
+        let system = SparseSystem::new(comm, 2, 6 * n, &d_nnz, &o_nnz)?;
         let first = system.first_row();
         if first + 6 * n > i32::MAX as usize {
             return Err(

@@ -1,13 +1,19 @@
-//! A distributed sparse linear system `A x = b` in PETSc: an AIJ matrix (block size 2, one
-//! block per node: x and y) whose rows are split over the ranks in contiguous ranges, and a
-//! Krylov solver preconditioned by algebraic multigrid: CG with GAMG (smoothed aggregation,
-//! given the rigid-body modes of the nodes as near-null space) unless `PETSC_OPTIONS` says
-//! otherwise (`-ksp_type gmres`, `-pc_type hypre`, ...), and a direct solver (MUMPS) for the
-//! systems where the Krylov solve misses its tolerance.
+//! A distributed sparse linear system `A x = b` in PETSc: an AIJ matrix (block size 2 for the
+//! mechanics, one block per node: x and y; 1 for heat, one temperature per node) whose rows are
+//! split over the ranks in contiguous ranges, and a Krylov solver preconditioned by algebraic
+//! multigrid: CG with GAMG (smoothed aggregation, given the rigid-body modes of the nodes as
+//! near-null space, or GAMG's default constant vector) unless `PETSC_OPTIONS` says otherwise
+//! (`-ksp_type gmres`, `-pc_type hypre`, ...), and a direct solver (MUMPS) for the systems where
+//! the Krylov solve misses its tolerance.
 //!
 //! Rows are PETSc's global numbers: rank r owns `first_row .. first_row + n_local`, in the
 //! order the caller chose for its owned unknowns. The caller maps its own global ids onto
 //! these numbers (and tells its ghosts through its halo); PETSc never sees a global id.
+//!
+//! The preconditioner is built at the first solve after an assembly and kept while the matrix
+//! is not assembled again: a caller whose operator did not change solves again without
+//! `zero`/`add`/`finish` and pays no multigrid set-up (`LinearResult::setup_s` says what it
+//! paid).
 
 use super::init::{check, ensure_initialized};
 use super::petsc as p;
@@ -30,6 +36,12 @@ pub struct LinearResult {
     pub converged: bool,
     /// PETSc's `KSPConvergedReason` (positive: converged).
     pub reason: i32,
+    /// The last residual norm the Krylov method tested (its norm type: preconditioned unless
+    /// `use_true_residual` was called) over `||b||`; 0 where `b = 0`.
+    pub relative_residual: f64,
+    /// Seconds spent building the preconditioner in this solve (`KSPSetUp`): ~0 where the
+    /// matrix was not assembled again since the last solve.
+    pub setup_s: f64,
 }
 
 /// An assembled distributed matrix with its solver and work vectors.
@@ -43,13 +55,17 @@ pub struct SparseSystem {
     n_local: usize,
     first_row: usize,
     comm: mpi::ffi::MPI_Comm,
+    /// Test the true residual `||b - A x||` (heat) rather than the preconditioned one.
+    true_residual: bool,
 }
 
 impl SparseSystem {
-    /// A symmetric system with `n_local` rows on this rank (even: two per node), `d_nnz[i]` /
-    /// `o_nnz[i]` entries of local row i in this rank's / other ranks' columns (collective).
+    /// A symmetric system with `n_local` rows on this rank (a multiple of `block_size`, the
+    /// unknowns per node: 2 for the mechanics, 1 for heat), `d_nnz[i]` / `o_nnz[i]` entries of
+    /// local row i in this rank's / other ranks' columns (collective).
     pub fn new(
         comm: &Comm,
+        block_size: usize,
         n_local: usize,
         d_nnz: &[i32],
         o_nnz: &[i32],
@@ -59,7 +75,12 @@ impl SparseSystem {
             .ok_or("the PETSc solvers need the MPI communicator of the fdemtm binary")?
             .as_raw();
         ensure_initialized()?;
-        assert!(d_nnz.len() == n_local && o_nnz.len() == n_local && n_local.is_multiple_of(2));
+        assert!(
+            d_nnz.len() == n_local
+                && o_nnz.len() == n_local
+                && block_size > 0
+                && n_local.is_multiple_of(block_size)
+        );
         let n = n_local as p::PetscInt;
         let mut s = SparseSystem {
             mat: std::ptr::null_mut(),
@@ -70,13 +91,17 @@ impl SparseSystem {
             n_local,
             first_row: 0,
             comm: c,
+            true_residual: false,
         };
         let aij = CString::new("aij").unwrap();
         unsafe {
             check(p::MatCreate(c, &mut s.mat), "MatCreate")?;
             check(p::MatSetSizes(s.mat, n, n, -1, -1), "MatSetSizes")?;
             check(p::MatSetType(s.mat, aij.as_ptr()), "MatSetType")?;
-            check(p::MatSetBlockSize(s.mat, 2), "MatSetBlockSize")?;
+            check(
+                p::MatSetBlockSize(s.mat, block_size as p::PetscInt),
+                "MatSetBlockSize",
+            )?;
             let d: Vec<p::PetscInt> = d_nnz.iter().map(|&v| v as p::PetscInt).collect();
             let o: Vec<p::PetscInt> = o_nnz.iter().map(|&v| v as p::PetscInt).collect();
             check(
@@ -116,6 +141,27 @@ impl SparseSystem {
         Ok(s)
     }
 
+    /// Lets `add` take rows of other ranks (PETSc sends them to their owner when the assembly
+    /// ends): for operators summed from elements whose nodes are owned elsewhere (heat).
+    pub fn allow_off_process_rows(&mut self) -> Result<(), String> {
+        unsafe {
+            check(
+                p::MatSetOption(
+                    self.mat,
+                    p::MatOption_MAT_NO_OFF_PROC_ENTRIES,
+                    p::PetscBool_PETSC_FALSE,
+                ),
+                "MatSetOption",
+            )
+        }
+    }
+
+    /// Makes the Krylov solve test the true residual, `||b - A x|| <= rtol ||b||`, instead of
+    /// the preconditioned one (call before the first solve).
+    pub fn use_true_residual(&mut self) {
+        self.true_residual = true;
+    }
+
     /// PETSc's number of this rank's first row.
     pub fn first_row(&self) -> usize {
         self.first_row
@@ -151,7 +197,13 @@ impl SparseSystem {
     /// Ends the assembly and gives the multigrid the rigid-body modes of the nodes at
     /// `coords` (x, y per local node, in row order) as near-null space (collective).
     pub fn finish(&mut self, coords: &[f64]) -> Result<(), String> {
-        assert_eq!(coords.len(), self.n_local);
+        self.end_assembly(Some(coords))
+    }
+
+    /// Ends the assembly (collective). With `rigid_body_coords` (block size 2: x, y per local
+    /// node, in row order) the multigrid gets the rigid-body modes as near-null space; without,
+    /// GAMG keeps its default, the constant vector per block component (heat).
+    pub fn end_assembly(&mut self, rigid_body_coords: Option<&[f64]>) -> Result<(), String> {
         unsafe {
             check(
                 p::MatAssemblyBegin(self.mat, p::MatAssemblyType_MAT_FINAL_ASSEMBLY),
@@ -161,6 +213,10 @@ impl SparseSystem {
                 p::MatAssemblyEnd(self.mat, p::MatAssemblyType_MAT_FINAL_ASSEMBLY),
                 "MatAssemblyEnd",
             )?;
+            let Some(coords) = rigid_body_coords else {
+                return Ok(());
+            };
+            assert_eq!(coords.len(), self.n_local);
             let mut v: p::Vec = std::ptr::null_mut();
             check(
                 p::VecCreateMPI(self.comm, self.n_local as p::PetscInt, -1, &mut v),
@@ -181,12 +237,23 @@ impl SparseSystem {
     }
 
     /// Solves `A x = rhs` from a zero guess (collective); the preconditioner is built from the
-    /// matrix as assembled last.
+    /// matrix as assembled last (kept from the previous solve if it was not assembled since).
     pub fn solve(
         &mut self,
         rhs: &[f64],
         sol: &mut [f64],
         settings: LinearSettings,
+    ) -> Result<LinearResult, String> {
+        self.solve_with_guess(rhs, sol, settings, false)
+    }
+
+    /// As `solve`, starting from the guess in `sol` where `guess` is set (else from zero).
+    pub fn solve_with_guess(
+        &mut self,
+        rhs: &[f64],
+        sol: &mut [f64],
+        settings: LinearSettings,
+        guess: bool,
     ) -> Result<LinearResult, String> {
         assert!(rhs.len() == self.n_local && sol.len() == self.n_local);
         unsafe {
@@ -205,6 +272,12 @@ impl SparseSystem {
                     p::PCGAMGSetThreshold(pc, threshold.as_mut_ptr(), 1),
                     "PCGAMGSetThreshold",
                 )?;
+                if self.true_residual {
+                    check(
+                        p::KSPSetNormType(self.ksp, p::KSPNormType_KSP_NORM_UNPRECONDITIONED),
+                        "KSPSetNormType",
+                    )?;
+                }
             }
             check(
                 p::KSPSetOperators(self.ksp, self.mat, self.mat),
@@ -219,6 +292,16 @@ impl SparseSystem {
                     settings.max_iterations as p::PetscInt,
                 ),
                 "KSPSetTolerances",
+            )?;
+            let flag = if guess {
+                copy_in(self.x, sol)?;
+                p::PetscBool_PETSC_TRUE
+            } else {
+                p::PetscBool_PETSC_FALSE
+            };
+            check(
+                p::KSPSetInitialGuessNonzero(self.ksp, flag),
+                "KSPSetInitialGuessNonzero",
             )?;
             check(p::KSPSetFromOptions(self.ksp), "KSPSetFromOptions")?;
             run_ksp(self.ksp, self.b, self.x, rhs, sol)
@@ -269,6 +352,9 @@ unsafe fn run_ksp(
     sol: &mut [f64],
 ) -> Result<LinearResult, String> {
     copy_in(b, rhs)?;
+    let t0 = std::time::Instant::now();
+    check(p::KSPSetUp(ksp), "KSPSetUp")?;
+    let setup_s = t0.elapsed().as_secs_f64();
     check(p::KSPSolve(ksp, b, x), "KSPSolve")?;
     let mut its: p::PetscInt = 0;
     check(
@@ -280,11 +366,17 @@ unsafe fn run_ksp(
         p::KSPGetConvergedReason(ksp, &mut reason),
         "KSPGetConvergedReason",
     )?;
+    let mut rnorm: p::PetscReal = 0.0;
+    check(p::KSPGetResidualNorm(ksp, &mut rnorm), "KSPGetResidualNorm")?;
+    let mut bnorm: p::PetscReal = 0.0;
+    check(p::VecNorm(b, p::NormType_NORM_2, &mut bnorm), "VecNorm")?;
     copy_out(x, sol)?;
     Ok(LinearResult {
         iterations: its as usize,
         converged: (reason as i32) > 0,
         reason: reason as i32,
+        relative_residual: if bnorm > 0.0 { rnorm / bnorm } else { 0.0 },
+        setup_s,
     })
 }
 
