@@ -810,7 +810,7 @@ pub fn run_coupled(
             if theta == 0.0 {
                 th.explicit_step(comm, time, step, &mut ledger);
             } else {
-                let r = th.theta_step(comm, time, step, theta, st, &mut ledger, &mut work);
+                let r = th.theta_step(comm, time, step, theta, st, &mut ledger, &mut work)?;
                 if !r.converged {
                     return Err(format!(
                         "CG did not converge at t = {time:e} s (relative residual {:.3e})",

@@ -224,7 +224,7 @@ pub fn run_thermal(
         if scheme == Scheme::Explicit {
             p.explicit_step(comm, time, step, &mut ledger);
         } else {
-            let res = p.theta_step(comm, time, step, theta, settings, &mut ledger, &mut work);
+            let res = p.theta_step(comm, time, step, theta, settings, &mut ledger, &mut work)?;
             summary.cg_iterations += res.iterations as u64;
             if !res.converged {
                 return Err(format!(

@@ -37,6 +37,10 @@ fn explicit_fields_are_bitwise_identical_on_1_2_3_ranks() {
     assert_same_fields(&x1, n, 5, &[&x2, &x3]);
 }
 
+/// Backward Euler through PETSc (CG + GAMG, whose aggregates and sums depend on the partition)
+/// at a relative residual tolerance of 1e-12: measured 1.4e-12 (1 vs 2 ranks) and 1.8e-12
+/// (1 vs 3) in temperature, 1.0e-10 at the default 1e-10; asserted below 1e-9. (The Jacobi CG
+/// it replaced differed by 3e-16: not bitwise either, its dot products being MPI sums.)
 #[test]
 fn implicit_fields_agree_to_solver_tolerance_on_1_and_2_ranks() {
     let d = tempdir();

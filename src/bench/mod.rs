@@ -1,6 +1,8 @@
 //! `fdemtm bench`: measures the heat step on a generated unit square of about N triangles, on
 //! however many ranks it runs: explicit and implicit (backward Euler) node updates per second,
-//! time per step, halo time share, bytes exchanged per step, memory per triangle. Measures
+//! time per step, halo time share, bytes exchanged per step, memory per triangle; for the
+//! implicit step (PETSc CG + AMG) also the matrix assembly and multigrid set-up, paid once, apart
+//! from the per-step solve, and a steady solve. Measures
 //! only; tests never assert wall time. `--mechanics` (`mechanics.rs`): the coupled mechanical
 //! step; `--contact` (`contact.rs`): contact detection, pair forces and the mechanical step
 //! with contact on a granular (every joint broken) and an intact square.
@@ -34,9 +36,27 @@ pub struct BenchResult {
     pub explicit_triangle_steps_per_s: f64,
     pub explicit_halo_share: f64,
     pub implicit_steps: usize,
+    /// Wall time of the implicit steps over their count, the one-time assembly and set-up
+    /// included.
     pub implicit_s_per_step: f64,
     pub implicit_cg_iterations_per_step: f64,
     pub implicit_node_updates_per_s: f64,
+    /// Seconds assembling the implicit matrix over all implicit steps (once: the step is
+    /// constant), max over ranks.
+    pub implicit_assembly_s: f64,
+    /// Seconds building the preconditioner (multigrid set-up) over all implicit steps (once),
+    /// max over ranks.
+    pub implicit_setup_s: f64,
+    /// Implicit time per step without the assembly and set-up: the cost of a step that
+    /// reuses the matrix and its preconditioner.
+    pub implicit_solve_s_per_step: f64,
+    /// Implicit steps whose linear solve missed its tolerance.
+    pub implicit_unconverged: usize,
+    /// The steady solve `(K + H) T = q` afterwards: wall time (assembly and set-up included),
+    /// of which set-up, and CG iterations.
+    pub steady_s: f64,
+    pub steady_setup_s: f64,
+    pub steady_cg_iterations: usize,
     pub halo_bytes_per_explicit_step: f64,
     /// Largest resident set of any rank after set-up, per triangle of that rank (bytes).
     pub rss_bytes_per_triangle: f64,
@@ -125,6 +145,8 @@ fields = false
     let mut work = ThetaWork::default();
     let dt_i = 100.0 * dt;
     let mut iters = 0usize;
+    let mut unconverged = 0usize;
+    let (mut assembly_s, mut setup_s_im) = (0.0, 0.0);
     let t2 = Instant::now();
     for k in 0..implicit_steps {
         let r = p.theta_step(
@@ -135,11 +157,20 @@ fields = false
             settings,
             &mut ledger,
             &mut work,
-        );
+        )?;
         iters += r.iterations;
+        unconverged += usize::from(!r.converged);
+        assembly_s += r.assembly_s;
+        setup_s_im += r.setup_s;
     }
     comm.barrier();
     let im = t2.elapsed().as_secs_f64();
+    let assembly_s = comm.max(assembly_s);
+    let setup_s_im = comm.max(setup_s_im);
+    let t3 = Instant::now();
+    let st = p.steady_solve(comm, 0.0, settings)?;
+    comm.barrier();
+    let steady_s = t3.elapsed().as_secs_f64();
     let rss = comm.max(rss_bytes() / sub.n_triangles().max(1) as f64);
     let steps_f = steps.max(1) as f64;
     let imp_f = implicit_steps.max(1) as f64;
@@ -158,6 +189,13 @@ fields = false
         implicit_s_per_step: im / imp_f,
         implicit_cg_iterations_per_step: iters as f64 / imp_f,
         implicit_node_updates_per_s: n_nodes as f64 * imp_f / im,
+        implicit_assembly_s: assembly_s,
+        implicit_setup_s: setup_s_im,
+        implicit_solve_s_per_step: (im - assembly_s - setup_s_im) / imp_f,
+        implicit_unconverged: unconverged,
+        steady_s,
+        steady_setup_s: comm.max(st.setup_s),
+        steady_cg_iterations: st.iterations,
         halo_bytes_per_explicit_step: bytes / steps_f,
         rss_bytes_per_triangle: rss,
     };

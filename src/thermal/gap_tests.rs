@@ -1,14 +1,15 @@
 //! Verification of node unbinding and gap conductance: a strip cut across at mid-length (the
 //! joints on the cut broken) conducts steadily through the gap conductance; the exact
 //! solution is piecewise linear with a jump `q / h_gap` at the cut, which linear triangles
-//! reproduce to round-off.
+//! reproduce to round-off: the discrete heat rates `q - (K + H) T` of the exact temperatures
+//! vanish at every free node. (The steady solve itself, PETSc's, needs the binary's MPI and is
+//! verified through it: `steady_*` and `contact_heat` in `fdemtm verify`.)
 
 use crate::comm::Comm;
 use crate::mesh::{Boundary, FdemMesh, Mesh};
 use crate::subdomain::{build_subdomain, CornerGroups};
 use crate::thermal::binding::bind_nodes;
 use crate::thermal::problem::{ThermalMaterial, ThermalProblem};
-use crate::thermal::solve::SolverSettings;
 use crate::thermal::{BoundaryCondition, TimeFunction};
 
 /// A structured strip of `nx x ny` squares (two triangles each), `[0, l] x [0, w]`.
@@ -74,19 +75,6 @@ fn steady_conduction_through_a_broken_interface() {
         Some(BoundaryCondition::Temperature(TimeFunction::Constant(t2))),
     ];
     let comm = Comm::Serial;
-    let mut p = ThermalProblem::new(&sub, &[mat], &bc, &[0.0], h_gap);
-    p.finish_setup(&comm, 0.0);
-    let res = p
-        .steady_solve(
-            &comm,
-            0.0,
-            SolverSettings {
-                tolerance: 1e-14,
-                max_iterations: 10_000,
-            },
-        )
-        .unwrap();
-    assert!(res.converged);
     // series resistances: l/2k + 1/h + l/2k
     let q = (t1 - t2) / (l / k + 1.0 / h_gap);
     let exact = |x: f64, left_side: bool| {
@@ -96,35 +84,37 @@ fn steady_conduction_through_a_broken_interface() {
             t2 + q * (l - x) / k
         }
     };
-    let temps = p.corner_temperatures();
-    let mut worst = 0.0f64;
-    for (c, &t) in temps.iter().enumerate() {
-        let tri = c / 3;
-        let [x, _] = sub.node_xy[c];
-        // a corner on the cut belongs to the side of its triangle's centroid
-        let cx: f64 = (0..3).map(|m| sub.node_xy[3 * tri + m][0]).sum::<f64>() / 3.0;
-        worst = worst.max((t - exact(x, cx < 0.5 * l)).abs());
-    }
-    assert!(worst < 1e-9 * (t1 - t2), "max error {worst}");
     // the jump across the cut is q / h
     assert!((exact(0.5 * l, true) - exact(0.5 * l, false) - q / h_gap).abs() < 1e-9);
+    // a corner on the cut belongs to the side of its triangle's centroid
+    let left_side = |c: usize| {
+        let tri = c / 3;
+        let cx: f64 = (0..3).map(|m| sub.node_xy[3 * tri + m][0]).sum::<f64>() / 3.0;
+        cx < 0.5 * l
+    };
+    // the largest heat rate at a free node, relative to the heat flow through the strip
+    let worst_rate = |p: &mut ThermalProblem, temp: &dyn Fn(usize) -> f64| {
+        for c in 0..p.corner_tnode.len() {
+            p.temperature[p.corner_tnode[c] as usize] = temp(c);
+        }
+        p.heat_rates(&comm);
+        let worst = (0..p.n_owned)
+            .filter(|&i| !p.is_fixed[i])
+            .map(|i| p.node_buf[i].abs())
+            .fold(0.0f64, f64::max);
+        worst / (k * (t1 - t2))
+    };
+    let mut p = ThermalProblem::new(&sub, &[mat], &bc, &[0.0], h_gap);
+    p.finish_setup(&comm, 0.0);
+    assert!(p.gap_coef.iter().all(|&c| c > 0.0));
+    let e = worst_rate(&mut p, &|c| exact(sub.node_xy[c][0], left_side(c)));
+    assert!(e < 1e-12, "largest relative heat rate {e}");
+    // a wrong temperature does not pass: the check sees the gap term
+    let e = worst_rate(&mut p, &|c| exact(sub.node_xy[c][0], true));
+    assert!(e > 1e-3, "{e}");
     // and with no gap conductance the cut insulates: the right half sits at t2
     let mut p0 = ThermalProblem::new(&sub, &[mat], &bc, &[0.0], 0.0);
     p0.finish_setup(&comm, 0.0);
-    p0.steady_solve(
-        &comm,
-        0.0,
-        SolverSettings {
-            tolerance: 1e-14,
-            max_iterations: 10_000,
-        },
-    )
-    .unwrap();
-    let t0 = p0.corner_temperatures();
-    for (c, &t) in t0.iter().enumerate() {
-        let tri = c / 3;
-        let cx: f64 = (0..3).map(|m| sub.node_xy[3 * tri + m][0]).sum::<f64>() / 3.0;
-        let expect = if cx < 0.5 * l { t1 } else { t2 };
-        assert!((t - expect).abs() < 1e-8, "corner {c}: {t}");
-    }
+    let e = worst_rate(&mut p0, &|c| if left_side(c) { t1 } else { t2 });
+    assert!(e < 1e-12, "largest relative heat rate {e}");
 }

@@ -1,6 +1,7 @@
 //! Heat conduction on the FDEM mesh: temperatures at thermal nodes (coincident FDEM nodes bound
 //! by intact joints share one), lumped capacity, the linear-triangle conduction operator, boundary
-//! conditions, and the explicit, theta (backward Euler / Crank-Nicolson) and steady solvers.
+//! conditions, and the explicit, theta (backward Euler / Crank-Nicolson) and steady solvers (the
+//! last two with PETSc's CG and algebraic multigrid on the assembled operator, `matrix.rs`).
 //!
 //! Kernels here are plain functions over slices; the solvers reach other ranks only through
 //! `comm::Halo` (forward temperatures, reverse corner contributions) and `comm::Comm`
@@ -8,8 +9,8 @@
 
 pub mod bc;
 pub mod binding;
-pub mod cg;
 pub mod kernels;
+mod matrix;
 pub mod problem;
 pub mod solve;
 

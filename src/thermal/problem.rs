@@ -4,6 +4,7 @@
 
 use super::bc::{BoundaryCondition, TimeFunction};
 use super::kernels::{conduction_matrix, corner_heat_rates, gather_slots};
+use super::matrix::HeatMatrix;
 use crate::comm::{Comm, Halo};
 use crate::subdomain::Subdomain;
 
@@ -64,6 +65,12 @@ pub struct ThermalProblem {
     /// Temperatures of local thermal nodes (owned, then ghosts).
     pub temperature: Vec<f64>,
     pub halo: Halo,
+    /// Counts the changes of `K + H` after set-up (crack closure changing a gap
+    /// conductance), so that the implicit solvers know when to assemble their matrix again.
+    pub(crate) operator_version: u64,
+    /// The PETSc matrix of the implicit and steady solves and its preconditioner (built on
+    /// their first use; a rebuilt problem, new topology, starts without).
+    pub(crate) matrix: Option<HeatMatrix>,
     // reusable buffers
     pub(crate) corner_buf: Vec<f64>,
     pub(crate) recv_buf: Vec<f64>,
@@ -179,6 +186,8 @@ impl ThermalProblem {
             temperature,
             recv_buf: vec![0.0; halo.reverse_recv_total()],
             halo,
+            operator_version: 0,
+            matrix: None,
             corner_buf: vec![0.0; 3 * n],
             node_buf: vec![0.0; n_owned],
         }
@@ -204,20 +213,26 @@ impl ThermalProblem {
     /// (`closed[k]`: contact conductance, else the gap conductance) and re-assembles the
     /// diagonal (collective).
     pub fn set_crack_closure(&mut self, comm: &Comm, closed: &[bool]) {
+        let mut changed = false;
         for (k, c) in self.gap_coef.iter_mut().enumerate() {
             let h = if closed[k] {
                 self.contact_conductance
             } else {
                 self.gap_conductance
             };
-            *c = h * self.gap_half_length[k];
+            let new = h * self.gap_half_length[k];
+            changed |= new != *c;
+            *c = new;
+        }
+        if comm.any(changed) {
+            self.operator_version += 1;
         }
         let diag_corner = corner_diagonal(&self.ke, &self.hl, &self.gap_corner, &self.gap_coef);
         self.diag_k = self.gather(comm, &diag_corner);
     }
 
     /// Reverse-sums per-corner values onto owned nodes in slot order.
-    fn gather(&mut self, comm: &Comm, corner_values: &[f64]) -> Vec<f64> {
+    pub(crate) fn gather(&mut self, comm: &Comm, corner_values: &[f64]) -> Vec<f64> {
         let mut out = vec![0.0; self.n_owned];
         self.halo
             .reverse(comm, corner_values, &mut self.recv_buf, 1);

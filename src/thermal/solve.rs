@@ -1,10 +1,12 @@
 //! Time integration and steady solves of a `ThermalProblem`: explicit forward Euler, the theta
-//! scheme (backward Euler theta = 1, Crank-Nicolson theta = 1/2) with a preconditioned CG solve
-//! per step, and the direct steady-state solve. Each keeps a heat ledger (stored heat against
+//! scheme (backward Euler theta = 1, Crank-Nicolson theta = 1/2) with one linear solve per
+//! step, and the steady-state solve. The linear solves are PETSc's CG with algebraic multigrid
+//! on the assembled operator (`matrix.rs`), whose matrix and preconditioner are kept while the
+//! step, theta and the operator stay the same. Each keeps a heat ledger (stored heat against
 //! heat in through boundaries, sources and fixed-temperature nodes).
 
-use super::cg::{pcg, CgResult, CgWork, Operator};
 use super::kernels::{corner_operator, gather_slots};
+use super::matrix::HeatMatrix;
 use super::problem::ThermalProblem;
 use crate::comm::Comm;
 
@@ -33,11 +35,24 @@ impl HeatLedger {
     }
 }
 
-/// Linear solver settings.
+/// Linear solver settings: the Krylov solve stops at `||b - A x|| <= tolerance ||b||`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SolverSettings {
     pub tolerance: f64,
     pub max_iterations: usize,
+}
+
+/// Outcome of one implicit or steady linear solve (PETSc's Krylov method, CG by default).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct CgResult {
+    pub iterations: usize,
+    /// Final `||b - A x|| / ||b||` (the Krylov recurrence's residual).
+    pub relative_residual: f64,
+    pub converged: bool,
+    /// Seconds assembling the matrix for this solve (0: the previous matrix was reused).
+    pub assembly_s: f64,
+    /// Seconds building the preconditioner (multigrid set-up) in this solve (~0: reused).
+    pub setup_s: f64,
 }
 
 impl ThermalProblem {
@@ -61,7 +76,8 @@ impl ThermalProblem {
         ledger.fixed_in += comm.sum(fixed_in);
     }
 
-    /// One theta-scheme step from `time` to `time + dt`. Returns the CG outcome.
+    /// One theta-scheme step from `time` to `time + dt`. Returns the linear solve's outcome;
+    /// an error only where PETSc fails (an unconverged solve is `converged: false`).
     #[allow(clippy::too_many_arguments)]
     pub fn theta_step(
         &mut self,
@@ -72,7 +88,7 @@ impl ThermalProblem {
         settings: SolverSettings,
         ledger: &mut HeatLedger,
         work: &mut ThetaWork,
-    ) -> CgResult {
+    ) -> Result<CgResult, String> {
         let n = self.n_owned;
         let w = work;
         // R(T^n) at owned nodes and the input rate at T^n
@@ -89,15 +105,13 @@ impl ThermalProblem {
         }
         self.halo.forward(comm, &mut w.gfix, 1);
         w.ag.resize(n, 0.0);
-        self.operator(comm, theta, 1.0 / dt, false, &mut w.x_local)
+        self.operator(comm, theta, 1.0 / dt)
             .apply_local(&w.gfix, &mut w.ag);
         w.b.clear();
-        w.inv_diag.clear();
         w.y.clear();
         for i in 0..n {
             if self.is_fixed[i] {
                 w.b.push(0.0);
-                w.inv_diag.push(1.0);
                 w.y.push(0.0);
             } else {
                 w.b.push(
@@ -106,23 +120,10 @@ impl ThermalProblem {
                         + theta * self.q_node[i]
                         - w.ag[i],
                 );
-                w.inv_diag
-                    .push(1.0 / (self.capacity[i] / dt + theta * self.diag_k[i]));
                 w.y.push(w.old[i]);
             }
         }
-        let res = {
-            let mut op = self.operator(comm, theta, 1.0 / dt, true, &mut w.x_local);
-            pcg(
-                &mut op,
-                &w.inv_diag,
-                &w.b,
-                &mut w.y,
-                settings.tolerance,
-                settings.max_iterations,
-                &mut w.cg,
-            )
-        };
+        let res = self.linear_solve(comm, theta, 1.0 / dt, &w.b, &mut w.y, settings)?;
         for ((t, y), g) in self.temperature.iter_mut().zip(&w.y).zip(&w.gfix) {
             *t = y + g;
         }
@@ -137,7 +138,7 @@ impl ThermalProblem {
         }
         ledger.boundary_in += dt * (theta * input_new + (1.0 - theta) * input_old);
         ledger.fixed_in += comm.sum(fixed_in);
-        res
+        Ok(res)
     }
 
     /// Solves the steady problem `(K + H) T = q` with the fixed temperatures at `time`.
@@ -164,24 +165,13 @@ impl ThermalProblem {
         }
         self.halo.forward(comm, &mut gfix, 1);
         let mut ag = vec![0.0; n];
-        let mut x_local = Vec::new();
-        self.operator(comm, 1.0, 0.0, false, &mut x_local)
-            .apply_local(&gfix, &mut ag);
+        self.operator(comm, 1.0, 0.0).apply_local(&gfix, &mut ag);
         let b: Vec<f64> = (0..n)
             .map(|i| {
                 if self.is_fixed[i] {
                     0.0
                 } else {
                     self.q_node[i] - ag[i]
-                }
-            })
-            .collect();
-        let inv_diag: Vec<f64> = (0..n)
-            .map(|i| {
-                if self.is_fixed[i] {
-                    1.0
-                } else {
-                    1.0 / self.diag_k[i]
                 }
             })
             .collect();
@@ -194,23 +184,34 @@ impl ThermalProblem {
                 }
             })
             .collect();
-        let res = {
-            let mut op = self.operator(comm, 1.0, 0.0, true, &mut x_local);
-            pcg(
-                &mut op,
-                &inv_diag,
-                &b,
-                &mut y,
-                settings.tolerance,
-                settings.max_iterations,
-                &mut CgWork::default(),
-            )
-        };
+        let res = self.linear_solve(comm, 1.0, 0.0, &b, &mut y, settings)?;
         for i in 0..n {
             self.temperature[i] = y[i] + gfix[i];
         }
         self.halo.forward(comm, &mut self.temperature, 1);
         Ok(res)
+    }
+
+    /// Solves `(inv_dt C + theta (K + H)) y = b` on the owned nodes, fixed nodes eliminated,
+    /// from the guess in `y`, with the problem's PETSc matrix (created on first use, assembled
+    /// again only where `inv_dt`, `theta` or the operator changed).
+    fn linear_solve(
+        &mut self,
+        comm: &Comm,
+        theta: f64,
+        inv_dt: f64,
+        b: &[f64],
+        y: &mut [f64],
+        settings: SolverSettings,
+    ) -> Result<CgResult, String> {
+        let mut m = match self.matrix.take() {
+            Some(m) => m,
+            None => HeatMatrix::new(comm, self)?,
+        };
+        let assembly_s = m.prepare(self, theta, inv_dt)?;
+        let res = m.solve(comm, b, y, settings);
+        self.matrix = Some(m);
+        Ok(CgResult { assembly_s, ..res? })
     }
 
     /// Steady heat balance: net heat rate into the body through boundaries and sources plus the
@@ -228,22 +229,12 @@ impl ThermalProblem {
         (input + r[0], scale + r[1])
     }
 
-    fn operator<'a>(
-        &'a mut self,
-        comm: &'a Comm,
-        theta: f64,
-        inv_dt: f64,
-        masked: bool,
-        x_local: &'a mut Vec<f64>,
-    ) -> ThetaOperator<'a> {
-        x_local.resize(self.temperature.len(), 0.0);
+    fn operator<'a>(&'a mut self, comm: &'a Comm, theta: f64, inv_dt: f64) -> ThetaOperator<'a> {
         ThetaOperator {
             p: self,
             comm,
             theta,
             inv_dt,
-            masked,
-            x_local,
         }
     }
 }
@@ -256,25 +247,20 @@ pub struct ThetaWork {
     gfix: Vec<f64>,
     ag: Vec<f64>,
     b: Vec<f64>,
-    inv_diag: Vec<f64>,
     y: Vec<f64>,
-    x_local: Vec<f64>,
-    cg: CgWork,
 }
 
-/// `A = C / dt + theta (K + H)` on owned nodes; masked: fixed nodes are identity rows and
-/// their columns are dropped (symmetric elimination).
+/// `A = C / dt + theta (K + H)` on owned nodes, matrix-free (no elimination of fixed nodes):
+/// the right-hand side's `A g` for the fixed values `g`.
 struct ThetaOperator<'a> {
     p: &'a mut ThermalProblem,
     comm: &'a Comm,
     theta: f64,
     inv_dt: f64,
-    masked: bool,
-    x_local: &'a mut Vec<f64>,
 }
 
 impl ThetaOperator<'_> {
-    /// `y = A x` for a local vector whose ghosts are already current (no masking).
+    /// `y = A x` for a local vector whose ghosts are already current.
     fn apply_local(&mut self, x_local: &[f64], y: &mut [f64]) {
         let p = &mut *self.p;
         corner_operator(
@@ -294,37 +280,5 @@ impl ThetaOperator<'_> {
         for i in 0..p.n_owned {
             y[i] += self.inv_dt * p.capacity[i] * x_local[i];
         }
-    }
-}
-
-impl Operator for ThetaOperator<'_> {
-    fn len(&self) -> usize {
-        self.p.n_owned
-    }
-    fn apply(&mut self, x: &[f64], y: &mut [f64]) {
-        let n = self.p.n_owned;
-        let mut xl = std::mem::take(self.x_local);
-        xl[..n].copy_from_slice(x);
-        if self.masked {
-            for (i, v) in xl[..n].iter_mut().enumerate() {
-                if self.p.is_fixed[i] {
-                    *v = 0.0;
-                }
-            }
-        }
-        self.p.halo.forward(self.comm, &mut xl, 1);
-        self.apply_local(&xl, y);
-        if self.masked {
-            for i in 0..n {
-                if self.p.is_fixed[i] {
-                    y[i] = x[i];
-                }
-            }
-        }
-        *self.x_local = xl;
-    }
-    fn dot(&self, a: &[f64], b: &[f64]) -> f64 {
-        let local: f64 = a.iter().zip(b).map(|(a, b)| a * b).sum();
-        self.comm.sum(local)
     }
 }
