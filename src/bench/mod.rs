@@ -41,8 +41,8 @@ pub struct BenchResult {
     pub implicit_s_per_step: f64,
     pub implicit_cg_iterations_per_step: f64,
     pub implicit_node_updates_per_s: f64,
-    /// Seconds assembling the implicit matrix over all implicit steps (once: the step is
-    /// constant), max over ranks.
+    /// Seconds creating and assembling the implicit matrix over all implicit steps (once: the
+    /// step is constant), max over ranks.
     pub implicit_assembly_s: f64,
     /// Seconds building the preconditioner (multigrid set-up) over all implicit steps (once),
     /// max over ranks.
@@ -167,6 +167,9 @@ fields = false
     let im = t2.elapsed().as_secs_f64();
     let assembly_s = comm.max(assembly_s);
     let setup_s_im = comm.max(setup_s_im);
+    // the steady solve on a new matrix: PETSc's GAMG would otherwise keep the prolongators it
+    // built for the implicit operator (same pattern), which the mass term made local
+    p.matrix = None;
     let t3 = Instant::now();
     let st = p.steady_solve(comm, 0.0, settings)?;
     comm.barrier();

@@ -9,6 +9,7 @@ use super::kernels::{corner_operator, gather_slots};
 use super::matrix::HeatMatrix;
 use super::problem::ThermalProblem;
 use crate::comm::Comm;
+use std::time::Instant;
 
 /// Heat accounting of a run (J): what came in and what is stored.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -49,7 +50,8 @@ pub struct CgResult {
     /// Final `||b - A x|| / ||b||` (the Krylov recurrence's residual).
     pub relative_residual: f64,
     pub converged: bool,
-    /// Seconds assembling the matrix for this solve (0: the previous matrix was reused).
+    /// Seconds creating (pattern, preallocation) and assembling the matrix for this solve (0:
+    /// the previous matrix was reused).
     pub assembly_s: f64,
     /// Seconds building the preconditioner (multigrid set-up) in this solve (~0: reused).
     pub setup_s: f64,
@@ -204,11 +206,13 @@ impl ThermalProblem {
         y: &mut [f64],
         settings: SolverSettings,
     ) -> Result<CgResult, String> {
+        let start = Instant::now();
         let mut m = match self.matrix.take() {
             Some(m) => m,
             None => HeatMatrix::new(comm, self)?,
         };
-        let assembly_s = m.prepare(self, theta, inv_dt)?;
+        let created_s = start.elapsed().as_secs_f64();
+        let assembly_s = created_s + m.prepare(self, theta, inv_dt)?;
         let res = m.solve(comm, b, y, settings);
         self.matrix = Some(m);
         Ok(CgResult { assembly_s, ..res? })
