@@ -541,12 +541,17 @@ fn run_mechanics(
         say(
             comm,
             format!(
-                "equilibrium: Newton-Krylov (CG + GAMG, PETSc): {} equilibria, {} damage passes, \
+                "equilibrium: Newton ({}, PETSc): {} equilibria, {} damage passes, \
                  {} Newton iterations ({:.1} per equilibrium), {} linear iterations ({:.1} per \
-                 Newton iteration; {} direct solves where Krylov missed its tolerance), {} fallbacks \
+                 Newton iteration; {} direct solves), {} fallbacks \
                  to relaxation; rigid-body modes regularised by a \
                  {:.0e} relative diagonal shift of the tangent\n\
                  seconds: heat {:.3}, equilibrium {:.3} (assembly {:.3}, linear solves {:.3})",
+                if s.linear_solver == "direct" {
+                    "sparse LU by MUMPS"
+                } else {
+                    "GMRES + GAMG, MUMPS where it fails"
+                },
                 s.equilibria,
                 s.damage_passes,
                 s.newton_iterations,
@@ -649,6 +654,7 @@ fn write_summary_json(
         "newton_iterations": s.newton_iterations,
         "linear_iterations": s.linear_iterations,
         "direct_solves": s.direct_solves,
+        "linear_solver": s.linear_solver,
         "explicit_steps": s.mechanical_steps,
         "fallbacks": s.fallbacks,
         "fallback_times": s.fallback_times,

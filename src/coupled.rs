@@ -5,7 +5,7 @@
 //! output. The dynamic mode is the same with one shared step and no relaxation loop. A scene
 //! without heat runs no heat solver.
 
-use crate::case::{Coupling, Equilibrium, MechanicsSetup, Scene, Scheme};
+use crate::case::{Coupling, Equilibrium, LinearSolver, MechanicsSetup, Scene, Scheme};
 use crate::checkpoint::{CheckpointPlan, CheckpointState, Scalars};
 use crate::comm::Comm;
 use crate::contact::narrow::ContactLaw;
@@ -37,6 +37,10 @@ pub struct CoupledSummary {
     pub unconverged_times: Vec<f64>,
     /// `newton` or `relaxation` (quasi-static), `none` (dynamic).
     pub equilibrium: String,
+    /// Newton's linear steps: `direct` (MUMPS) or `krylov` (GMRES + GAMG, direct after a
+    /// failure); empty without Newton.
+    #[serde(default)]
+    pub linear_solver: String,
     /// Newton: iterations, linear (Krylov) iterations, damage passes, and the equilibria that
     /// fell back to the damped explicit relaxation (and when).
     pub newton_iterations: u64,
@@ -614,6 +618,16 @@ impl EquilibriumSolver<'_> {
     }
 }
 
+/// Whether Newton solves every linear step directly: `auto` up to `DIRECT_LIMIT` unknowns
+/// (six per triangle).
+fn direct_linear_solves(choice: LinearSolver, triangles: u64) -> bool {
+    match choice {
+        LinearSolver::Direct => true,
+        LinearSolver::Krylov => false,
+        LinearSolver::Auto => 6 * triangles <= crate::mechanics::newton::DIRECT_LIMIT as u64,
+    }
+}
+
 /// Runs a scene with mechanics on this rank's subdomain (collective).
 ///
 /// `info` is rank 0's global model (None elsewhere): when joints break, rank 0 rebuilds the
@@ -661,6 +675,7 @@ pub fn run_coupled(
                 tolerance: me.residual_tolerance,
                 max_iterations: me.max_newton_iterations,
                 damage_tolerance: me.damage_tolerance,
+                direct: direct_linear_solves(me.linear_solver, sub.n_triangles_global),
                 ..Default::default()
             },
         )?),
@@ -675,6 +690,11 @@ pub fn run_coupled(
             (Coupling::Dynamic, _) => "none".into(),
             (_, Equilibrium::Newton) => "newton".into(),
             (_, Equilibrium::Relaxation) => "relaxation".into(),
+        },
+        linear_solver: match &newton {
+            Some(n) if n.settings.direct => "direct".into(),
+            Some(_) => "krylov".into(),
+            None => String::new(),
         },
         mechanical_time_step: dt_m,
         mechanical_stable_limit: limit,

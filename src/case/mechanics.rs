@@ -16,6 +16,17 @@ pub enum Coupling {
     Dynamic,
 }
 
+/// Which linear solver Newton's steps use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LinearSolver {
+    /// Direct below `crate::mechanics::newton::DIRECT_LIMIT` global unknowns, Krylov above.
+    Auto,
+    /// Sparse LU (MUMPS) for every step.
+    Direct,
+    /// GMRES + GAMG, the rest of an equilibrium direct after a Krylov failure.
+    Krylov,
+}
+
 /// How a quasi-static step finds equilibrium.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Equilibrium {
@@ -40,6 +51,7 @@ pub struct MechanicsSetup {
     pub residual_tolerance: f64,
     pub max_relaxation_steps: usize,
     pub equilibrium: Equilibrium,
+    pub linear_solver: LinearSolver,
     pub max_newton_iterations: usize,
     pub damage_tolerance: f64,
     pub gravity: [f64; 2],
@@ -170,6 +182,17 @@ pub(super) fn setup(
             ))
         }
     };
+    let linear_solver = match m.linear_solver.as_deref() {
+        None | Some("auto") => LinearSolver::Auto,
+        Some("direct") => LinearSolver::Direct,
+        Some("krylov") => LinearSolver::Krylov,
+        Some(other) => {
+            return Err(v.err(
+                "linear_solver",
+                &format!("unknown linear_solver '{other}': expected auto, direct or krylov"),
+            ))
+        }
+    };
     if m.max_newton_iterations == 0 {
         return Err(v.err("max_newton_iterations", "must be at least 1"));
     }
@@ -211,6 +234,7 @@ pub(super) fn setup(
         residual_tolerance: m.residual_tolerance,
         max_relaxation_steps: m.max_relaxation_steps,
         equilibrium,
+        linear_solver,
         max_newton_iterations: m.max_newton_iterations,
         damage_tolerance: m.damage_tolerance,
         gravity: m.gravity.unwrap_or([0.0, 0.0]),

@@ -9,7 +9,7 @@ mod scene;
 mod schema;
 
 pub use contact::ContactSetup;
-pub use mechanics::{Coupling, Equilibrium, MechanicsSetup};
+pub use mechanics::{Coupling, Equilibrium, LinearSolver, MechanicsSetup};
 pub use scene::{
     load, load_str, CaseError, MeshSource, OutputSetup, Scene, Scheme, ThermalSetup,
     MAX_OUTPUT_STEPS,

@@ -276,6 +276,9 @@ pub struct MechanicsTable {
     /// Quasi-static equilibrium: `newton` (default: Newton-Krylov with algebraic multigrid,
     /// PETSc) or `relaxation` (damped explicit steps).
     pub equilibrium: Option<String>,
+    /// Newton's linear solves: `auto` (default: direct below `DIRECT_LIMIT` unknowns,
+    /// Krylov above), `direct` (MUMPS) or `krylov` (GMRES + GAMG, direct where it fails).
+    pub linear_solver: Option<String>,
     /// Newton iterations per damage pass (default 50).
     #[serde(default = "max_newton")]
     pub max_newton_iterations: usize,

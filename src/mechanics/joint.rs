@@ -304,7 +304,7 @@ fn point_law_with(
 }
 
 /// Gauss abscissae on [0, 1] and the common weight (times L).
-const GAUSS_XI: [f64; 2] = [0.211_324_865_405_187_1, 0.788_675_134_594_812_9];
+pub const GAUSS_XI: [f64; 2] = [0.211_324_865_405_187_1, 0.788_675_134_594_812_9];
 
 /// Result of one joint evaluation.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]

@@ -36,13 +36,20 @@
 //! depend on the partition).
 
 use super::cst::{cst_response, CstGeometry};
-use super::joint::{joint_compression, joint_response_frozen, JointGeometry, JointState};
+use super::joint::{joint_compression, joint_response_frozen, JointGeometry, JointState, GAUSS_XI};
 use super::material::{ElasticConstants, JointMaterial};
 use super::problem::MechanicalProblem;
 use crate::comm::Comm;
 use crate::solve::{LinearResult, LinearSettings, SparseSystem};
 use rayon::prelude::*;
 use std::time::Instant;
+
+/// Global unknowns up to which `linear_solver = "auto"` solves every Newton step directly
+/// (MUMPS): on the main scene at 21,713 triangles (130k unknowns) a direct solve took 0.75 s
+/// and GMRES + GAMG 6.5 s (59 iterations; the penalty joints make the FDEM tangent hard for
+/// smoothed aggregation), and the direct cost grows as ~N^1.5 in 2D against ~N: the crossing
+/// is estimated near 10^6 triangles, unmeasured (BENCHMARKS.md).
+pub const DIRECT_LIMIT: usize = 6_000_000;
 
 /// Relative diagonal shift of the tangent that pins rigid-body modes weakly.
 pub const RIGID_SHIFT: f64 = 1e-8;
@@ -64,6 +71,8 @@ pub struct NewtonSettings {
     pub damage_tolerance: f64,
     /// Passes per equilibrium.
     pub max_passes: usize,
+    /// Every linear step by the direct factorisation (MUMPS), no Krylov attempt.
+    pub direct: bool,
 }
 
 impl Default for NewtonSettings {
@@ -77,6 +86,7 @@ impl Default for NewtonSettings {
             },
             damage_tolerance: 1e-2,
             max_passes: 60,
+            direct: false,
         }
     }
 }
@@ -91,6 +101,7 @@ pub struct EquilibriumStats {
     pub load_steps: u64,
     /// Linear solves that fell back to the direct factorisation.
     pub direct_solves: u64,
+
     pub converged: bool,
     /// Relative residual at the end.
     pub residual: f64,
@@ -153,7 +164,10 @@ impl NewtonSolver {
                 }
             }
         }
-        let system = SparseSystem::new(comm, 2, 6 * n, &d_nnz, &o_nnz)?;
+        let mut system = SparseSystem::new(comm, 2, 6 * n, &d_nnz, &o_nnz)?;
+        // the tangent is not symmetric (co-rotated joints, potential contact)
+        system.use_gmres();
+        system.set_options_prefix("mech_");
         let first = system.first_row();
         if first + 6 * n > i32::MAX as usize {
             return Err(
@@ -185,7 +199,12 @@ impl NewtonSolver {
     }
 
     /// Assembles the tangent `K = -df/dx` at the current positions (collective).
-    fn assemble(&mut self, mech: &MechanicalProblem, shift: f64) -> Result<(), String> {
+    fn assemble(
+        &mut self,
+        comm: &Comm,
+        mech: &MechanicalProblem,
+        shift: f64,
+    ) -> Result<(), String> {
         let n = mech.n_tri;
         self.system.zero()?;
         let mut diag = vec![0.0f64; 6 * n];
@@ -220,14 +239,16 @@ impl NewtonSolver {
         }
         // joints: rows of this rank's nodes only (a cut joint is held by both ranks)
         let nj = mech.joints.len();
+        let mut floored = false;
         for c0 in (0..nj).step_by(CHUNK) {
             let c1 = (c0 + CHUNK).min(nj);
-            let blocks: Vec<Option<[f64; 64]>> = (c0..c1)
+            let blocks: Vec<Option<JointTangent>> = (c0..c1)
                 .into_par_iter()
                 .map(|j| joint_tangent(&v, j, x, y))
                 .collect();
             for (k, kb) in blocks.iter().enumerate() {
-                let Some(kb) = kb else { continue };
+                let Some((kb, floor)) = kb else { continue };
+                floored |= floor.is_some();
                 let j = c0 + k;
                 let nodes = mech.joints.nodes[j];
                 let dofs: [i32; 8] =
@@ -246,6 +267,13 @@ impl NewtonSolver {
                         diag[local] += kb[9 * rr];
                     }
                     self.system.add(&rows, &dofs, &vals)?;
+                    if let Some(fl) = floor {
+                        for r in 0..4 {
+                            let rr = 2 * pair[r / 2] + r % 2;
+                            vals[8 * r..8 * r + 8].copy_from_slice(&fl[8 * rr..8 * rr + 8]);
+                        }
+                        self.system.add_to_preconditioner(&rows, &dofs, &vals);
+                    }
                 }
             }
         }
@@ -284,6 +312,7 @@ impl NewtonSolver {
             self.system.add(&r, &r, &[v])?;
         }
         let coords: Vec<f64> = (0..3 * n).flat_map(|i| [mech.x[i], mech.y[i]]).collect();
+        self.system.separate_preconditioner(comm.any(floored));
         self.system.finish(&coords)
     }
 }
@@ -349,8 +378,12 @@ fn freeze_compression(mech: &mut MechanicalProblem) {
         });
 }
 
-/// The 8 x 8 tangent of intact joint `j` with frozen damage (None when broken).
-fn joint_tangent(mech: &TangentView<'_>, j: usize, x: &[f64], y: &[f64]) -> Option<[f64; 64]> {
+/// An intact joint's 8 x 8 tangent and, where its pre-peak stiffness is low, the floor that
+/// the preconditioner's matrix adds to it (`secant_floor`).
+type JointTangent = ([f64; 64], Option<[f64; 64]>);
+
+/// The tangent of intact joint `j` with frozen damage (None when broken).
+fn joint_tangent(mech: &TangentView<'_>, j: usize, x: &[f64], y: &[f64]) -> Option<JointTangent> {
     if mech.state.broken[j] {
         return None;
     }
@@ -371,7 +404,78 @@ fn joint_tangent(mech: &TangentView<'_>, j: usize, x: &[f64], y: &[f64]) -> Opti
             k[8 * row + col] = -(fp[row] - fm[row]) / (2.0 * eps);
         }
     }
-    Some(k)
+    let mut floor = [0.0; 64];
+    let floored = mech.state.damage[j] == 0.0
+        && secant_floor(&mut floor, m, g.h[j], g.orient[j], mech.sigma_n[j], p0);
+    Some((k, floored.then_some(floor)))
+}
+
+/// Opening (slip) over its peak value above which the preconditioner gets the secant floor.
+const FLOOR_FROM: f64 = 0.25;
+
+/// The floor that raises the pre-peak part of an undamaged joint's tangent to its secant, for
+/// the preconditioner only: on the hardening parabola `sigma = f_t u (2 - u)` (`u = o / o_t`)
+/// the slope falls to zero at the peak, the secant only to half the initial slope. Adds
+/// `w (k_secant - k_tangent) b b^T` per Gauss point and direction where `u > FLOOR_FROM` (`b`
+/// the gradient of the opening or slip with respect to the four nodes) and returns whether it
+/// added anything. Joints near their strength then do not make the multigrid's matrix nearly
+/// singular (measured: CG + GAMG reports an indefinite preconditioner on the bare tangent,
+/// and Newton on the floored tangent itself needs 3.6x the iterations; as a preconditioner of
+/// the exact tangent it keeps Newton's iterations).
+fn secant_floor(
+    k: &mut [f64; 64],
+    m: &JointMaterial,
+    h: f64,
+    orient: f64,
+    sigma_n: [f64; 2],
+    p: [[f64; 2]; 4],
+) -> bool {
+    let (tx, ty) = (p[1][0] - p[0][0], p[1][1] - p[0][1]);
+    let len = tx.hypot(ty);
+    if len <= 0.0 {
+        return false;
+    }
+    let et = [tx / len, ty / len];
+    let en = [orient * et[1], -orient * et[0]];
+    let d = [
+        [p[2][0] - p[0][0], p[2][1] - p[0][1]],
+        [p[3][0] - p[1][0], p[3][1] - p[1][1]],
+    ];
+    let w = 0.5 * len;
+    let ot = m.peak_opening(h);
+    let mut added = false;
+    for (g, xi) in GAUSS_XI.into_iter().enumerate() {
+        let fs = m.shear_strength(sigma_n[g]);
+        let sp = m.peak_slip(h, fs);
+        for (e, strength, peak, normal) in [(en, m.tensile_strength, ot, true), (et, fs, sp, false)]
+        {
+            let v = (1.0 - xi) * (d[0][0] * e[0] + d[0][1] * e[1])
+                + xi * (d[1][0] * e[0] + d[1][1] * e[1]);
+            let u = if normal { v / peak } else { v.abs() / peak };
+            if !(FLOOR_FROM..=1.0).contains(&u) {
+                continue;
+            }
+            added = true;
+            let dk = w * strength / peak * u;
+            // gradient of the opening (slip) at this point: nodes 0, 1 (face A) and 2, 3
+            let b = [
+                -(1.0 - xi) * e[0],
+                -(1.0 - xi) * e[1],
+                -xi * e[0],
+                -xi * e[1],
+                (1.0 - xi) * e[0],
+                (1.0 - xi) * e[1],
+                xi * e[0],
+                xi * e[1],
+            ];
+            for r in 0..8 {
+                for c in 0..8 {
+                    k[8 * r + c] += dk * b[r] * b[c];
+                }
+            }
+        }
+    }
+    added
 }
 
 /// Global L2 norm of the unbalanced force on free components.
@@ -424,8 +528,9 @@ fn newton_pass(
         if !rel.is_finite() {
             return Ok(false);
         }
+
         let t0 = Instant::now();
-        solver.assemble(mech, shift)?;
+        solver.assemble(comm, mech, shift)?;
         let t1 = Instant::now();
         for i in 0..n {
             rhs[2 * i] = if mech.vx_fixed[i].is_nan() {
@@ -445,7 +550,8 @@ fn newton_pass(
             solver.system.solve(&rhs, &mut du, s.linear)?
         };
         if !lin.converged {
-            if std::env::var_os("FDEMTM_NEWTON_DEBUG").is_some() && comm.is_root() {
+            let debug = std::env::var_os("FDEMTM_NEWTON_DEBUG").is_some() && comm.is_root();
+            if debug && !solver.direct_now {
                 eprintln!(
                     "newton t = {time:.4e}: Krylov failed after {} its (reason {})",
                     lin.iterations, lin.reason
@@ -610,7 +716,7 @@ pub fn newton_equilibrium(
     mech.vx[..n].fill(0.0);
     mech.vy[..n].fill(0.0);
     let target = mech.delta_t.clone();
-    solver.direct_now = false;
+    solver.direct_now = solver.settings.direct;
     let from = solver
         .last_delta_t
         .take()

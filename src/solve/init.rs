@@ -2,7 +2,8 @@
 //! it then uses MPI_COMM_WORLD and does not own MPI) and must end before MPI does: the binary
 //! calls `finalize` before it drops the MPI universe. PETSc's signal handlers are turned off
 //! (our own error reporting stays in charge); options come from the `PETSC_OPTIONS`
-//! environment variable (e.g. `-pc_type hypre`, `-ksp_monitor`), read by `KSPSetFromOptions`.
+//! environment variable (e.g. `-mech_pc_type hypre`, `-heat_ksp_monitor`: each system has its
+//! prefix), read by `KSPSetFromOptions`.
 
 use super::petsc as p;
 use std::ffi::CString;

@@ -1,10 +1,12 @@
 //! A distributed sparse linear system `A x = b` in PETSc: an AIJ matrix (block size 2 for the
 //! mechanics, one block per node: x and y; 1 for heat, one temperature per node) whose rows are
 //! split over the ranks in contiguous ranges, and a Krylov solver preconditioned by algebraic
-//! multigrid: CG with GAMG (smoothed aggregation, given the rigid-body modes of the nodes as
-//! near-null space, or GAMG's default constant vector) unless `PETSC_OPTIONS` says otherwise
-//! (`-ksp_type gmres`, `-pc_type hypre`, ...), and a direct solver (MUMPS) for the systems where
-//! the Krylov solve misses its tolerance.
+//! multigrid: CG (GMRES for a matrix that is not symmetric, `use_gmres`) with GAMG (smoothed
+//! aggregation, given the rigid-body modes of the nodes as near-null space, or GAMG's default
+//! constant vector), built from the matrix itself or from a separate `P = A + extra blocks`
+//! (`add_to_preconditioner`), unless `PETSC_OPTIONS` says otherwise under the system's prefix
+//! (`-mech_pc_type hypre`, `-heat_ksp_rtol 1e-10`, ...), and a direct solver (MUMPS) for the
+//! systems where the Krylov solve misses its tolerance or that are solved directly.
 //!
 //! Rows are PETSc's global numbers: rank r owns `first_row .. first_row + n_local`, in the
 //! order the caller chose for its owned unknowns. The caller maps its own global ids onto
@@ -57,6 +59,22 @@ pub struct SparseSystem {
     comm: mpi::ffi::MPI_Comm,
     /// Test the true residual `||b - A x||` (heat) rather than the preconditioned one.
     true_residual: bool,
+    /// GMRES instead of CG (a matrix that is not symmetric: the mechanics' tangent).
+    unsymmetric: bool,
+    /// The matrix the preconditioner is built from where it differs from `mat` (`P = A +
+    /// extra`, see `add_to_preconditioner`); null otherwise.
+    pmat: p::Mat,
+    /// Blocks for `P` only, added since the last assembly: rows, columns and values of each
+    /// block, flattened, with `(rows, columns)` per block.
+    extra_rows: Vec<i32>,
+    extra_cols: Vec<i32>,
+    extra_vals: Vec<f64>,
+    extra_shape: Vec<(usize, usize)>,
+    /// This assembly builds a separate `P` (the same on every rank).
+    pmat_wanted: bool,
+    /// Prefix of this system's PETSc options (`mech_`, `heat_`): `-mech_ksp_rtol`,
+    /// `-mech_pc_type hypre`, `-mech_direct_pc_factor_mat_solver_type`, ...
+    prefix: String,
 }
 
 impl SparseSystem {
@@ -92,6 +110,14 @@ impl SparseSystem {
             first_row: 0,
             comm: c,
             true_residual: false,
+            unsymmetric: false,
+            pmat: std::ptr::null_mut(),
+            extra_rows: Vec::new(),
+            extra_cols: Vec::new(),
+            extra_vals: Vec::new(),
+            extra_shape: Vec::new(),
+            pmat_wanted: false,
+            prefix: String::new(),
         };
         let aij = CString::new("aij").unwrap();
         unsafe {
@@ -162,6 +188,37 @@ impl SparseSystem {
         self.true_residual = true;
     }
 
+    /// Sets the prefix of this system's PETSc options (call before the first solve), so that
+    /// `PETSC_OPTIONS` can tune each system apart: `-mech_pc_type hypre` for the mechanics,
+    /// `-heat_ksp_rtol 1e-10` for heat; the direct solver's options take `<prefix>direct_`.
+    pub fn set_options_prefix(&mut self, prefix: &str) {
+        self.prefix = prefix.into();
+    }
+
+    /// Solves by GMRES instead of CG (call before the first solve): for a matrix that is not
+    /// symmetric.
+    pub fn use_gmres(&mut self) {
+        self.unsymmetric = true;
+    }
+
+    /// Adds a dense block (as `add`) to the matrix the preconditioner is built from, not to
+    /// the operator: the Krylov method solves `A x = b` with the multigrid of `P = A + these
+    /// blocks` (a floor on a nearly singular part of `A`). Collected until `end_assembly`.
+    pub fn add_to_preconditioner(&mut self, rows: &[i32], cols: &[i32], vals: &[f64]) {
+        debug_assert_eq!(vals.len(), rows.len() * cols.len());
+        self.extra_rows.extend_from_slice(rows);
+        self.extra_cols.extend_from_slice(cols);
+        self.extra_vals.extend_from_slice(vals);
+        self.extra_shape.push((rows.len(), cols.len()));
+    }
+
+    /// Whether the assembly under way builds a separate preconditioner matrix from the
+    /// blocks of `add_to_preconditioner` (collective: the same value on every rank, e.g.
+    /// `comm.any(has_blocks)`); without, the blocks are dropped and `P = A`.
+    pub fn separate_preconditioner(&mut self, yes: bool) {
+        self.pmat_wanted = yes;
+    }
+
     /// PETSc's number of this rank's first row.
     pub fn first_row(&self) -> usize {
         self.first_row
@@ -213,6 +270,7 @@ impl SparseSystem {
                 p::MatAssemblyEnd(self.mat, p::MatAssemblyType_MAT_FINAL_ASSEMBLY),
                 "MatAssemblyEnd",
             )?;
+            self.assemble_preconditioner_matrix()?;
             let Some(coords) = rigid_body_coords else {
                 return Ok(());
             };
@@ -230,9 +288,79 @@ impl SparseSystem {
                 "MatNullSpaceCreateRigidBody",
             )?;
             check(p::MatSetNearNullSpace(self.mat, nsp), "MatSetNearNullSpace")?;
+            if !self.pmat.is_null() {
+                check(
+                    p::MatSetNearNullSpace(self.pmat, nsp),
+                    "MatSetNearNullSpace",
+                )?;
+            }
             check(p::MatNullSpaceDestroy(&mut nsp), "MatNullSpaceDestroy")?;
             check(p::VecDestroy(&mut v), "VecDestroy")?;
         }
+        Ok(())
+    }
+
+    /// `P = A + extra` from the blocks of `add_to_preconditioner` (a copy of `A`) where
+    /// `separate_preconditioner(true)` was called for this assembly (collective: on every rank,
+    /// also those without blocks of their own); `P = A` otherwise.
+    fn assemble_preconditioner_matrix(&mut self) -> Result<(), String> {
+        let any = self.pmat_wanted;
+        unsafe {
+            if !self.pmat.is_null() {
+                check(p::MatDestroy(&mut self.pmat), "MatDestroy")?;
+            }
+            if !any {
+                self.extra_rows.clear();
+                self.extra_cols.clear();
+                self.extra_vals.clear();
+                self.extra_shape.clear();
+                return Ok(());
+            }
+            check(
+                p::MatDuplicate(
+                    self.mat,
+                    p::MatDuplicateOption_MAT_COPY_VALUES,
+                    &mut self.pmat,
+                ),
+                "MatDuplicate",
+            )?;
+            check(
+                p::MatSetOption(
+                    self.pmat,
+                    p::MatOption_MAT_NEW_NONZERO_ALLOCATION_ERR,
+                    p::PetscBool_PETSC_FALSE,
+                ),
+                "MatSetOption",
+            )?;
+            let (mut r0, mut c0, mut v0) = (0usize, 0usize, 0usize);
+            for &(nr, nc) in &self.extra_shape {
+                check(
+                    p::MatSetValues(
+                        self.pmat,
+                        nr as p::PetscInt,
+                        self.extra_rows[r0..].as_ptr(),
+                        nc as p::PetscInt,
+                        self.extra_cols[c0..].as_ptr(),
+                        self.extra_vals[v0..].as_ptr(),
+                        p::InsertMode_ADD_VALUES,
+                    ),
+                    "MatSetValues",
+                )?;
+                (r0, c0, v0) = (r0 + nr, c0 + nc, v0 + nr * nc);
+            }
+            check(
+                p::MatAssemblyBegin(self.pmat, p::MatAssemblyType_MAT_FINAL_ASSEMBLY),
+                "MatAssemblyBegin",
+            )?;
+            check(
+                p::MatAssemblyEnd(self.pmat, p::MatAssemblyType_MAT_FINAL_ASSEMBLY),
+                "MatAssemblyEnd",
+            )?;
+        }
+        self.extra_rows.clear();
+        self.extra_cols.clear();
+        self.extra_vals.clear();
+        self.extra_shape.clear();
         Ok(())
     }
 
@@ -258,10 +386,15 @@ impl SparseSystem {
         assert!(rhs.len() == self.n_local && sol.len() == self.n_local);
         unsafe {
             if self.ksp.is_null() {
-                let cg = CString::new("cg").unwrap();
+                let krylov = CString::new(if self.unsymmetric { "gmres" } else { "cg" }).unwrap();
                 let gamg = CString::new("gamg").unwrap();
                 check(p::KSPCreate(self.comm, &mut self.ksp), "KSPCreate")?;
-                check(p::KSPSetType(self.ksp, cg.as_ptr()), "KSPSetType")?;
+                let prefix = CString::new(self.prefix.as_str()).unwrap();
+                check(
+                    p::KSPSetOptionsPrefix(self.ksp, prefix.as_ptr()),
+                    "KSPSetOptionsPrefix",
+                )?;
+                check(p::KSPSetType(self.ksp, krylov.as_ptr()), "KSPSetType")?;
                 let mut pc: p::PC = std::ptr::null_mut();
                 check(p::KSPGetPC(self.ksp, &mut pc), "KSPGetPC")?;
                 check(p::PCSetType(pc, gamg.as_ptr()), "PCSetType")?;
@@ -279,8 +412,13 @@ impl SparseSystem {
                     )?;
                 }
             }
+            let pmat = if self.pmat.is_null() {
+                self.mat
+            } else {
+                self.pmat
+            };
             check(
-                p::KSPSetOperators(self.ksp, self.mat, self.mat),
+                p::KSPSetOperators(self.ksp, self.mat, pmat),
                 "KSPSetOperators",
             )?;
             check(
@@ -310,7 +448,7 @@ impl SparseSystem {
 
     /// Solves `A x = rhs` with a sparse direct factorisation (MUMPS, distributed LU) of the
     /// matrix as assembled last: the fallback where the Krylov solve misses its tolerance
-    /// (collective). PETSc options for it take the prefix `direct_`.
+    /// (collective). PETSc options for it take the prefix `<prefix>direct_`.
     pub fn solve_direct(&mut self, rhs: &[f64], sol: &mut [f64]) -> Result<LinearResult, String> {
         assert!(rhs.len() == self.n_local && sol.len() == self.n_local);
         unsafe {
@@ -318,7 +456,7 @@ impl SparseSystem {
                 let preonly = CString::new("preonly").unwrap();
                 let lu = CString::new("lu").unwrap();
                 let mumps = CString::new("mumps").unwrap();
-                let prefix = CString::new("direct_").unwrap();
+                let prefix = CString::new(format!("{}direct_", self.prefix)).unwrap();
                 check(p::KSPCreate(self.comm, &mut self.direct), "KSPCreate")?;
                 check(
                     p::KSPSetOptionsPrefix(self.direct, prefix.as_ptr()),
@@ -411,6 +549,9 @@ impl Drop for SparseSystem {
             }
             if !self.mat.is_null() {
                 p::MatDestroy(&mut self.mat);
+            }
+            if !self.pmat.is_null() {
+                p::MatDestroy(&mut self.pmat);
             }
         }
     }

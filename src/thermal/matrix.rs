@@ -1,7 +1,7 @@
 //! The implicit heat operator `A = C / dt + theta (K + H)` (steady: `K + H`) of a
 //! `ThermalProblem` as a PETSc matrix (`solve::SparseSystem`, block size 1) and its solve by CG
 //! with algebraic multigrid (GAMG with its default constant near-null space; `PETSC_OPTIONS`
-//! selects others, e.g. `-pc_type hypre`).
+//! selects others, e.g. `-heat_pc_type hypre`).
 //!
 //! Rows: the owned thermal nodes of rank r are PETSc's rows `first_row ..` in local order; the
 //! ghosts learn their owner's row numbers through a forward of the thermal halo. Every rank adds
@@ -102,6 +102,7 @@ impl HeatMatrix {
         let mut system = SparseSystem::new(comm, 1, n, &d_nnz, &o_nnz)?;
         system.allow_off_process_rows()?;
         system.use_true_residual();
+        system.set_options_prefix("heat_");
         let first = system.first_row();
         if first + n > i32::MAX as usize {
             return Err(
