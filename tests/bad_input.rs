@@ -183,6 +183,11 @@ fn bad_mechanical_materials_are_refused_before_any_step() {
             "plane = \"membrane\"",
             vec!["`plane`", "unknown plane mode"],
         ),
+        (
+            "plane = \"stress\"",
+            "plane = \"stress\"\nlinear_solver = \"cholesky\"",
+            vec!["`linear_solver`", "expected auto, direct or krylov"],
+        ),
     ] {
         let t = mech_case().replace(from, to);
         assert_ne!(t, mech_case(), "replacement of {from:?} did not apply");

@@ -210,3 +210,45 @@ fn newton_fields_agree_to_solver_tolerance_on_1_2_3_ranks() {
         .expect("damage");
     assert!(dmax > 0.3 && dmax < 1.0, "largest damage {dmax}");
 }
+
+/// Newton's two linear paths (`mechanics.linear_solver`): every step by MUMPS, or GMRES + GAMG
+/// (MUMPS only after a Krylov failure), reach the same equilibria to the solver tolerance
+/// (measured on this plate: 3.4e-8 in displacement, 5e-9 in stress, 7.9e-8 in damage).
+#[test]
+fn newton_direct_and_krylov_linear_steps_agree() {
+    let d = tempdir();
+    let mut h5 = Vec::new();
+    for solver in ["direct", "krylov"] {
+        let out = format!("out_{solver}");
+        let case = damaging_case_newton(&out).replace(
+            "residual_tolerance = 1e-6\n",
+            &format!("residual_tolerance = 1e-6\nlinear_solver = \"{solver}\"\n"),
+        );
+        let case = write(d.path(), &format!("{solver}.toml"), &case);
+        let (_, s) = run_with_summary(1, &case, d.path());
+        assert!(
+            s.contains(&format!("\"linear_solver\": \"{solver}\"")),
+            "{s}"
+        );
+        assert_eq!(json_int(&s, "unconverged"), 0, "{s}");
+        assert_eq!(json_int(&s, "fallbacks"), 0, "{s}");
+        let (newton, direct) = (
+            json_int(&s, "newton_iterations"),
+            json_int(&s, "direct_solves"),
+        );
+        assert!(newton > 0, "{s}");
+        if solver == "direct" {
+            assert_eq!(direct, newton, "{s}");
+        } else {
+            // the Krylov path did iterate (and solved most steps itself)
+            assert!(json_int(&s, "linear_iterations") > 2 * newton, "{s}");
+            assert!(direct < newton, "{s}");
+        }
+        h5.push(d.path().join(out).join("crack.h5"));
+    }
+    for field in ["displacement", "stress_xx", "damage"] {
+        let r = relative_difference(&h5[0], &h5[1], field);
+        eprintln!("{field}: direct vs krylov {r:.3e}");
+        assert!(r < 1e-6, "{field}: relative difference {r:.3e}");
+    }
+}

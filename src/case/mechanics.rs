@@ -30,7 +30,7 @@ pub enum LinearSolver {
 /// How a quasi-static step finds equilibrium.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Equilibrium {
-    /// Newton-Krylov with algebraic multigrid (PETSc), damage frozen per pass.
+    /// Newton (PETSc: MUMPS or GMRES + GAMG, `linear_solver`), damage frozen per pass.
     Newton,
     /// Damped explicit steps (dynamic relaxation).
     Relaxation,

@@ -273,7 +273,7 @@ pub struct MechanicsTable {
     /// Relaxation step limit per heat step (default 200000).
     #[serde(default = "max_relax")]
     pub max_relaxation_steps: usize,
-    /// Quasi-static equilibrium: `newton` (default: Newton-Krylov with algebraic multigrid,
+    /// Quasi-static equilibrium: `newton` (default: Newton, linear steps by `linear_solver`,
     /// PETSc) or `relaxation` (damped explicit steps).
     pub equilibrium: Option<String>,
     /// Newton's linear solves: `auto` (default: direct below `DIRECT_LIMIT` unknowns,

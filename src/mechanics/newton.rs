@@ -45,11 +45,14 @@ use rayon::prelude::*;
 use std::time::Instant;
 
 /// Global unknowns up to which `linear_solver = "auto"` solves every Newton step directly
-/// (MUMPS): on the main scene at 21,713 triangles (130k unknowns) a direct solve took 0.75 s
-/// and GMRES + GAMG 6.5 s (59 iterations; the penalty joints make the FDEM tangent hard for
-/// smoothed aggregation), and the direct cost grows as ~N^1.5 in 2D against ~N: the crossing
-/// is estimated near 10^6 triangles, unmeasured (BENCHMARKS.md).
-pub const DIRECT_LIMIT: usize = 6_000_000;
+/// (MUMPS). Measured (1 rank x 2 threads, BENCHMARKS.md): on the main cracking scene at 21,713
+/// triangles (130k unknowns) a direct solve took 0.75 s and GMRES + GAMG 6.5 s (59 iterations:
+/// the stiff penalty joints between soft triangles are hard for smoothed aggregation); on the
+/// intact thermoelastic cylinder direct and CG + GAMG cost the same at 218,180 triangles (56 s
+/// and 59 s per equilibrium; 2.6 and 1.1 GB), direct 2.6x faster at 55,027. Direct grows as
+/// ~N^1.5 in time in 2D and faster in memory, the multigrid as N: 2e6 unknowns (~330k
+/// triangles) is where Krylov takes over.
+pub const DIRECT_LIMIT: usize = 2_000_000;
 
 /// Relative diagonal shift of the tangent that pins rigid-body modes weakly.
 pub const RIGID_SHIFT: f64 = 1e-8;
