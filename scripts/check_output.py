@@ -1,12 +1,15 @@
 #!/usr/bin/env python3
 """Check an fdemtm field output (XDMF index + HDF5 file) with real readers.
 
-    check_output.py RUN.xdmf --points N3 --cells N --steps K [--smoke] [--same-as OTHER.xdmf ...]
+    check_output.py RUN.xdmf --points N3 --cells N --steps K [--smoke] [--vectors NAME ...]
+                    [--same-as OTHER.xdmf ...]
 
 Checks, exiting 1 on any mismatch (0 when all pass, 2 on usage errors):
   * meshio.xdmf.TimeSeriesReader reads the file: `--points` points (3 per triangle),
     `--cells` triangles, `--steps` time steps; every node attribute has one row per point,
-    every cell attribute one row per triangle; times increase and equal the HDF5 /time.
+    every cell attribute one row per triangle; times increase and equal the HDF5 /time;
+    every node vector has 3 components with z = 0 (what ParaView's filters need).
+  * with --vectors: these node vectors are in every step.
   * the fdemtm layout: triangle t has the private nodes [3t, 3t+1, 3t+2].
   * with --smoke: the values io_smoke writes (points of the unit-square strip, region t % 3,
     T = x + t, u = (t x, -t y), damage = t x_centroid at every step).
@@ -34,7 +37,7 @@ def h5_of(xdmf: pathlib.Path) -> pathlib.Path:
     raise ValueError(f"{xdmf}: no HDF DataItem")
 
 
-def check_counts(xdmf, n_points, n_cells, n_steps, errors):
+def check_counts(xdmf, n_points, n_cells, n_steps, errors, vectors=()):
     with meshio.xdmf.TimeSeriesReader(str(xdmf)) as reader:
         points, cells = reader.read_points_cells()
         if points.shape != (n_points, 2):
@@ -59,6 +62,12 @@ def check_counts(xdmf, n_points, n_cells, n_steps, errors):
                     errors.append(f"step {k}: node field {name} has {a.shape[0]} rows")
                 if not np.all(np.isfinite(a)):
                     errors.append(f"step {k}: node field {name} has non-finite values")
+                if a.ndim == 2 and (a.shape[1] != 3 or np.any(a[:, 2] != 0.0)):
+                    errors.append(f"step {k}: node vector {name} is {a.shape}, not (n, 3) with z = 0")
+            for name in vectors:
+                a = point_data.get(name)
+                if a is None or a.ndim != 2:
+                    errors.append(f"step {k}: no node vector {name} (has {sorted(point_data)})")
             for name, blocks in cell_data.items():
                 rows = sum(b.shape[0] for b in blocks)
                 if rows != n_cells:
@@ -96,7 +105,7 @@ def check_smoke(xdmf, errors):
             time = float(g.attrs["time"])
             want = {
                 "T": x + time,
-                "u": np.stack([time * x, -time * y], 1),
+                "u": np.stack([time * x, -time * y, 0.0 * x], 1),
                 "damage": time * x.reshape(-1, 3).sum(1) / 3.0,
             }
             for name, w in want.items():
@@ -145,13 +154,14 @@ def main():
     p.add_argument("--cells", type=int, required=True, help="expected triangles")
     p.add_argument("--steps", type=int, required=True, help="expected time steps")
     p.add_argument("--smoke", action="store_true", help="check the io_smoke binary's values")
+    p.add_argument("--vectors", nargs="*", default=[], help="node vectors every step must have")
     p.add_argument("--same-as", type=pathlib.Path, nargs="*", default=[],
                    help="other XDMF files whose HDF5 data must be identical")
     args = p.parse_args()
 
     errors = []
     try:
-        times = check_counts(args.xdmf, args.points, args.cells, args.steps, errors)
+        times = check_counts(args.xdmf, args.points, args.cells, args.steps, errors, args.vectors)
     except Exception as e:  # a reader failure is a check failure
         errors.append(f"reading {args.xdmf}: {type(e).__name__}: {e}")
         times = []

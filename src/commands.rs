@@ -395,6 +395,8 @@ fn run_mechanics(
             if let Some(w) = writer.as_mut() {
                 m.update_fields();
                 let disp = m.displacement();
+                let n = disp.len();
+                let vel: Vec<[f64; 2]> = (0..n).map(|i| [m.vx[i], m.vy[i]]).collect();
                 let damage = m.triangle_damage();
                 let temps = th.map(|p| p.corner_temperatures());
                 let mut nodes: Vec<(&str, &[f64])> = Vec::new();
@@ -410,7 +412,7 @@ fn run_mechanics(
                         ("stress_xy", &m.stress[2]),
                         ("damage", &damage),
                     ],
-                    &[("displacement", &disp)],
+                    &[("displacement", &disp), ("velocity", &vel)],
                 )
                 .map_err(|e| e.to_string())?;
                 // the crack events so far, readable while the run goes on

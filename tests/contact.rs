@@ -7,7 +7,7 @@
 mod common;
 use common::*;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 use std::sync::Mutex;
 
 /// One MPI run of this file at a time: oversubscribed ranks of concurrent runs spinning on
@@ -17,14 +17,6 @@ static MPI: Mutex<()> = Mutex::new(());
 fn mpirun_one(n: usize, args: &[&str], cwd: &Path) -> Output {
     let _one = MPI.lock().unwrap_or_else(|e| e.into_inner());
     mpirun(n, args, cwd)
-}
-
-fn python(script: &str) -> Output {
-    Command::new("python3")
-        .arg("-c")
-        .arg(script)
-        .output()
-        .expect("python3")
 }
 
 fn stdout(o: &Output) -> String {

@@ -17,15 +17,7 @@ fn transient_output_opens_in_h5dump_and_meshio() {
     let o = fdemtm(&["run", case.to_str().unwrap(), "--quiet"], d.path());
     assert!(o.status.success(), "{}", text(&o));
     let s = String::from_utf8_lossy(&o.stdout).to_string();
-    let n: usize = s
-        .split("case strip: ")
-        .nth(1)
-        .unwrap()
-        .split(' ')
-        .next()
-        .unwrap()
-        .parse()
-        .unwrap();
+    let n = triangles_of(&s, "strip");
     let h5 = d.path().join("out/strip.h5");
     let xdmf = d.path().join("out/strip.xdmf");
     assert!(h5.is_file() && xdmf.is_file());
@@ -213,4 +205,49 @@ fn heat_only_runs_write_a_summary_json() {
     assert!(json_int(&s, "heat_steps") > 0, "{s}");
     assert!(json_int(&s, "cg_iterations") > 0, "{s}");
     assert_eq!(json_int(&s, "ranks"), 1, "{s}");
+}
+
+/// Node vectors (displacement, velocity) have 3 components with z = 0: meshio's time-series
+/// reader sees (n, 3) arrays, and where ParaView is installed its default reader for .xdmf
+/// gives 3-component point arrays that Warp By Vector moves the mesh by.
+#[test]
+fn vectors_have_three_components_for_meshio_and_paraview() {
+    let d = tempdir();
+    let case = write(d.path(), "case.toml", &cracking_case("out"));
+    let o = fdemtm(&["run", case.to_str().unwrap(), "--quiet"], d.path());
+    assert!(o.status.success(), "{}", text(&o));
+    let n = triangles_of(&String::from_utf8_lossy(&o.stdout), "crack");
+    let xdmf = d.path().join("out/crack.xdmf");
+    let o = Command::new("python3")
+        .arg(root().join("scripts/check_output.py"))
+        .arg(&xdmf)
+        .args(["--points", &(3 * n).to_string(), "--cells", &n.to_string()])
+        .args(["--steps", "3", "--vectors", "displacement", "velocity"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let h5 = d.path().join("out/crack.h5");
+    let o = python(&format!(
+        "import h5py, sys\n\
+         f = h5py.File('{}', 'r')\n\
+         s = [f['steps'][k][v].shape for k in f['steps'] for v in ('displacement', 'velocity')]\n\
+         print(s); sys.exit(0 if s and all(x == ({}, 3) for x in s) else 1)\n",
+        h5.display(),
+        3 * n
+    ));
+    assert!(o.status.success(), "{}", text(&o));
+    let Some(pv) = ["pvpython", "pvbatch"]
+        .into_iter()
+        .find(|p| Command::new(p).arg("--version").output().is_ok())
+    else {
+        println!("skipped the ParaView check: no pvpython or pvbatch on PATH");
+        return;
+    };
+    let o = Command::new(pv)
+        .arg(root().join("scripts/check_paraview.py"))
+        .arg(&xdmf)
+        .args(["--steps", "3", "--vectors", "displacement", "velocity"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{pv}: {}", text(&o));
 }

@@ -6,11 +6,15 @@
 //! /mesh/triangles   i64 [N, 3]   connectivity, row t = [3t, 3t+1, 3t+2] (points never shared)
 //! /mesh/region      u32 [N]      region id per triangle
 //! /steps/<k>        group, attribute `time` (f64), k = 0, 1, ... in write order
-//! /steps/<k>/<name> f64 [3N] (node scalar), [3N, 2] (node vector) or [N] (cell scalar)
+//! /steps/<k>/<name> f64 [3N] (node scalar), [3N, 3] (node vector, z = 0) or [N] (cell scalar)
 //! /time             f64 [n_steps] the step times, written by `finish`
 //! ```
 //!
 //! attributes on `/`: `n_triangles` (u64), `n_steps` (u64, written by `finish`).
+//! Node vectors have 3 components (z = 0) so that every XDMF reader and VTK filter takes them
+//! as vectors (ParaView's Xdmf3 reader passes a 2-component array on as is, and Warp By
+//! Vector needs 3); files of earlier versions with `[3N, 2]` vectors are still continued by
+//! [`FieldWriter::reopen`] with their 2 components indexed.
 //! The connectivity is stored as signed 64-bit integers (XDMF "Int" 8), which every XDMF
 //! reader (ParaView's Xdmf3 and legacy readers, meshio) accepts. Datasets are contiguous
 //! (no chunking, no fill) so collective MPI-IO applies.
@@ -508,6 +512,7 @@ struct H5State {
     cell: Shape,
     node: Shape,
     node_vec: Shape,
+    node_vec3: Shape,
     tri: Shape,
     dxpl: Hid,
     steps_group: Group,
@@ -519,7 +524,8 @@ struct H5State {
 struct StepRecord {
     time: f64,
     node: Vec<String>,
-    node_vectors: Vec<String>,
+    /// Name and number of components (3; 2 in steps of files written before 3 were).
+    node_vectors: Vec<(String, usize)>,
     cell: Vec<String>,
 }
 
@@ -581,8 +587,10 @@ enum Which {
     Cell,
     /// `[3N]`
     Node,
-    /// `[3N, 2]`
+    /// `[3N, 2]` (the mesh points)
     NodeVec,
+    /// `[3N, 3]` (step vectors)
+    NodeVec3,
     /// `[N, 3]`
     Tri,
 }
@@ -594,6 +602,7 @@ impl Which {
             Which::Cell => 1,
             Which::Node | Which::Tri => 3,
             Which::NodeVec => 6,
+            Which::NodeVec3 => 9,
         }
     }
 }
@@ -775,7 +784,7 @@ impl FieldWriter {
                     match g.dataset(&f)?.shape().as_slice() {
                         [m] if *m == n3 => r.node.push(f),
                         [m] if *m == n3 / 3 => r.cell.push(f),
-                        [m, 2] if *m == n3 => r.node_vectors.push(f),
+                        [m, c @ (2 | 3)] if *m == n3 => r.node_vectors.push((f, *c)),
                         _ => {}
                     }
                 }
@@ -872,7 +881,7 @@ impl FieldWriter {
                 "owned triangle id {} >= n_triangles_global {n_triangles_global}",
                 owned_triangles[n_owned - 1]
             ));
-        } else if 6 * (n_owned as u64).max(max_block) > Count::MAX as u64 {
+        } else if 9 * (n_owned as u64).max(max_block) > Count::MAX as u64 {
             problem = Some("too many triangles per rank for 32-bit MPI counts".into());
         }
         let mut h = FNV_START;
@@ -931,6 +940,7 @@ impl FieldWriter {
                 cell: Shape::per_triangle(n, runs, 1, None)?,
                 node: Shape::per_triangle(n, runs, 3, None)?,
                 node_vec: Shape::per_triangle(n, runs, 3, Some(2))?,
+                node_vec3: Shape::per_triangle(n, runs, 3, Some(3))?,
                 tri: Shape::per_triangle(n, runs, 1, Some(3))?,
                 dxpl: collective_dxpl()?,
                 steps_group,
@@ -970,7 +980,8 @@ impl FieldWriter {
 
     /// Collective. Appends output step `k = n_steps()` at `time` with node scalar fields (3
     /// values per owned triangle, owned order), cell scalar fields (1 per owned triangle) and
-    /// node vector fields (3 `[x, y]` per owned triangle). Names: `[A-Za-z0-9_.+-]`, unique
+    /// node vector fields (3 `[x, y]` per owned triangle, written with a third component 0,
+    /// see the module documentation). Names: `[A-Za-z0-9_.+-]`, unique
     /// within the step, identical on all ranks (checked).
     pub fn write_step(
         &mut self,
@@ -1043,12 +1054,16 @@ impl FieldWriter {
             self.write_dataset(&group, name, Which::Cell, values)?;
         }
         for (name, values) in node_vectors {
-            self.write_dataset(&group, name, Which::NodeVec, values.as_flattened())?;
+            let xyz: Vec<f64> = values.iter().flat_map(|&[x, y]| [x, y, 0.0]).collect();
+            self.write_dataset(&group, name, Which::NodeVec3, &xyz)?;
         }
         self.steps.push(StepRecord {
             time,
             node: node_fields.iter().map(|(n, _)| n.to_string()).collect(),
-            node_vectors: node_vectors.iter().map(|(n, _)| n.to_string()).collect(),
+            node_vectors: node_vectors
+                .iter()
+                .map(|(n, _)| (n.to_string(), 3))
+                .collect(),
             cell: cell_fields.iter().map(|(n, _)| n.to_string()).collect(),
         });
         self.publish()
@@ -1200,12 +1215,13 @@ impl FieldWriter {
                 cell,
                 node,
                 node_vec,
+                node_vec3,
                 tri,
                 dxpl,
                 steps_group,
                 file,
             } = state;
-            drop((cell, node, node_vec, tri, dxpl, steps_group));
+            drop((cell, node, node_vec, node_vec3, tri, dxpl, steps_group));
             file.close()
         })
     }
@@ -1319,6 +1335,7 @@ impl FieldWriter {
             Which::Cell => &st.cell,
             Which::Node => &st.node,
             Which::NodeVec => &st.node_vec,
+            Which::NodeVec3 => &st.node_vec3,
             Which::Tri => &st.tri,
         };
         let what = format!("{}/{name}", group.name());
@@ -1412,7 +1429,11 @@ impl FieldWriter {
                 };
                 let mut attributes: Vec<XdmfAttribute> =
                     s.node.iter().map(|n| attr(n, Center::Node, 1)).collect();
-                attributes.extend(s.node_vectors.iter().map(|n| attr(n, Center::Node, 2)));
+                attributes.extend(
+                    s.node_vectors
+                        .iter()
+                        .map(|(n, c)| attr(n, Center::Node, *c)),
+                );
                 attributes.extend(s.cell.iter().map(|n| attr(n, Center::Cell, 1)));
                 XdmfStep {
                     time: s.time,

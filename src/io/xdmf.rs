@@ -1,7 +1,7 @@
 //! The XDMF (version 3 XML) index of an HDF5 field file: pure text building, no I/O. One
 //! Temporal collection with one Uniform grid per output step; every step grid carries its own
 //! Topology (Triangle) and Geometry (XY) referencing the same `/mesh` datasets, its Time and its
-//! Attributes (Node or Cell centred, scalar or 2-component vector). Read by ParaView (Xdmf3
+//! Attributes (Node or Cell centred, scalar or 3-component vector). Read by ParaView (Xdmf3
 //! reader) and by `meshio.xdmf.TimeSeriesReader`.
 
 use std::fmt::Write as _;
@@ -268,7 +268,7 @@ mod tests {
                     XdmfAttribute {
                         name: "u".into(),
                         center: Center::Node,
-                        components: 2,
+                        components: 3,
                         number_type: NumberType::Float64,
                         h5_path: format!("/steps/{k}/u"),
                     },
@@ -304,6 +304,7 @@ mod tests {
         assert_eq!(text.matches("AttributeType=\"Vector\"").count(), 3);
         assert_eq!(count_open(&text, "DataItem"), 18);
         assert!(text.contains("Dimensions=\"30 2\""));
+        assert!(text.contains("Dimensions=\"30 3\""));
         assert!(text.contains("Dimensions=\"10 3\""));
         assert!(text.contains(">run.h5:/steps/2/u</DataItem>"));
         assert!(text.contains("<Time Value=\"0.2\"/>"));

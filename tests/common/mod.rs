@@ -35,6 +35,25 @@ pub fn spawn(args: &[&str], cwd: &Path) -> std::process::Child {
     c.spawn().expect("start fdemtm")
 }
 
+/// The triangle count of case `name` in a run's stdout (`case NAME: N triangles, ...`).
+pub fn triangles_of(stdout: &str, name: &str) -> usize {
+    stdout
+        .split(&format!("case {name}: "))
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|w| w.parse().ok())
+        .unwrap_or_else(|| panic!("no triangle count of case {name} in {stdout}"))
+}
+
+/// Runs `python3 -c SCRIPT`.
+pub fn python(script: &str) -> Output {
+    Command::new("python3")
+        .arg("-c")
+        .arg(script)
+        .output()
+        .expect("python3")
+}
+
 /// Runs `mpirun -np N fdemtm ARGS`.
 pub fn mpirun(n: usize, args: &[&str], cwd: &Path) -> Output {
     let mut c = with_env(Command::new("mpirun"));
