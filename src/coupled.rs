@@ -15,9 +15,7 @@ use crate::mechanics::material::{ElasticConstants, JointMaterial};
 use crate::mechanics::newton::{newton_equilibrium, NewtonSettings, NewtonSolver};
 use crate::mechanics::problem::{MechanicalEnergy, MechanicalProblem, MechanicalSettings};
 use crate::model::{rebuild_after_breakage, ModelInfo};
-use crate::solver::{
-    assemble, output_times, progress_bar, step_towards, thermal_time_step, theta_of, Overrides,
-};
+use crate::solver::{assemble, output_times, step_towards, thermal_time_step, theta_of, Overrides};
 use crate::subdomain::Subdomain;
 use crate::thermal::problem::ThermalProblem;
 use crate::thermal::solve::{HeatLedger, SolverSettings, ThetaWork};
@@ -730,9 +728,10 @@ pub fn run_coupled(
         (_, ts, _) => (dt_m, ts.as_ref().map(|t| theta_of(t.scheme)).unwrap_or(0.0)),
     };
     summary.thermal_time_step = if thermal.is_some() { dt } else { 0.0 };
-    let bar = progress_bar(
+    let mut progress = crate::progress::Progress::new(
         comm,
         progress,
+        scene.end_time,
         if dt.is_finite() {
             (scene.end_time / dt).ceil() as u64
         } else {
@@ -848,9 +847,7 @@ pub fn run_coupled(
             }
         }
         summary.steps += 1;
-        if let Some(b) = &bar {
-            b.inc(1);
-        }
+        progress.tick(comm, time, summary.steps, Some(mech.events.len() as u64));
         // 4. fracture bookkeeping: unbind the thermal nodes across newly broken joints
         let check_now = me.coupling == Coupling::QuasiStatic || summary.steps.is_multiple_of(100);
         let rebuild = thermal.is_some() && check_now && comm.any(broke > 0);
@@ -920,9 +917,7 @@ pub fn run_coupled(
             }
         }
     }
-    if let Some(b) = bar {
-        b.finish_and_clear();
-    }
+    progress.finish();
     summary.end_time = time;
     summary.energy = mech.energies(comm);
     summary.broken_joints = comm.sum_u64(mech.broken_owned().len() as u64);

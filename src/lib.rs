@@ -13,6 +13,8 @@ pub mod io;
 pub mod mechanics;
 pub mod mesh;
 pub mod model;
+pub mod progress;
+pub mod report;
 pub mod signals;
 pub mod solve;
 pub mod solver;

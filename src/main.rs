@@ -1,9 +1,10 @@
 //! The `fdemtm` binary: parses the command line, initialises MPI once (a run without mpirun is
 //! one rank), sets the rayon threads, runs the command and turns errors into one clear message
-//! and a non-zero exit.
+//! (once over the ranks, see `fdemtm::report`) and a non-zero exit.
 
 use clap::Parser;
 use fdemtm::comm::Comm;
+use mpi::traits::Communicator;
 
 mod cli;
 mod commands;
@@ -24,6 +25,8 @@ fn main() {
             eprintln!("error: MPI could not be initialised");
             std::process::exit(2);
         };
+        // failing ranks meet on a communicator of their own to print their errors once
+        let errors = universe.world().duplicate();
         let comm = Comm::Mpi(universe.world());
         let result = commands::dispatch(&comm, &args.command);
         // PETSc (if a solve started it) ends before the universe finalises MPI
@@ -31,19 +34,11 @@ fn main() {
         // every HDF5 handle is dropped inside dispatch, before the universe finalises MPI
         match result {
             Ok(code) => code,
-            Err(msg) => {
-                // collective failures (every rank has rank 0's message) are printed once
-                let collective =
-                    msg.starts_with("rank 0 failed") || msg.starts_with("stopped at t = ");
-                if comm.is_root() || !collective {
-                    if comm.size() > 1 && !comm.is_root() {
-                        eprintln!("error (rank {}): {msg}", comm.rank());
-                    } else {
-                        eprintln!("error: {msg}");
-                    }
-                }
-                1
-            }
+            Err(msg) => match fdemtm::report::report(&errors, &msg) {
+                fdemtm::report::Reported::Done => 1,
+                // a collective is pending on `errors`: MPI cannot finalise
+                fdemtm::report::Reported::Alone => std::process::exit(1),
+            },
         }
     };
     std::process::exit(code);

@@ -5,6 +5,7 @@
 
 use crate::case::{Scene, Scheme, ThermalSetup};
 use crate::comm::Comm;
+use crate::progress::Progress;
 use crate::subdomain::Subdomain;
 use crate::thermal::problem::ThermalProblem;
 use crate::thermal::solve::{HeatLedger, SolverSettings, ThetaWork};
@@ -205,7 +206,7 @@ pub fn run_thermal(
     let times = output_times(scene, extra_times);
     let end = scene.end_time;
     let n_est = (end / dt).ceil() as u64;
-    let bar = progress_bar(comm, progress, n_est);
+    let mut progress = Progress::new(comm, progress, end, n_est);
     let mut ledger = HeatLedger {
         stored_start: p.stored_heat(comm),
         ..Default::default()
@@ -236,9 +237,7 @@ pub fn run_thermal(
         }
         time = if reaches_target { target } else { time + step };
         summary.steps += 1;
-        if let Some(b) = &bar {
-            b.inc(1);
-        }
+        progress.tick(comm, time, summary.steps, None);
         if time >= target {
             let bad = comm.any(p.temperature[..p.n_owned].iter().any(|t| !t.is_finite()));
             if bad {
@@ -251,9 +250,7 @@ pub fn run_thermal(
             next += 1;
         }
     }
-    if let Some(b) = bar {
-        b.finish_and_clear();
-    }
+    progress.finish();
     summary.wall_s = start.elapsed().as_secs_f64();
     summary.end_time = time;
     let stored = p.stored_heat(comm);
@@ -267,18 +264,4 @@ pub fn run_thermal(
 fn finish_stats(summary: &mut RunSummary, p: &ThermalProblem, comm: &Comm) {
     summary.halo_bytes = comm.sum_u64(p.halo.stats.bytes_sent);
     summary.halo_seconds = comm.max(p.halo.stats.seconds);
-}
-
-/// A progress bar on rank 0 when stderr is a terminal and the run is long enough.
-pub fn progress_bar(comm: &Comm, wanted: bool, n: u64) -> Option<indicatif::ProgressBar> {
-    use std::io::IsTerminal;
-    if !wanted || !comm.is_root() || !std::io::stderr().is_terminal() || n < 100 {
-        return None;
-    }
-    let b = indicatif::ProgressBar::new(n);
-    b.set_style(
-        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} steps  {elapsed} < {eta}")
-            .unwrap(),
-    );
-    Some(b)
 }
