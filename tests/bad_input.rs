@@ -215,18 +215,18 @@ fn non_finite_numbers_are_refused_wherever_they_are() {
             (
                 "value = 100.0",
                 "value = nan",
-                &["case.toml:21: `thermal.boundary.value`", nan],
+                &["case.toml:21:9: `thermal.boundary.value`", nan],
             ),
             (
                 "initial_temperature = 20.0",
                 "initial_temperature = inf",
-                &["case.toml:15: `thermal.initial_temperature`", "got inf"],
+                &["case.toml:15:23: `thermal.initial_temperature`", "got inf"],
             ),
             (
                 "ambient_temperature = 0.0",
                 "ambient_temperature = -inf",
                 &[
-                    "case.toml:27: `thermal.boundary.ambient_temperature`",
+                    "case.toml:27:23: `thermal.boundary.ambient_temperature`",
                     "got -inf",
                 ],
             ),
@@ -238,7 +238,7 @@ fn non_finite_numbers_are_refused_wherever_they_are() {
             (
                 "width = 0.1",
                 "width = nan",
-                &["case.toml:4: `mesh.width`", nan],
+                &["case.toml:4:9: `mesh.width`", nan],
             ),
         ],
     );
@@ -249,7 +249,7 @@ fn non_finite_numbers_are_refused_wherever_they_are() {
             (
                 extra,
                 "fracture_energy_mode2 = 20.0\ninitial_velocity = [nan, 0.0]\n",
-                &["case.toml:23: `material.initial_velocity`", nan],
+                &["case.toml:23:20: `material.initial_velocity`", nan],
             ),
             (
                 "plane = \"stress\"\n",
@@ -289,17 +289,17 @@ fn numbers_out_of_range_are_refused() {
             (
                 "initial_temperature = 20.0",
                 "initial_temperature = -5.0",
-                &["case.toml:15: `initial_temperature`", kelvin, "got -5"],
+                &["case.toml:15:23: `initial_temperature`", kelvin, "got -5"],
             ),
             (
                 "value = 100.0",
                 "value = -1.0",
-                &["case.toml:21: `value`", kelvin],
+                &["case.toml:21:9: `value`", kelvin],
             ),
             (
                 "ambient_temperature = 0.0",
                 "ambient_temperature = -10.0",
-                &["case.toml:27: `ambient_temperature`", kelvin],
+                &["case.toml:27:23: `ambient_temperature`", kelvin],
             ),
             (
                 "scheme = \"explicit\"",
@@ -310,7 +310,7 @@ fn numbers_out_of_range_are_refused() {
                 "heat_transfer_coefficient = 50.0",
                 "heat_transfer_coefficient = -50.0",
                 &[
-                    "case.toml:26: `heat_transfer_coefficient`",
+                    "case.toml:26:29: `heat_transfer_coefficient`",
                     "zero or positive",
                 ],
             ),
@@ -377,7 +377,7 @@ fn two_material_tables_for_one_region_are_refused() {
     expect_failure(
         &t,
         &[
-            "case.toml:13: `region`",
+            "case.toml:13:1: `region`",
             "a second [[material]] table for region '*'",
         ],
     );
@@ -390,7 +390,7 @@ fn output_schedules_beyond_the_step_limit_are_refused() {
         expect_failure(
             &t,
             &[
-                "case.toml:39: `interval`",
+                "case.toml:39:12: `interval`",
                 "output steps, more than the limit of 10000",
             ],
         );
@@ -407,18 +407,18 @@ fn names_with_control_characters_or_paths_are_refused() {
             (
                 "name = \"strip\"",
                 "name = \"strip\\nsecond line\"",
-                &["case.toml:1: `name`", one_line, "'\\n'"],
+                &["case.toml:1:8: `name`", one_line, "'\\n'"],
             ),
             (
                 "name = \"strip\"",
                 "name = \"../other/strip\"",
-                &["case.toml:1: `name`", plain],
+                &["case.toml:1:8: `name`", plain],
             ),
             ("name = \"strip\"", "name = \"a/b\"", &["`name`", plain]),
             (
                 "interval = 50.0",
                 "interval = 50.0\nprefix = \"../../escape\"",
-                &["case.toml:40: `prefix`", plain],
+                &["case.toml:40:10: `prefix`", plain],
             ),
             (
                 "interval = 50.0",
@@ -428,12 +428,12 @@ fn names_with_control_characters_or_paths_are_refused() {
             (
                 "name = \"left\"",
                 "name = \"le\\tft\"",
-                &["case.toml:19: `name`", one_line],
+                &["case.toml:19:8: `name`", one_line],
             ),
             (
                 "density = 2700.0",
                 "region = \"gran\\u0007ite\"\ndensity = 2700.0",
-                &["case.toml:9: `region`", one_line],
+                &["case.toml:9:10: `region`", one_line],
             ),
         ],
     );
@@ -448,7 +448,7 @@ fn element_sizes_that_make_too_many_triangles_are_refused() {
     expect_failure(
         &t,
         &[
-            "case.toml:6: `element_size`",
+            "case.toml:6:16: `element_size`",
             "more than the limit of 2e7",
             "mesh.allow_large = true",
         ],
@@ -495,4 +495,46 @@ fn a_closed_stdout_does_not_stop_the_run() {
     for f in ["crack.h5", "crack.xdmf", "crack_cracks.csv"] {
         assert!(names.iter().any(|n| n == f), "{f} missing: {names:?}");
     }
+}
+
+/// Errors point at the line and column of the offending value from the TOML spans, and show
+/// that line: an error in the second `[[thermal.boundary]]` table is reported there (the
+/// first one sets the same keys), also where the tables are written inline or with other
+/// spacing.
+#[test]
+fn errors_point_at_the_value_in_the_right_table() {
+    // the "right" boundary (convection, lines 22 to 26) gets a bad coefficient; the "left"
+    // one (lines 17 to 20) is changed to a convection too, so that both set the key
+    let t = good()
+        .replace(
+            "name = \"left\"\ntype = \"temperature\"\nvalue = 100.0",
+            "name = \"left\"\ntype = \"convection\"\nheat_transfer_coefficient = 5.0\nambient_temperature = 0.0",
+        )
+        .replace(
+            "heat_transfer_coefficient = 50.0",
+            "  heat_transfer_coefficient =   -50.0",
+        );
+    expect_failure(
+        &t,
+        &[
+            "case.toml:27:33: `heat_transfer_coefficient`",
+            "| heat_transfer_coefficient =   -50.0",
+        ],
+    );
+    // a duplicate boundary name: at the second table's `name`
+    let t = good().replace("name = \"right\"", "name = \"left\"");
+    expect_failure(
+        &t,
+        &[
+            "case.toml:24:8: `name`",
+            "two thermal conditions",
+            "| name = \"left\"",
+        ],
+    );
+    // headers written with spaces (text search matched none of them and fell back to the
+    // first `name =` of the file, line 1): the third table's name
+    let t = good()
+        .replace("[[thermal.boundary]]", "[[ thermal.boundary ]]")
+        .replace("name = \"top\"", "name = \"to\\u0001p\"");
+    expect_failure(&t, &["case.toml:30:8: `name`", "| name = \"to\\u0001p\""]);
 }

@@ -238,7 +238,11 @@ fn bad_contact_input_is_refused_before_any_output() {
         "contact = true",
         "contact = false",
     );
-    expect_failure(&t, &["case.toml:6", "`contact`", "physics.contact is off"]);
+    // at the [contact] table (the TOML spans), not at the first text `contact =`
+    expect_failure(
+        &t,
+        &["case.toml:38:1", "`contact`", "physics.contact is off"],
+    );
     // contact without mechanics
     let t = edit(
         &strip_case("explicit", "", "out"),

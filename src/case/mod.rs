@@ -1,12 +1,13 @@
 //! Case files: one TOML file describes a scene (mesh, materials, physics, initial and boundary
 //! conditions, time control, output). `load` parses and validates it into a `Scene`; every error
-//! names the file, the line where it can, and the key. SI units throughout (see `UNITS.md`).
+//! names the file, the line and column where it can (from the TOML spans), and the key. SI units throughout (see `UNITS.md`).
 //! No solving and no output here.
 
 mod contact;
 mod mechanics;
 mod scene;
 mod schema;
+mod spans;
 
 pub use contact::ContactSetup;
 pub use mechanics::{Coupling, Equilibrium, MechanicsSetup};

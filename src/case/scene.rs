@@ -5,6 +5,7 @@ use super::mechanics::MechanicsSetup;
 use super::schema::{
     CaseFile, FractureTable, MaterialTable, PatchTable, ThermalBoundaryTable, VerifySpec,
 };
+use super::spans::{keys, place_at, Place, Seg, Spans};
 use crate::mechanics::material::{ElasticConstants, ElasticMaterial, JointMaterial};
 use crate::mechanics::problem::MechanicalCondition;
 use crate::mesh::generate::{Shape, DEFAULT_MAX_TRIANGLES, MAX_TRIANGLES};
@@ -13,28 +14,55 @@ use crate::thermal::{BoundaryCondition, TimeFunction};
 use std::fmt;
 use std::path::{Path, PathBuf};
 
-/// An error in a case file: the file, the line when known, the key, and what is wrong.
-#[derive(Debug, Clone, PartialEq)]
+/// An error in a case file: the file, the line and column when known (with the text of that
+/// line), the key, and what is wrong.
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct CaseError {
     pub file: String,
     pub line: Option<usize>,
+    /// In characters, from 1 (u32 and a boxed line keep the error small).
+    pub column: Option<u32>,
+    /// The offending line of the case file.
+    pub source_line: Option<Box<str>>,
     pub key: String,
     pub msg: String,
 }
 
+impl CaseError {
+    /// The error at `place` (line, column and its text).
+    fn at(file: &str, place: Option<Place>, key: &str, msg: &str) -> CaseError {
+        CaseError {
+            file: file.to_string(),
+            line: place.as_ref().map(|p| p.line),
+            column: place.as_ref().map(|p| p.column as u32),
+            source_line: place.map(|p| p.text.into_boxed_str()),
+            key: key.to_string(),
+            msg: msg.to_string(),
+        }
+    }
+}
+
 impl fmt::Display for CaseError {
-    /// One line: control characters (a newline in a quoted value, say) are escaped.
+    /// One line, `file:line:column: `key`: message | the offending line`: control
+    /// characters (a newline in a quoted value, say) are escaped.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let (file, key, msg) = (
             one_line(&self.file),
             one_line(&self.key),
             one_line(&self.msg),
         );
-        match (self.line, key.is_empty()) {
-            (Some(l), false) => write!(f, "{file}:{l}: `{key}`: {msg}"),
-            (Some(l), true) => write!(f, "{file}:{l}: {msg}"),
-            (None, false) => write!(f, "{file}: `{key}`: {msg}"),
-            (None, true) => write!(f, "{file}: {msg}"),
+        let place = match (self.line, self.column) {
+            (Some(l), Some(c)) => format!("{file}:{l}:{c}"),
+            (Some(l), None) => format!("{file}:{l}"),
+            _ => file,
+        };
+        match key.is_empty() {
+            false => write!(f, "{place}: `{key}`: {msg}")?,
+            true => write!(f, "{place}: {msg}")?,
+        }
+        match self.source_line.as_deref().map(str::trim) {
+            Some(l) if !l.is_empty() => write!(f, " | {}", one_line(l)),
+            _ => Ok(()),
         }
     }
 }
@@ -149,9 +177,8 @@ pub struct Scene {
 pub fn load(path: &Path) -> Result<Scene, CaseError> {
     let text = std::fs::read_to_string(path).map_err(|e| CaseError {
         file: path.display().to_string(),
-        line: None,
-        key: String::new(),
         msg: format!("cannot read the case file: {e}"),
+        ..CaseError::default()
     })?;
     load_str(&text, path)
 }
@@ -160,13 +187,8 @@ pub fn load(path: &Path) -> Result<Scene, CaseError> {
 pub fn load_str(text: &str, path: &Path) -> Result<Scene, CaseError> {
     let file = path.display().to_string();
     let raw: CaseFile = toml::from_str(text).map_err(|e| {
-        let line = e.span().map(|s| text[..s.start].matches('\n').count() + 1);
-        CaseError {
-            file: file.clone(),
-            line,
-            key: String::new(),
-            msg: e.message().trim().replace('\n', " "),
-        }
+        let place = e.span().map(|s| place_at(text, s.start));
+        CaseError::at(&file, place, "", &e.message().trim().replace('\n', " "))
     })?;
     let v = Validator {
         file: &file,
@@ -222,7 +244,7 @@ pub fn load_str(text: &str, path: &Path) -> Result<Scene, CaseError> {
             ));
         }
     }
-    let contact = super::contact::setup(&v, &raw, phys.thermal && phys.fracture)?;
+    let contact = super::contact::setup(&v.table("contact"), &raw, phys.thermal && phys.fracture)?;
     if raw.fracture.is_some() && !phys.fracture {
         return Err(v.err(
             "fracture",
@@ -230,7 +252,7 @@ pub fn load_str(text: &str, path: &Path) -> Result<Scene, CaseError> {
         ));
     }
 
-    let mesh = v.mesh(&raw, dir)?;
+    let mesh = v.table("mesh").mesh(&raw, dir)?;
     if raw.materials.is_empty() {
         return Err(v.err("material", "at least one [[material]] table is required"));
     }
@@ -264,7 +286,7 @@ pub fn load_str(text: &str, path: &Path) -> Result<Scene, CaseError> {
         v.text_name("from", &p.from)?;
     }
     let thermal = match &raw.thermal {
-        Some(th) => Some(v.thermal(th)?),
+        Some(th) => Some(v.table("thermal").thermal(th)?),
         None => None,
     };
     let end_time = match (&raw.time, thermal.as_ref().map(|t| t.scheme)) {
@@ -273,7 +295,7 @@ pub fn load_str(text: &str, path: &Path) -> Result<Scene, CaseError> {
             "a steady thermal state with mechanics is solved once and relaxed once: remove [time]",
         )),
         (Some(t), _) => {
-            v.positive("end", t.end)?;
+            v.table("time").positive("end", t.end)?;
             t.end
         }
         (None, Some(Scheme::Steady)) => 0.0,
@@ -285,7 +307,11 @@ pub fn load_str(text: &str, path: &Path) -> Result<Scene, CaseError> {
         }
     };
     let mechanics = match &raw.mechanics {
-        Some(m) => Some(super::mechanics::setup(&v, m, thermal.as_ref())?),
+        Some(m) => Some(super::mechanics::setup(
+            &v.table("mechanics"),
+            m,
+            thermal.as_ref(),
+        )?),
         None => None,
     };
     let fracture = if phys.fracture {
@@ -318,17 +344,20 @@ pub fn load_str(text: &str, path: &Path) -> Result<Scene, CaseError> {
         None
     };
     let out = &raw.output;
-    v.output_schedule(out, end_time)?;
-    v.positive_opt("checkpoint_interval", out.checkpoint_interval)?;
-    v.positive_opt("checkpoint_wall", out.checkpoint_wall)?;
-    if let Some(p) = &out.prefix {
-        v.file_name("prefix", p)?;
-    }
-    if let Some(d) = &out.directory {
-        v.text_name("directory", d)?;
+    {
+        let v = v.table("output");
+        v.output_schedule(out, end_time)?;
+        v.positive_opt("checkpoint_interval", out.checkpoint_interval)?;
+        v.positive_opt("checkpoint_wall", out.checkpoint_wall)?;
+        if let Some(p) = &out.prefix {
+            v.file_name("prefix", p)?;
+        }
+        if let Some(d) = &out.directory {
+            v.text_name("directory", d)?;
+        }
     }
     if let Some(spec) = &raw.verify {
-        v.verify(spec)?;
+        v.table("verify").verify(spec)?;
     }
     let mut times = out.times.clone().unwrap_or_default();
     for &t in &times {
@@ -580,9 +609,19 @@ impl Scene {
 pub(super) struct Validator<'a> {
     file: &'a str,
     text: &'a str,
-    /// The array of tables being checked and the index of the table (`material`, 2): lines are
-    /// then searched in that table first.
-    scope: Option<(&'a str, usize)>,
+    /// The table being checked (`thermal`), or the array of tables and the index of the table
+    /// (`material`, 2): keys are looked up in it first.
+    scope: Option<(&'a str, Option<usize>)>,
+}
+
+/// The place of the start of line `line` (1-based) of `text`.
+fn place_at_line(text: &str, line: usize) -> Place {
+    let offset: usize = text
+        .split_inclusive('\n')
+        .take(line - 1)
+        .map(str::len)
+        .sum();
+    place_at(text, offset)
 }
 
 /// Whether `line` (a line of the case text) sets `key`.
@@ -595,14 +634,49 @@ impl<'a> Validator<'a> {
     /// The same validator looking up lines in the `index`-th `[[table]]` first.
     pub(super) fn within(&self, table: &'a str, index: usize) -> Validator<'a> {
         Validator {
-            scope: Some((table, index)),
+            scope: Some((table, Some(index))),
             ..*self
         }
     }
 
-    /// Line of `key = ...` in the scope's table, else the table's header line.
+    /// The same validator looking up keys in `[table]` first.
+    pub(super) fn table(&self, table: &'a str) -> Validator<'a> {
+        Validator {
+            scope: Some((table, None)),
+            ..*self
+        }
+    }
+
+    /// Where `key` (a leaf or a dotted path) is, from the TOML spans: in the scope's table,
+    /// else from the root; the scope's table header where its table lacks the key; else its
+    /// first appearance anywhere. Text search where the text does not parse.
+    fn place_of(&self, key: &str) -> Option<Place> {
+        let leaf = key.rsplit('.').next().unwrap_or(key);
+        let Some(spans) = Spans::parse(self.text) else {
+            return self.line_of(key).map(|l| place_at_line(self.text, l));
+        };
+        if let Some((table, index)) = self.scope {
+            let mut base = keys(table);
+            base.extend(index.map(Seg::Index));
+            let with = |tail: Vec<Seg<'_>>| {
+                let mut p = base.clone();
+                p.extend(tail);
+                spans.at(&p)
+            };
+            return with(keys(key))
+                .or_else(|| with(vec![Seg::Key(leaf)]))
+                .or_else(|| spans.at(&keys(key)))
+                .or_else(|| spans.at(&base))
+                .or_else(|| spans.first_leaf(leaf));
+        }
+        spans.at(&keys(key)).or_else(|| spans.first_leaf(leaf))
+    }
+
+    /// Line of `key = ...` in the scope's table, else the table's header line (text search).
     fn line_in_scope(&self, leaf: &str) -> Option<usize> {
-        let (table, index) = self.scope?;
+        let (table, Some(index)) = self.scope? else {
+            return None;
+        };
         let header = format!("[[{table}]]");
         let lines: Vec<&str> = self.text.lines().collect();
         let start = lines
@@ -631,31 +705,13 @@ impl<'a> Validator<'a> {
             })
             .map(|i| i + 1)
     }
-    /// Line of `key = "value"`.
-    fn line_of_value(&self, key: &str, value: &str) -> Option<usize> {
-        self.text
-            .lines()
-            .position(|l| {
-                let l = l.trim_start();
-                l.starts_with(key) && l.contains(&format!("\"{value}\""))
-            })
-            .map(|i| i + 1)
-    }
     pub(super) fn err(&self, key: &str, msg: &str) -> CaseError {
-        CaseError {
-            file: self.file.to_string(),
-            line: self.line_of(key),
-            key: key.to_string(),
-            msg: msg.to_string(),
-        }
+        CaseError::at(self.file, self.place_of(key), key, msg)
     }
-    pub(super) fn err_at_value(&self, key: &str, value: &str, msg: &str) -> CaseError {
-        CaseError {
-            file: self.file.to_string(),
-            line: self.line_of_value(key, value).or_else(|| self.line_of(key)),
-            key: key.to_string(),
-            msg: msg.to_string(),
-        }
+    /// [`err`](Self::err) on a key that has `value` (the spans find the key of the scope's
+    /// table, which has it).
+    pub(super) fn err_at_value(&self, key: &str, _value: &str, msg: &str) -> CaseError {
+        self.err(key, msg)
     }
     pub(super) fn positive(&self, key: &str, x: f64) -> Result<(), CaseError> {
         if x > 0.0 && x.is_finite() {
@@ -743,23 +799,31 @@ impl<'a> Validator<'a> {
         let Some((key, x)) = walk("", &toml::Value::Table(table)) else {
             return Ok(());
         };
-        // the line: that key with a literal nan or inf, else the key's first line
+        // the place: that key with a literal nan or inf, else the key's first place
         let leaf = key.rsplit('.').next().unwrap_or(&key);
-        let line = self
+        let place = self
             .text
             .lines()
             .position(|l| {
                 let lower = l.to_ascii_lowercase();
                 sets(l, leaf) && (lower.contains("nan") || lower.contains("inf"))
             })
-            .map(|i| i + 1)
-            .or_else(|| self.line_of(leaf));
-        Err(CaseError {
-            file: self.file.to_string(),
-            line,
-            key,
-            msg: format!("must be a finite number, got {x}"),
-        })
+            .map(|i| {
+                let at = place_at_line(self.text, i + 1);
+                let col = at.text.find('=').map_or(0, |c| c + 1);
+                let skip = at.text[col..].len() - at.text[col..].trim_start().len();
+                Place {
+                    column: at.text[..col + skip].chars().count() + 1,
+                    ..at
+                }
+            })
+            .or_else(|| self.place_of(leaf));
+        Err(CaseError::at(
+            self.file,
+            place,
+            &key,
+            &format!("must be a finite number, got {x}"),
+        ))
     }
     /// The output schedule writes at most `MAX_OUTPUT_STEPS` steps.
     fn output_schedule(
