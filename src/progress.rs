@@ -148,7 +148,12 @@ fn bar(n: u64) -> indicatif::ProgressBar {
 /// One progress line: `progress: 30% t = 3.000e2 s of 1.000e3 s, step 120, 4 crack events,
 /// 12 s elapsed`.
 pub fn line(time: f64, end: f64, step: u64, cracks: Option<u64>, elapsed_s: f64) -> String {
-    let pct = if end > 0.0 { 100.0 * time / end } else { 100.0 };
+    // rounded down: 100 % only at the end
+    let pct = if end > 0.0 {
+        (100.0 * time / end).floor()
+    } else {
+        100.0
+    };
     let cracks = cracks
         .map(|c| format!(", {c} crack event{}", if c == 1 { "" } else { "s" }))
         .unwrap_or_default();
@@ -192,5 +197,6 @@ mod tests {
             line(100.0, 100.0, 40, None, 61.0),
             "progress: 100% t = 1.000e2 s of 1.000e2 s, step 40, 61 s elapsed"
         );
+        assert!(line(99.8, 100.0, 39, None, 1.0).starts_with("progress:  99% "));
     }
 }

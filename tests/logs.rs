@@ -49,13 +49,7 @@ fn progress_lines_count_crack_events_over_ranks() {
     assert!(!lines.is_empty() && lines.len() <= 10, "{}", text(&o));
     let last = lines.last().unwrap();
     assert!(last.starts_with("progress: 100% "), "{last}");
-    let total: usize = String::from_utf8_lossy(&o.stdout)
-        .split("crack events: ")
-        .nth(1)
-        .and_then(|r| r.split(" (").nth(1))
-        .and_then(|r| r.split(' ').next())
-        .and_then(|n| n.parse().ok())
-        .unwrap_or_else(|| panic!("no event count\n{}", text(&o)));
+    let total = crack_events_of(&String::from_utf8_lossy(&o.stdout));
     assert!(total > 0, "{}", text(&o));
     assert!(last.contains(&format!(", {total} crack event")), "{last}");
 }

@@ -45,6 +45,17 @@ pub fn triangles_of(stdout: &str, name: &str) -> usize {
         .unwrap_or_else(|| panic!("no triangle count of case {name} in {stdout}"))
 }
 
+/// The number of crack events in a run's stdout (`crack events: FILE (N events)`).
+pub fn crack_events_of(stdout: &str) -> usize {
+    stdout
+        .split("crack events: ")
+        .nth(1)
+        .and_then(|r| r.split(" (").nth(1))
+        .and_then(|r| r.split(' ').next())
+        .and_then(|w| w.parse().ok())
+        .unwrap_or_else(|| panic!("no crack event count in {stdout}"))
+}
+
 /// Runs `python3 -c SCRIPT`.
 pub fn python(script: &str) -> Output {
     Command::new("python3")
