@@ -1,5 +1,7 @@
-# Sourced by the scripts: OpenMPI settings so that runs work as root (containers, CI) and with
-# more ranks than cores (the 2- and 3-rank tests on a 2-core machine).
+# Laptop and CI settings, sourced by the scripts (test, run-main, fuzz): OpenMPI settings so
+# that runs work as root (containers, CI) and with more ranks than cores (the 2- and 3-rank
+# tests on a 2-core machine). Not for clusters: the transports forced below keep OpenMPI off
+# InfiniBand/Omni-Path; see scripts/slurm-example.sh and the README's cluster section.
 export OMPI_ALLOW_RUN_AS_ROOT=1
 export OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 export OMPI_MCA_rmaps_base_oversubscribe=1

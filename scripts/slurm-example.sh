@@ -13,10 +13,14 @@
 #SBATCH --output=fdemtm-%j.log
 set -uo pipefail
 module load openmpi hdf5/parallel 2>/dev/null || true   # site-specific
+# not scripts/env.sh: its laptop/CI settings (TCP only, no single-copy, oversubscription)
+# would keep OpenMPI off the cluster's fast network
 CASE=cases/my_case.toml
 OUT=out                          # the case's output.directory
 PREFIX=my_case                   # its output.prefix (default: the case name)
-export OMP_NUM_THREADS=$SLURM_CPUS_PER_TASK
+# fdemtm's threads are rayon's (OMP_NUM_THREADS does nothing for them); --threads below
+# sets them too
+export RAYON_NUM_THREADS=$SLURM_CPUS_PER_TASK
 # since Slurm 22.05 srun does not inherit --cpus-per-task: pass it on, or every rank's rayon
 # threads share one core
 export SRUN_CPUS_PER_TASK=$SLURM_CPUS_PER_TASK

@@ -1,7 +1,7 @@
 //! Case files: one TOML file describes a scene (mesh, materials, physics, initial and boundary
 //! conditions, time control, output). `load` parses and validates it into a `Scene`; every error
-//! names the file, the line and column where it can (from the TOML spans), and the key. SI units throughout (see `UNITS.md`).
-//! No solving and no output here.
+//! names the file, the line and column where it can (from the TOML spans, `spans`) with that
+//! line, and the key. SI units throughout (see `UNITS.md`). No solving and no output here.
 
 mod contact;
 mod mechanics;

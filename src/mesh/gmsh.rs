@@ -182,7 +182,12 @@ pub fn read_msh_bytes(bytes: &[u8]) -> Result<Mesh, String> {
         }
     }
     if tri_nodes.is_empty() {
-        return Err("the file has no 3-node triangles (element type 2)".into());
+        return Err(
+            "the file has no 3-node triangles (element type 2): a 2-D mesh is needed \
+                    (gmsh -2), and where the .geo defines physical groups Gmsh saves only the \
+                    elements in them: add a Physical Surface, or set Mesh.SaveAll = 1"
+                .into(),
+        );
     }
 
     // Compact the vertices used by triangles, in first-use order.
