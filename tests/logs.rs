@@ -82,20 +82,32 @@ fn terminal_shows_the_bar_for_short_runs() {
     assert!(!all.contains("progress: "), "{all}");
 }
 
-/// A bad case on 2 and 3 ranks: every rank fails with the same message, printed once.
+/// A bad case, and a run that fails mid-way (CG allowed one iteration), on 2 and 3 ranks:
+/// every rank fails with the same message, printed once (it was printed by every rank).
 #[test]
 fn errors_of_all_ranks_are_printed_once() {
     let d = tempdir();
     let t = strip_case("explicit", "", "out").replace("density", "densty");
-    let case = write(d.path(), "case.toml", &t);
-    for n in [2, 3] {
+    let bad = write(d.path(), "bad.toml", &t);
+    let t = strip_case(
+        "crank_nicolson",
+        "time_step = 10.0\nmax_iterations = 1\ntolerance = 1e-14",
+        "out",
+    );
+    let mid = write(d.path(), "mid.toml", &t);
+    for (case, needle, n) in [
+        (&bad, "densty", 2),
+        (&bad, "densty", 3),
+        (&mid, "CG did not converge", 2),
+        (&mid, "CG did not converge", 3),
+    ] {
         let o = mpirun(n, &["run", case.to_str().unwrap(), "--quiet"], d.path());
         assert!(!o.status.success(), "{}", text(&o));
         let err = String::from_utf8_lossy(&o.stderr);
         let errors: Vec<&str> = err.lines().filter(|l| l.contains("error")).collect();
         assert_eq!(errors.len(), 1, "{n} ranks:\n{}", text(&o));
         assert!(
-            errors[0].starts_with("error: ") && errors[0].contains("densty"),
+            errors[0].starts_with("error: ") && errors[0].contains(needle),
             "{}",
             errors[0]
         );
