@@ -243,6 +243,9 @@ impl NewtonSolver {
         // joints: rows of this rank's nodes only (a cut joint is held by both ranks)
         let nj = mech.joints.len();
         let mut floored = false;
+        // the floor serves the multigrid only: a direct solve factorises the tangent itself
+        // (direct_now is the same on every rank)
+        let want_floor = !self.direct_now;
         for c0 in (0..nj).step_by(CHUNK) {
             let c1 = (c0 + CHUNK).min(nj);
             let blocks: Vec<Option<JointTangent>> = (c0..c1)
@@ -251,6 +254,7 @@ impl NewtonSolver {
                 .collect();
             for (k, kb) in blocks.iter().enumerate() {
                 let Some((kb, floor)) = kb else { continue };
+                let floor = floor.as_ref().filter(|_| want_floor);
                 floored |= floor.is_some();
                 let j = c0 + k;
                 let nodes = mech.joints.nodes[j];
@@ -315,7 +319,8 @@ impl NewtonSolver {
             self.system.add(&r, &r, &[v])?;
         }
         let coords: Vec<f64> = (0..3 * n).flat_map(|i| [mech.x[i], mech.y[i]]).collect();
-        self.system.separate_preconditioner(comm.any(floored));
+        self.system
+            .separate_preconditioner(want_floor && comm.any(floored));
         self.system.finish(&coords)
     }
 }
