@@ -44,7 +44,8 @@ pub struct CoupledSummary {
     pub newton_iterations: u64,
     pub linear_iterations: u64,
     pub damage_passes: u64,
-    /// Linear solves that fell back from Krylov + AMG to the direct factorisation.
+    /// Linear solves by the direct factorisation (every one with `linear_solver = direct`,
+    /// else those after a Krylov failure).
     pub direct_solves: u64,
     pub fallbacks: u64,
     pub fallback_times: Vec<f64>,

@@ -21,9 +21,10 @@
 //! and the potential contact are not gradients of an energy: their symmetric part made Newton
 //! stagnate in crack cascades, measured in BENCHMARKS.md): no second copy of the
 //! physics. Contact pairs whose partner triangle is another rank's contribute only their own
-//! rows; friction enters with its held history (no stick stiffness). Each linear step is CG +
-//! GAMG (`crate::solve`); where CG misses its tolerance the rest of the equilibrium is solved by
-//! MUMPS. Rigid-body freedom (a free body, a fragment) is regularised by a relative diagonal
+//! rows; friction enters with its held history (no stick stiffness). Each linear step is a
+//! direct factorisation (MUMPS) or GMRES + GAMG (`crate::solve`; `NewtonSettings::direct`,
+//! chosen by `mechanics.linear_solver`); where GMRES misses its tolerance the rest of the
+//! equilibrium is solved by MUMPS. Rigid-body freedom (a free body, a fragment) is regularised by a relative diagonal
 //! shift of the tangent (`RIGID_SHIFT`, raised by a Levenberg-Marquardt rule where a step does
 //! not lower the residual) and a per-node trust region; the residual stays exact, so a
 //! converged state is a true equilibrium.
@@ -102,9 +103,9 @@ pub struct EquilibriumStats {
     pub passes: u64,
     /// Load sub-steps accepted.
     pub load_steps: u64,
-    /// Linear solves that fell back to the direct factorisation.
+    /// Linear solves by the direct factorisation (all of them with `direct`, else those after
+    /// a Krylov failure).
     pub direct_solves: u64,
-
     pub converged: bool,
     /// Relative residual at the end.
     pub residual: f64,
@@ -224,6 +225,9 @@ impl NewtonSolver {
             joint_mat: &mech.joint_mat,
             state: &mech.state,
             sigma_n: &mech.frozen_sigma_n,
+            // the floor serves the multigrid only: a direct solve factorises the tangent
+            // itself (direct_now is the same on every rank)
+            floor: !self.direct_now,
         };
         for c0 in (0..n).step_by(CHUNK) {
             let c1 = (c0 + CHUNK).min(n);
@@ -243,9 +247,6 @@ impl NewtonSolver {
         // joints: rows of this rank's nodes only (a cut joint is held by both ranks)
         let nj = mech.joints.len();
         let mut floored = false;
-        // the floor serves the multigrid only: a direct solve factorises the tangent itself
-        // (direct_now is the same on every rank)
-        let want_floor = !self.direct_now;
         for c0 in (0..nj).step_by(CHUNK) {
             let c1 = (c0 + CHUNK).min(nj);
             let blocks: Vec<Option<JointTangent>> = (c0..c1)
@@ -254,7 +255,6 @@ impl NewtonSolver {
                 .collect();
             for (k, kb) in blocks.iter().enumerate() {
                 let Some((kb, floor)) = kb else { continue };
-                let floor = floor.as_ref().filter(|_| want_floor);
                 floored |= floor.is_some();
                 let j = c0 + k;
                 let nodes = mech.joints.nodes[j];
@@ -320,7 +320,7 @@ impl NewtonSolver {
         }
         let coords: Vec<f64> = (0..3 * n).flat_map(|i| [mech.x[i], mech.y[i]]).collect();
         self.system
-            .separate_preconditioner(want_floor && comm.any(floored));
+            .separate_preconditioner(v.floor && comm.any(floored));
         self.system.finish(&coords)
     }
 }
@@ -336,6 +336,8 @@ struct TangentView<'a> {
     joint_mat: &'a [u32],
     state: &'a JointState,
     sigma_n: &'a [[f64; 2]],
+    /// Compute the preconditioner's secant floor (Krylov solves only).
+    floor: bool,
 }
 
 /// FD step for the tangent, relative to the element size.
@@ -413,7 +415,8 @@ fn joint_tangent(mech: &TangentView<'_>, j: usize, x: &[f64], y: &[f64]) -> Opti
         }
     }
     let mut floor = [0.0; 64];
-    let floored = mech.state.damage[j] == 0.0
+    let floored = mech.floor
+        && mech.state.damage[j] == 0.0
         && secant_floor(&mut floor, m, g.h[j], g.orient[j], mech.sigma_n[j], p0);
     Some((k, floored.then_some(floor)))
 }
@@ -536,7 +539,6 @@ fn newton_pass(
         if !rel.is_finite() {
             return Ok(false);
         }
-
         let t0 = Instant::now();
         solver.assemble(comm, mech, shift)?;
         let t1 = Instant::now();

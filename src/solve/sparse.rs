@@ -262,14 +262,7 @@ impl SparseSystem {
     /// GAMG keeps its default, the constant vector per block component (heat).
     pub fn end_assembly(&mut self, rigid_body_coords: Option<&[f64]>) -> Result<(), String> {
         unsafe {
-            check(
-                p::MatAssemblyBegin(self.mat, p::MatAssemblyType_MAT_FINAL_ASSEMBLY),
-                "MatAssemblyBegin",
-            )?;
-            check(
-                p::MatAssemblyEnd(self.mat, p::MatAssemblyType_MAT_FINAL_ASSEMBLY),
-                "MatAssemblyEnd",
-            )?;
+            final_assembly(self.mat)?;
             self.assemble_preconditioner_matrix()?;
             let Some(coords) = rigid_body_coords else {
                 return Ok(());
@@ -348,14 +341,7 @@ impl SparseSystem {
                 )?;
                 (r0, c0, v0) = (r0 + nr, c0 + nc, v0 + nr * nc);
             }
-            check(
-                p::MatAssemblyBegin(self.pmat, p::MatAssemblyType_MAT_FINAL_ASSEMBLY),
-                "MatAssemblyBegin",
-            )?;
-            check(
-                p::MatAssemblyEnd(self.pmat, p::MatAssemblyType_MAT_FINAL_ASSEMBLY),
-                "MatAssemblyEnd",
-            )?;
+            final_assembly(self.pmat)?;
         }
         self.extra_rows.clear();
         self.extra_cols.clear();
@@ -516,6 +502,18 @@ unsafe fn run_ksp(
         relative_residual: if bnorm > 0.0 { rnorm / bnorm } else { 0.0 },
         setup_s,
     })
+}
+
+/// Ends the assembly of `m` (collective).
+unsafe fn final_assembly(m: p::Mat) -> Result<(), String> {
+    check(
+        p::MatAssemblyBegin(m, p::MatAssemblyType_MAT_FINAL_ASSEMBLY),
+        "MatAssemblyBegin",
+    )?;
+    check(
+        p::MatAssemblyEnd(m, p::MatAssemblyType_MAT_FINAL_ASSEMBLY),
+        "MatAssemblyEnd",
+    )
 }
 
 unsafe fn copy_in(v: p::Vec, src: &[f64]) -> Result<(), String> {
