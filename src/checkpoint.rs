@@ -83,6 +83,9 @@ pub struct Scalars {
     pub wall_s: f64,
     pub has_temperature: bool,
     pub has_newton_load: bool,
+    /// Times of the adaptive heat step's history (`CheckpointState::heat_history`).
+    #[serde(default)]
+    pub heat_history_times: Vec<f64>,
     /// The run's counters so far.
     pub summary: CoupledSummary,
 }
@@ -98,6 +101,10 @@ pub struct CheckpointState {
     pub joint_damage: Vec<f64>,
     pub joint_broken: Vec<f64>,
     pub newton_load: Option<Vec<f64>>,
+    /// The adaptive heat step's accepted states (corner temperatures, oldest first).
+    pub heat_history: Vec<Vec<f64>>,
+    /// The estimates each node is still left out of (corner values), with the history.
+    pub heat_blind: Option<Vec<f64>>,
     /// Rows of 8 (rank 0's rows are written; every rank reads all).
     pub events: Vec<f64>,
     /// Rows of 4.
@@ -142,6 +149,13 @@ pub fn write(
     }
     if let Some(l) = &state.newton_load {
         w.write_cell_dataset("newton_load", l).map_err(err)?;
+    }
+    if let Some(b) = &state.heat_blind {
+        w.write_node_dataset("heat_blind", b).map_err(err)?;
+    }
+    for (k, h) in state.heat_history.iter().enumerate() {
+        w.write_node_dataset(&format!("heat_history_{k}"), h)
+            .map_err(err)?;
     }
     let root = comm.is_root();
     let rows = |v: &[f64]| if root { v.to_vec() } else { Vec::new() };
@@ -236,6 +250,13 @@ pub fn read(
         newton_load: match scalars.has_newton_load {
             true => Some(r.cell("newton_load").map_err(here)?),
             false => None,
+        },
+        heat_history: (0..scalars.heat_history_times.len())
+            .map(|k| node(&format!("heat_history_{k}")))
+            .collect::<Result<_, _>>()?,
+        heat_blind: match scalars.heat_history_times.is_empty() {
+            true => None,
+            false => Some(node("heat_blind")?),
         },
         events: r.table("events").map_err(here)?,
         contact_history: r.table("contact_history").map_err(here)?,

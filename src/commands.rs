@@ -180,6 +180,10 @@ fn run(comm: &Comm, a: &RunArgs) -> Result<i32, String> {
             summary.heat_imbalance
         ),
     );
+    if let Some(log) = &summary.adaptive {
+        say(comm, describe_steps(log, &scene));
+        warn_steps(comm, log, &scene);
+    }
     if let Some(p) = written {
         say(
             comm,
@@ -212,6 +216,7 @@ fn run(comm: &Comm, a: &RunArgs) -> Result<i32, String> {
             "end_time": summary.end_time,
             "wall_s": summary.wall_s,
             "phases_s": { "heat": summary.wall_s, "halo": summary.halo_seconds },
+            "heat_step_control": summary.adaptive,
         });
         let text = serde_json::to_string_pretty(&v).map_err(|e| e.to_string())? + "\n";
         write_bytes_atomic(path, text.as_bytes()).map_err(|e| e.to_string())?;
@@ -570,6 +575,9 @@ fn run_mechanics(
             ),
         );
     }
+    if let Some(log) = &s.adaptive {
+        say(comm, describe_steps(log, scene));
+    }
     if let Some(c) = &s.contact {
         say(
             comm,
@@ -590,7 +598,49 @@ fn run_mechanics(
         write_summary_json(comm, p, sub, &s)?;
     }
     warn_unconverged(comm, &s);
+    if let Some(log) = &s.adaptive {
+        warn_steps(comm, log, scene);
+    }
     Ok(0)
+}
+
+/// The adaptive heat steps of a run in one line.
+fn describe_steps(log: &fdemtm::thermal::StepLog, scene: &case::Scene) -> String {
+    let tol = scene
+        .thermal
+        .as_ref()
+        .and_then(|t| t.adaptive)
+        .map_or(f64::NAN, |a| a.tolerance);
+    format!(
+        "heat steps: adaptive (local error at most {tol:e} K per step): {} accepted, {} taken \
+         again shorter for their error, {} for a burst of breakage ({} bursts kept as unstable \
+         growth); step {:.4e} to {:.4e} s, largest error estimate {:.3e} K",
+        log.accepted,
+        log.rejected,
+        log.burst_cuts,
+        log.unstable_bursts,
+        log.smallest,
+        log.largest,
+        log.max_error
+    )
+}
+
+/// Warns where adaptive heat steps at their minimum missed the error tolerance.
+fn warn_steps(comm: &Comm, log: &fdemtm::thermal::StepLog, scene: &case::Scene) {
+    if comm.is_root() && log.at_minimum > 0 {
+        let min = scene
+            .thermal
+            .as_ref()
+            .and_then(|t| t.adaptive)
+            .and_then(|a| a.min_step)
+            .unwrap_or(scene.end_time * 1e-9);
+        eprintln!(
+            "warning: {} heat steps at thermal.adaptive.min_step ({min:e} s) were accepted with \
+             an error estimate above the tolerance (largest {:.3e} K): lower min_step or raise \
+             the tolerance",
+            log.at_minimum, log.max_error
+        );
+    }
 }
 
 /// Warns at the end of a run about every equilibrium that missed its tolerance and every
@@ -677,6 +727,7 @@ fn write_summary_json(
         },
         "checkpoints": s.checkpoints,
         "restarts": s.restarts,
+        "heat_step_control": s.adaptive,
     });
     let text = serde_json::to_string_pretty(&v).map_err(|e| e.to_string())? + "\n";
     write_bytes_atomic(path, text.as_bytes())

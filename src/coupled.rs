@@ -15,10 +15,14 @@ use crate::mechanics::material::{ElasticConstants, JointMaterial};
 use crate::mechanics::newton::{newton_equilibrium, NewtonSettings, NewtonSolver};
 use crate::mechanics::problem::{MechanicalEnergy, MechanicalProblem, MechanicalSettings};
 use crate::model::{rebuild_after_breakage, ModelInfo};
-use crate::solver::{assemble, output_times, step_towards, thermal_time_step, theta_of, Overrides};
+use crate::solver::{
+    assemble, controlled_theta_step, output_times, step_controller, step_towards,
+    thermal_time_step, theta_of, Overrides,
+};
 use crate::subdomain::Subdomain;
 use crate::thermal::problem::ThermalProblem;
 use crate::thermal::solve::{HeatLedger, SolverSettings, ThetaWork};
+use crate::thermal::{StepController, StepLog};
 use std::time::Instant;
 
 /// What a coupled run reports at its end (its counters are also a checkpoint's).
@@ -66,6 +70,9 @@ pub struct CoupledSummary {
     pub broken_length: f64,
     /// Rebuilds of the thermal topology after joints broke.
     pub thermal_rebuilds: u64,
+    /// Error-controlled heat steps (None: fixed steps).
+    #[serde(default)]
+    pub adaptive: Option<StepLog>,
     #[serde(skip)]
     pub energy: MechanicalEnergy,
     /// Wall seconds, the segments before a restart included.
@@ -640,7 +647,7 @@ pub fn run_coupled(
     overrides: &Overrides,
     progress: bool,
     observer: &mut CoupledObserver,
-    control: &mut RunControl,
+    run_control: &mut RunControl,
 ) -> Result<CoupledSummary, RunFailure> {
     let me = scene
         .mechanics
@@ -763,13 +770,26 @@ pub fn run_coupled(
         tolerance: t.tolerance,
         max_iterations: t.max_iterations,
     });
+    // error-controlled heat steps (quasi-static, implicit schemes)
+    let mut control = match (me.coupling, &scene.thermal, thermal.as_ref()) {
+        (Coupling::QuasiStatic, Some(ts), Some(th)) => {
+            step_controller(scene, ts, ts.scheme, overrides, th, 0.0)
+        }
+        _ => None,
+    };
+    let mut free = thermal
+        .as_ref()
+        .map(|th| th.free_nodes())
+        .unwrap_or_default();
 
     // initial state: equilibrium under the initial loads (quasi-static), then output; or
     // the state of a checkpoint
     let mut time = 0.0;
     let mut next = 0;
     let mut wall_before = 0.0;
-    if let Some(ck) = control.restart.take() {
+    if let Some(mut ck) = run_control.restart.take() {
+        let heat_history = std::mem::take(&mut ck.heat_history);
+        let heat_blind = ck.heat_blind.take();
         let s = restore(
             comm,
             scene,
@@ -791,6 +811,24 @@ pub fn run_coupled(
             fixed_in: s.ledger[2],
         };
         guard.initial = s.guard_initial;
+        if let (Some(ctl), Some(th)) = (control.as_mut(), thermal.as_mut()) {
+            let states = heat_history
+                .iter()
+                .map(|c| th.nodes_from_corners(comm, c))
+                .collect();
+            let log = s.summary.adaptive.clone().unwrap_or_default();
+            ctl.restore(s.heat_history_times.clone(), states, dt, log);
+            if let Some(b) = &heat_blind {
+                let v = th.nodes_from_corners(comm, b);
+                ctl.set_blind(&v, th.n_owned);
+            }
+            // the closure the restore set is the checkpoint's, not a change
+            th.take_changed_nodes();
+        }
+        free = thermal
+            .as_ref()
+            .map(|th| th.free_nodes())
+            .unwrap_or_default();
         summary = CoupledSummary {
             restarts: s.summary.restarts + 1,
             ..s.summary
@@ -820,53 +858,68 @@ pub fn run_coupled(
             next += 1;
         }
     }
+    // crack events so far (global), for the adaptive step's burst rule
+    let mut events_before = match control {
+        Some(_) => comm.sum_u64(mech.events.len() as u64),
+        None => 0,
+    };
     let mut last_checkpoint = (time, Instant::now());
     while next < times.len() {
         let target = times[next];
-        let (step, reaches_target) = step_towards(time, target, dt);
-        // 1. heat
-        let heat_start = Instant::now();
-        if let (Some(th), Some(st)) = (thermal.as_mut(), settings) {
-            if theta == 0.0 {
-                th.explicit_step(comm, time, step, &mut ledger);
-            } else {
-                let r = th.theta_step(comm, time, step, theta, st, &mut ledger, &mut work)?;
-                if !r.converged {
-                    return Err(format!(
-                        "CG did not converge at t = {time:e} s (relative residual {:.3e})",
-                        r.relative_residual
-                    )
-                    .into());
+        // 1.-3. with adaptive heat steps, a step whose equilibrium broke more than `burst`
+        // joints is taken again shorter from the state before it
+        let step = loop {
+            let before = control
+                .as_ref()
+                .map(|c| (c.clone(), mech.snapshot(), ledger, broke));
+            let before_load = match (&before, equilibrium.newton.as_ref()) {
+                (Some(_), Some(n)) => n.load_path().map(<[f64]>::to_vec),
+                _ => None,
+            };
+            let (step, t_new) = heat_and_mechanics(
+                comm,
+                &mut HeatPart {
+                    thermal: thermal.as_mut(),
+                    settings,
+                    control: control.as_mut(),
+                    free: &free,
+                    ledger: &mut ledger,
+                    work: &mut work,
+                    theta,
+                    t0,
+                },
+                &mut mech,
+                &mut equilibrium,
+                (time, target, dt),
+                &mut guard,
+                &mut broke,
+                &mut summary,
+            )?;
+            let (Some(ctl), Some((prev, snap, led, brk))) = (control.as_mut(), before) else {
+                break (step, t_new);
+            };
+            let events = comm.sum_u64(mech.events.len() as u64);
+            if ctl.burst(events - events_before, step) {
+                // back to the state before the step
+                if let Some(th) = thermal.as_mut() {
+                    th.temperature.copy_from_slice(prev.last_state());
                 }
-            }
-            // 2. thermal load
-            thermal_load(&mut mech, th, t0);
-        }
-        summary.heat_s += heat_start.elapsed().as_secs_f64();
-        time = if reaches_target { target } else { time + step };
-        // 3. mechanics
-        match me.coupling {
-            Coupling::QuasiStatic => {
-                equilibrium.solve(
-                    comm,
-                    &mut mech,
-                    time,
-                    step,
-                    &mut guard,
-                    &mut broke,
-                    &mut summary,
-                )?;
-            }
-            Coupling::Dynamic => {
-                mech.advance(step);
-                broke += mech.compute_forces(comm, time);
-                contact_check(&mech, time)?;
-                summary.mechanical_steps += 1;
-                if summary.mechanical_steps.is_multiple_of(200) {
-                    guard.check(comm, &mut mech, time, step, limit)?;
+                ctl.retract(prev);
+                mech.restore_snapshot(&snap);
+                if let Some(n) = equilibrium.newton.as_mut() {
+                    n.set_load_path(before_load);
                 }
+                (ledger, broke) = (led, brk);
+                continue;
             }
-        }
+            events_before = events;
+            dt = ctl.dt;
+            break (step, t_new);
+        };
+        let step = {
+            time = step.1;
+            step.0
+        };
         summary.steps += 1;
         progress.tick(comm, time, summary.steps, Some(mech.events.len() as u64));
         // 4. fracture bookkeeping: unbind the thermal nodes across newly broken joints
@@ -880,6 +933,12 @@ pub fn run_coupled(
             if theta == 0.0 {
                 dt = dt.min(0.9 * p.stable_time_step(comm));
             }
+            if let Some(ctl) = control.as_mut() {
+                // the step history onto the new thermal nodes
+                ctl.restart_history();
+                ctl.remap(|v| p.nodes_from_corners(comm, &th.corners_of(v)));
+            }
+            free = p.free_nodes();
             *th = p;
             summary.thermal_rebuilds += 1;
         }
@@ -896,8 +955,8 @@ pub fn run_coupled(
         }
         // 6. checkpoint: on a stop signal, and every checkpoint_interval (simulated) or
         // checkpoint_wall (wall-clock) seconds; only where the thermal topology is current
-        if let (Some(plan), true) = (&control.checkpoints, check_now) {
-            let signal = match control.stop_on_signal {
+        if let (Some(plan), true) = (&run_control.checkpoints, check_now) {
+            let signal = match run_control.stop_on_signal {
                 true => comm.max_u64(crate::signals::requested().unwrap_or(0) as u64),
                 false => 0,
             };
@@ -911,18 +970,20 @@ pub fn run_coupled(
                 let t_checkpoint = Instant::now();
                 summary.checkpoints += 1;
                 summary.wall_s = wall_before + start.elapsed().as_secs_f64();
+                summary.adaptive = control.as_ref().map(|c| c.log.clone());
                 let loop_state = LoopState {
                     time,
                     dt,
                     ledger: &ledger,
                     guard_initial: guard.initial,
                     summary: &summary,
+                    control: control.as_ref(),
                 };
                 let path = write_checkpoint(
                     comm,
                     plan,
                     sub,
-                    &control.case_text,
+                    &run_control.case_text,
                     &mut mech,
                     thermal.as_ref(),
                     equilibrium.newton.as_ref(),
@@ -939,6 +1000,7 @@ pub fn run_coupled(
         }
     }
     progress.finish();
+    summary.adaptive = control.map(|c| c.log);
     summary.end_time = time;
     summary.energy = mech.energies(comm);
     summary.broken_joints = comm.sum_u64(mech.broken_owned().len() as u64);
@@ -963,6 +1025,82 @@ pub fn run_coupled(
     });
     summary.wall_s = wall_before + start.elapsed().as_secs_f64();
     Ok(summary)
+}
+
+/// The heat side of one coupled step: the problem, its solver settings, the adaptive step's
+/// controller and the loop's heat accounts.
+struct HeatPart<'a> {
+    thermal: Option<&'a mut ThermalProblem>,
+    settings: Option<SolverSettings>,
+    control: Option<&'a mut StepController>,
+    free: &'a [bool],
+    ledger: &'a mut HeatLedger,
+    work: &'a mut ThetaWork,
+    theta: f64,
+    t0: f64,
+}
+
+/// Steps 1-3 of a coupled step from `time` towards `target` (step `dt`, or the controller's):
+/// heat (an adaptive step is taken again shorter until its error estimate passes), the thermal
+/// load, and the mechanics (quasi-static equilibrium or one explicit step). Returns the step
+/// taken and the time reached. Collective.
+#[allow(clippy::too_many_arguments)]
+fn heat_and_mechanics(
+    comm: &Comm,
+    heat: &mut HeatPart<'_>,
+    mech: &mut MechanicalProblem,
+    equilibrium: &mut EquilibriumSolver<'_>,
+    (time, target, dt): (f64, f64, f64),
+    guard: &mut EnergyGuard,
+    broke: &mut usize,
+    summary: &mut CoupledSummary,
+) -> Result<(f64, f64), RunFailure> {
+    let (mut step, mut reaches_target) = step_towards(time, target, dt);
+    let heat_start = Instant::now();
+    if let (Some(th), Some(st)) = (heat.thermal.as_deref_mut(), heat.settings) {
+        if heat.theta == 0.0 {
+            th.explicit_step(comm, time, step, heat.ledger);
+        } else {
+            let (s, reaches, r) = controlled_theta_step(
+                comm,
+                th,
+                heat.control.as_deref_mut().map(|c| (c, heat.free)),
+                time,
+                target,
+                dt,
+                heat.theta,
+                st,
+                heat.ledger,
+                heat.work,
+            )?;
+            (step, reaches_target) = (s, reaches);
+            if !r.converged {
+                return Err(format!(
+                    "CG did not converge at t = {time:e} s (relative residual {:.3e})",
+                    r.relative_residual
+                )
+                .into());
+            }
+        }
+        thermal_load(mech, th, heat.t0);
+    }
+    summary.heat_s += heat_start.elapsed().as_secs_f64();
+    let time = if reaches_target { target } else { time + step };
+    match equilibrium.me.coupling {
+        Coupling::QuasiStatic => {
+            equilibrium.solve(comm, mech, time, step, guard, broke, summary)?;
+        }
+        Coupling::Dynamic => {
+            mech.advance(step);
+            *broke += mech.compute_forces(comm, time);
+            contact_check(mech, time)?;
+            summary.mechanical_steps += 1;
+            if summary.mechanical_steps.is_multiple_of(200) {
+                guard.check(comm, mech, time, step, equilibrium.limit)?;
+            }
+        }
+    }
+    Ok((step, time))
 }
 
 /// A thermal problem on `sub` whose temperatures are `corners` (3 per owned triangle, of the
@@ -994,6 +1132,7 @@ struct LoopState<'a> {
     ledger: &'a HeatLedger,
     guard_initial: Option<f64>,
     summary: &'a CoupledSummary,
+    control: Option<&'a StepController>,
 }
 
 /// Collective: the state of the run into a checkpoint of `plan`.
@@ -1032,6 +1171,17 @@ fn write_checkpoint(
     );
     let e = mech.energies(comm);
     let newton_load = newton.and_then(|n| n.load_path()).map(<[f64]>::to_vec);
+    let (history_times, heat_history, heat_blind) = match (l.control, thermal) {
+        (Some(c), Some(th)) => {
+            let (t, states) = c.history();
+            (
+                t.to_vec(),
+                states.iter().map(|v| th.corners_of(v)).collect(),
+                Some(th.corners_of(&c.blind_values(th.temperature.len()))),
+            )
+        }
+        _ => (Vec::new(), Vec::new(), None),
+    };
     let state = CheckpointState {
         scalars: Scalars {
             format: crate::checkpoint::FORMAT,
@@ -1050,6 +1200,7 @@ fn write_checkpoint(
             wall_s: l.summary.wall_s,
             has_temperature: thermal.is_some(),
             has_newton_load: newton_load.is_some(),
+            heat_history_times: history_times,
             summary: l.summary.clone(),
         },
         x: mech.x[..3 * n].to_vec(),
@@ -1060,6 +1211,8 @@ fn write_checkpoint(
         joint_damage,
         joint_broken,
         newton_load,
+        heat_history,
+        heat_blind,
         events,
         contact_history,
     };

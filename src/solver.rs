@@ -1,14 +1,15 @@
-//! The time loop: the only code that knows the order of a step. Now thermal only: assemble the
-//! heat problem of the subdomain, then march it (explicit or theta scheme) or solve it steady,
-//! handing the state to an observer at every output time. Mechanics and contact will slot into
-//! the same loop (heat, thermal load, mechanical relaxation, fracture bookkeeping, output).
+//! The heat-only time loop: assemble the heat problem of the subdomain, then march it
+//! (explicit or theta scheme, fixed or error-controlled steps) or solve it steady, handing the
+//! state to an observer at every output time. Also the pieces the coupled loop
+//! (`crate::coupled`) shares: the heat step's choice and one controlled implicit heat step.
 
 use crate::case::{Scene, Scheme, ThermalSetup};
 use crate::comm::Comm;
 use crate::progress::Progress;
 use crate::subdomain::Subdomain;
 use crate::thermal::problem::ThermalProblem;
-use crate::thermal::solve::{HeatLedger, SolverSettings, ThetaWork};
+use crate::thermal::solve::{CgResult, HeatLedger, SolverSettings, ThetaWork};
+use crate::thermal::{StepController, StepLog, Verdict};
 use std::time::Instant;
 
 /// What a run reports at its end.
@@ -30,6 +31,8 @@ pub struct RunSummary {
     pub heat_imbalance: f64,
     pub halo_bytes: u64,
     pub halo_seconds: f64,
+    /// Error-controlled steps (None: fixed steps).
+    pub adaptive: Option<StepLog>,
 }
 
 impl RunSummary {
@@ -49,6 +52,8 @@ pub struct Overrides {
     pub time_step: Option<f64>,
     /// Ignore the case's `time_step` (explicit: use the automatic stable step).
     pub automatic_step: bool,
+    /// Fixed steps even where the case has `[thermal.adaptive]`.
+    pub fixed_step: bool,
 }
 
 /// Called at every output time with the current state.
@@ -132,10 +137,16 @@ pub fn thermal_time_step(
         _ => overrides
             .time_step
             .or(th.time_step)
+            .or_else(|| {
+                // adaptive steps start from their initial step
+                let a = th.adaptive.filter(|_| !overrides.fixed_step)?;
+                Some(a.initial_step.unwrap_or(scene.end_time / 1000.0))
+            })
             .map(|dt| (dt, None))
             .ok_or_else(|| {
                 format!(
-                    "{}: thermal.time_step is required for the {} scheme",
+                    "{}: thermal.time_step (or [thermal.adaptive]) is required for the {} \
+                     scheme",
                     scene.file.display(),
                     scheme.name()
                 )
@@ -152,6 +163,78 @@ pub fn step_towards(time: f64, target: f64, dt: f64) -> (f64, bool) {
     } else {
         (dt, false)
     }
+}
+
+/// One implicit heat step from `time` towards `target` (the step: `dt`, or the controller's,
+/// shortened to meet `target`). With a controller, a step whose error estimate exceeds the
+/// tolerance is taken again shorter until one is accepted. Returns the step taken, whether it
+/// reached `target`, and the last solve (CG iterations of all tries added). Collective.
+#[allow(clippy::too_many_arguments)]
+pub fn controlled_theta_step(
+    comm: &Comm,
+    p: &mut ThermalProblem,
+    mut control: Option<(&mut StepController, &[bool])>,
+    time: f64,
+    target: f64,
+    dt: f64,
+    theta: f64,
+    settings: SolverSettings,
+    ledger: &mut HeatLedger,
+    work: &mut ThetaWork,
+) -> Result<(f64, bool, CgResult), String> {
+    let mut iterations = 0;
+    loop {
+        let want = control.as_ref().map_or(dt, |(c, _)| c.dt);
+        let (step, reaches) = step_towards(time, target, want);
+        let before = *ledger;
+        let mut r = p.theta_step(comm, time, step, theta, settings, ledger, work)?;
+        iterations += r.iterations;
+        r.iterations = iterations;
+        let Some((ctl, free)) = control.as_mut() else {
+            return Ok((step, reaches, r));
+        };
+        if !r.converged {
+            return Ok((step, reaches, r));
+        }
+        let t_new = if reaches { target } else { time + step };
+        ctl.note_changes(&p.take_changed_nodes());
+        let n = p.n_owned;
+        let local = ctl.local_estimate(t_new, &p.temperature[..n], free);
+        let error = local.map(|e| comm.max(e));
+        let cut = reaches && step < want * (1.0 - 1e-9);
+        match ctl.judge(error, step, cut) {
+            Verdict::Accept => {
+                ctl.accept(t_new, step, p.temperature.clone());
+                return Ok((step, reaches, r));
+            }
+            Verdict::Retry => {
+                p.temperature.copy_from_slice(ctl.last_state());
+                *ledger = before;
+            }
+        }
+    }
+}
+
+/// The step controller of an implicit scheme run with `[thermal.adaptive]` (None: fixed
+/// steps), starting from `p`'s state at `time`.
+pub fn step_controller(
+    scene: &Scene,
+    th: &ThermalSetup,
+    scheme: Scheme,
+    overrides: &Overrides,
+    p: &ThermalProblem,
+    time: f64,
+) -> Option<StepController> {
+    let a = th.adaptive.filter(|_| !overrides.fixed_step)?;
+    (scheme != Scheme::Explicit && scheme != Scheme::Steady).then(|| {
+        StepController::new(
+            a,
+            theta_of(scheme),
+            scene.end_time,
+            time,
+            p.temperature.clone(),
+        )
+    })
 }
 
 /// Runs the thermal part of a scene on this rank's subdomain (collective).
@@ -219,13 +302,27 @@ pub fn run_thermal(
         summary.outputs += 1;
         next += 1;
     }
+    let mut control = step_controller(scene, th, scheme, overrides, &p, 0.0);
+    let free = p.free_nodes();
     while next < times.len() {
         let target = times[next];
-        let (step, reaches_target) = step_towards(time, target, dt);
+        let (mut step, mut reaches_target) = step_towards(time, target, dt);
         if scheme == Scheme::Explicit {
             p.explicit_step(comm, time, step, &mut ledger);
         } else {
-            let res = p.theta_step(comm, time, step, theta, settings, &mut ledger, &mut work)?;
+            let (s, r, res) = controlled_theta_step(
+                comm,
+                &mut p,
+                control.as_mut().map(|c| (c, free.as_slice())),
+                time,
+                target,
+                dt,
+                theta,
+                settings,
+                &mut ledger,
+                &mut work,
+            )?;
+            (step, reaches_target) = (s, r);
             summary.cg_iterations += res.iterations as u64;
             if !res.converged {
                 return Err(format!(
@@ -251,6 +348,7 @@ pub fn run_thermal(
         }
     }
     progress.finish();
+    summary.adaptive = control.map(|c| c.log);
     summary.wall_s = start.elapsed().as_secs_f64();
     summary.end_time = time;
     let stored = p.stored_heat(comm);

@@ -543,3 +543,39 @@ fn errors_point_at_the_value_in_the_right_table() {
         .replace("name = \"top\"", "name = \"to\\u0001p\"");
     expect_failure(&t, &["case.toml:30:8: `name`", "| name = \"to\\u0001p\""]);
 }
+
+#[test]
+fn adaptive_heat_steps_need_an_implicit_scheme_and_ordered_bounds() {
+    let t = strip_case("explicit", "[thermal.adaptive]\ntolerance = 0.1", "out");
+    expect_failure(&t, &["case.toml:", "adaptive", "implicit schemes"]);
+    let t = strip_case(
+        "backward_euler",
+        "[thermal.adaptive]\ntolerance = 0.1\nmin_step = 5.0\nmax_step = 1.0",
+        "out",
+    );
+    expect_failure(&t, &["case.toml:", "min_step", "above max_step"]);
+    let t = strip_case(
+        "backward_euler",
+        "[thermal.adaptive]\ntolerance = -1.0",
+        "out",
+    );
+    expect_failure(&t, &["case.toml:", "tolerance", "positive"]);
+    let t = strip_case(
+        "backward_euler",
+        "[thermal.adaptive]\ntolerance = 0.1\nburst = 0",
+        "out",
+    );
+    expect_failure(&t, &["case.toml:", "burst", "at least 1"]);
+}
+
+#[test]
+fn adaptive_heat_steps_refuse_dynamic_coupling() {
+    let t = cracking_case("out")
+        .replace("scheme = \"explicit\"", "scheme = \"backward_euler\"")
+        .replace(
+            "[[thermal.boundary]]",
+            "[thermal.adaptive]\ntolerance = 1.0\n[[thermal.boundary]]",
+        )
+        .replace("equilibrium = \"relaxation\"", "coupling = \"dynamic\"");
+    expect_failure(&t, &["case.toml:", "coupling", "quasi_static"]);
+}

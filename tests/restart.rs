@@ -8,7 +8,6 @@ mod common;
 use common::*;
 use std::path::Path;
 use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
 
 /// The cracking case run longer, with outputs and checkpoints every 0.25 s.
 fn long_case(out: &str) -> String {
@@ -49,20 +48,11 @@ fn sigterm_checkpoints_and_restarts_on_2_and_3_ranks_continue_bitwise() {
 
     // the same run, stopped by SIGTERM once its first checkpoint is on disk
     let cut = write(d.path(), "cut.toml", &long_case("cut"));
-    let child = spawn(&["run", cut.to_str().unwrap(), "--quiet"], d.path());
-    let first = d.path().join("cut/crack.checkpoint.h5");
-    let start = Instant::now();
-    while !first.exists() && start.elapsed() < Duration::from_secs(60) {
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    assert!(first.exists(), "no checkpoint after 60 s");
-    // the shell's kill builtin (no procps needed)
-    let k = Command::new("sh")
-        .args(["-c", &format!("kill -TERM {}", child.id())])
-        .status()
-        .unwrap();
-    assert!(k.success());
-    let out = child.wait_with_output().unwrap();
+    let out = stop_after_checkpoint(
+        &["run", cut.to_str().unwrap(), "--quiet"],
+        d.path(),
+        &d.path().join("cut/crack.checkpoint.h5"),
+    );
     let log = format!(
         "{}{}",
         String::from_utf8_lossy(&out.stdout),

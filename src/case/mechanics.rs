@@ -160,6 +160,13 @@ pub(super) fn setup(
              physics (a purely mechanical scene is dynamic, with damping for slow loading)",
         ));
     }
+    if coupling == Coupling::Dynamic && thermal.is_some_and(|t| t.adaptive.is_some()) {
+        return Err(v.err(
+            "coupling",
+            "dynamic coupling shares the mechanical step with the heat: [thermal.adaptive] \
+             needs quasi_static coupling (or remove it)",
+        ));
+    }
     let damping = m.damping;
     if let Some(d) = damping {
         v.non_negative("damping", d)?;

@@ -133,6 +133,8 @@ pub struct ThermalSetup {
     pub tolerance: f64,
     pub max_iterations: usize,
     pub gap_conductance: f64,
+    /// Error-controlled heat steps (`[thermal.adaptive]`); None: the fixed `time_step`.
+    pub adaptive: Option<crate::thermal::AdaptiveStep>,
     /// Conditions by boundary name, in case-file order.
     pub conditions: Vec<(String, BoundaryCondition)>,
 }
@@ -441,9 +443,14 @@ impl Validator<'_> {
                 "a steady problem is not marched in time: remove it",
             ));
         }
+        let adaptive = match &th.adaptive {
+            Some(a) => Some(v.adaptive(a, scheme, th.time_step)?),
+            None => None,
+        };
         Ok(ThermalSetup {
             scheme,
             time_step: th.time_step,
+            adaptive,
             safety: th.safety,
             initial_temperature: th.initial_temperature,
             tolerance: th.tolerance,
@@ -628,6 +635,51 @@ fn place_at_line(text: &str, line: usize) -> Place {
 fn sets(line: &str, key: &str) -> bool {
     let l = line.trim_start();
     l.starts_with(key) && l[key.len()..].trim_start().starts_with('=')
+}
+
+impl Validator<'_> {
+    fn adaptive(
+        &self,
+        a: &super::schema::AdaptiveTable,
+        scheme: Scheme,
+        time_step: Option<f64>,
+    ) -> Result<crate::thermal::AdaptiveStep, CaseError> {
+        let v = self;
+        if matches!(scheme, Scheme::Explicit | Scheme::Steady) {
+            return Err(v.err(
+                "adaptive",
+                &format!(
+                    "adaptive heat steps are for the implicit schemes (backward_euler, \
+                     crank_nicolson), not {}: remove [thermal.adaptive]",
+                    scheme.name()
+                ),
+            ));
+        }
+        v.positive("adaptive.tolerance", a.tolerance)?;
+        v.positive_opt("adaptive.initial_step", a.initial_step)?;
+        v.positive_opt("adaptive.min_step", a.min_step)?;
+        v.positive_opt("adaptive.max_step", a.max_step)?;
+        if let (Some(lo), Some(hi)) = (a.min_step, a.max_step) {
+            if lo > hi {
+                return Err(v.err(
+                    "adaptive.min_step",
+                    &format!("min_step = {lo:e} s is above max_step = {hi:e} s"),
+                ));
+            }
+        }
+        v.positive_opt("adaptive.breakage_step", a.breakage_step)?;
+        if a.burst == Some(0) {
+            return Err(v.err("adaptive.burst", "must be at least 1"));
+        }
+        Ok(crate::thermal::AdaptiveStep {
+            tolerance: a.tolerance,
+            initial_step: a.initial_step.or(time_step),
+            min_step: a.min_step,
+            max_step: a.max_step,
+            burst: a.burst.unwrap_or(10),
+            breakage_step: a.breakage_step,
+        })
+    }
 }
 
 impl<'a> Validator<'a> {

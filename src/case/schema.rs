@@ -162,8 +162,27 @@ pub struct ThermalTable {
     pub max_iterations: usize,
     /// Conductance across broken joints, W/(m^2 K) (used when fracture runs).
     pub gap_conductance: Option<f64>,
+    /// Error-controlled heat steps (implicit schemes); absent: the fixed `time_step`.
+    pub adaptive: Option<AdaptiveTable>,
     #[serde(rename = "boundary", default)]
     pub boundaries: Vec<ThermalBoundaryTable>,
+}
+
+/// `[thermal.adaptive]`: heat steps chosen by a local error estimate.
+#[derive(Deserialize, Debug, Clone)]
+#[serde(deny_unknown_fields)]
+pub struct AdaptiveTable {
+    /// Largest estimated local temperature error of one step (K, max over nodes).
+    pub tolerance: f64,
+    /// First step (s); default `thermal.time_step`, else end time / 1000.
+    pub initial_step: Option<f64>,
+    /// Smallest and largest steps (s); defaults end time * 1e-9 and unbounded.
+    pub min_step: Option<f64>,
+    pub max_step: Option<f64>,
+    /// Most joints one heat step may break before it is taken again shorter (default 10).
+    pub burst: Option<u64>,
+    /// Longest heat step in which joints may break (s; default: no limit).
+    pub breakage_step: Option<f64>,
 }
 
 fn safety() -> f64 {

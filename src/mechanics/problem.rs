@@ -73,6 +73,19 @@ pub struct MechanicalEnergy {
     pub contact_work: f64,
 }
 
+/// What [`MechanicalProblem::snapshot`] keeps.
+pub struct MechanicalSnapshot {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    vx: Vec<f64>,
+    vy: Vec<f64>,
+    state: JointState,
+    events: usize,
+    steps: u64,
+    energy: MechanicalEnergy,
+    contact_history: Option<Vec<f64>>,
+}
+
 /// The assembled mechanical problem of a subdomain.
 pub struct MechanicalProblem {
     pub n_tri: usize,
@@ -858,6 +871,42 @@ impl MechanicalProblem {
         (0..3 * self.n_tri)
             .map(|i| [self.x[i] - self.x0[i], self.y[i] - self.y0[i]])
             .collect()
+    }
+
+    /// The state an equilibrium or a mechanical step changes, to go back to (a heat step
+    /// taken again shorter after a burst of breakage). Local: no communication.
+    pub fn snapshot(&self) -> MechanicalSnapshot {
+        // owned and joint-ghost nodes (contact ghosts come again with the contact rebuild)
+        let n = self.base_len;
+        MechanicalSnapshot {
+            x: self.x[..n].to_vec(),
+            y: self.y[..n].to_vec(),
+            vx: self.vx[..n].to_vec(),
+            vy: self.vy[..n].to_vec(),
+            state: self.state.clone(),
+            events: self.events.len(),
+            steps: self.steps,
+            energy: self.energy,
+            contact_history: self.contact.as_ref().map(|c| c.history_rows()),
+        }
+    }
+
+    /// Goes back to `s` (taken from this problem): positions, velocities, joint damage and
+    /// breakage, crack events, counters, energies and contact friction history (the contact
+    /// participants and candidates are rebuilt at the next evaluation).
+    pub fn restore_snapshot(&mut self, s: &MechanicalSnapshot) {
+        let n = s.x.len();
+        self.x[..n].copy_from_slice(&s.x);
+        self.y[..n].copy_from_slice(&s.y);
+        self.vx[..n].copy_from_slice(&s.vx);
+        self.vy[..n].copy_from_slice(&s.vy);
+        self.state.clone_from(&s.state);
+        self.events.truncate(s.events);
+        self.steps = s.steps;
+        self.energy = s.energy;
+        if let (Some(c), Some(rows)) = (self.contact.as_mut(), s.contact_history.as_ref()) {
+            c.restore_history(rows);
+        }
     }
 
     /// Global ids of broken joints held by this rank (owned ones).

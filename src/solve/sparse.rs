@@ -224,6 +224,19 @@ impl SparseSystem {
         self.first_row
     }
 
+    /// Drops the Krylov solver and its preconditioner, so the next solve builds them afresh
+    /// (the heat matrix after a change of step: GAMG's Chebyshev smoothers kept eigenvalue
+    /// estimates of the old matrix and CG then met an indefinite preconditioner, measured on
+    /// the adaptive transient strip).
+    pub fn reset_solver(&mut self) {
+        unsafe {
+            if !self.ksp.is_null() {
+                p::KSPDestroy(&mut self.ksp);
+                self.ksp = std::ptr::null_mut();
+            }
+        }
+    }
+
     /// Zeroes the values (keeps the pattern) before a new assembly.
     pub fn zero(&mut self) -> Result<(), String> {
         unsafe { check(p::MatZeroEntries(self.mat), "MatZeroEntries") }

@@ -137,8 +137,10 @@ impl HeatMatrix {
             return Ok(0.0);
         }
         let start = Instant::now();
-        self.assembled = None;
         let s = &mut self.system;
+        if self.assembled.take().is_some() {
+            s.reset_solver();
+        }
         s.zero()?;
         for (t, k) in p.ke.iter().enumerate() {
             let nodes = &p.corner_tnode[3 * t..3 * t + 3];

@@ -13,9 +13,11 @@ pub mod kernels;
 mod matrix;
 pub mod problem;
 pub mod solve;
+pub mod step_control;
 
 #[cfg(test)]
 mod gap_tests;
 
 pub use bc::{BoundaryCondition, TimeFunction};
 pub use problem::ThermalProblem;
+pub use step_control::{AdaptiveStep, StepController, StepLog, Verdict};

@@ -68,6 +68,8 @@ pub struct ThermalProblem {
     /// Counts the changes of `K + H` after set-up (crack closure changing a gap
     /// conductance), so that the implicit solvers know when to assemble their matrix again.
     pub(crate) operator_version: u64,
+    /// Owned nodes whose conductance changed since [`take_changed_nodes`](Self::take_changed_nodes).
+    changed_nodes: Vec<bool>,
     /// The PETSc matrix of the implicit and steady solves and its preconditioner (built on
     /// their first use; a rebuilt problem, new topology, starts without).
     pub(crate) matrix: Option<HeatMatrix>,
@@ -187,6 +189,7 @@ impl ThermalProblem {
             recv_buf: vec![0.0; halo.reverse_recv_total()],
             halo,
             operator_version: 0,
+            changed_nodes: vec![false; n_owned],
             matrix: None,
             corner_buf: vec![0.0; 3 * n],
             node_buf: vec![0.0; n_owned],
@@ -214,6 +217,7 @@ impl ThermalProblem {
     /// diagonal (collective).
     pub fn set_crack_closure(&mut self, comm: &Comm, closed: &[bool]) {
         let mut changed = false;
+        let before = self.gap_coef.clone();
         for (k, c) in self.gap_coef.iter_mut().enumerate() {
             let h = if closed[k] {
                 self.contact_conductance
@@ -226,6 +230,17 @@ impl ThermalProblem {
         }
         if comm.any(changed) {
             self.operator_version += 1;
+            // the owned nodes whose conductance changed (through any of their corners)
+            let mut flags = vec![0.0; 3 * self.n_triangles];
+            for (k, (&c, &old)) in self.gap_corner.iter().zip(&before).enumerate() {
+                if old != self.gap_coef[k] {
+                    flags[c as usize] = 1.0;
+                }
+            }
+            let hit = self.gather(comm, &flags);
+            for (m, h) in self.changed_nodes.iter_mut().zip(hit) {
+                *m |= h > 0.0;
+            }
         }
         let diag_corner = corner_diagonal(&self.ke, &self.hl, &self.gap_corner, &self.gap_coef);
         self.diag_k = self.gather(comm, &diag_corner);
@@ -305,10 +320,38 @@ impl ThermalProblem {
 
     /// Temperatures at the corners of owned triangles (3 per triangle), for output.
     pub fn corner_temperatures(&self) -> Vec<f64> {
+        self.corners_of(&self.temperature)
+    }
+
+    /// Values of the local thermal nodes (`nodes`) at the corners of owned triangles.
+    pub fn corners_of(&self, nodes: &[f64]) -> Vec<f64> {
         self.corner_tnode
             .iter()
-            .map(|&i| self.temperature[i as usize])
+            .map(|&i| nodes[i as usize])
             .collect()
+    }
+
+    /// Local node values (owned, then ghosts) from values at the corners of owned triangles
+    /// (of this topology or an older one): an owned node takes its lowest corner's value
+    /// (always local), ghosts are forwarded. Collective.
+    pub fn nodes_from_corners(&mut self, comm: &Comm, corners: &[f64]) -> Vec<f64> {
+        let mut v = vec![0.0; self.temperature.len()];
+        for (i, x) in v.iter_mut().enumerate().take(self.n_owned) {
+            *x = corners[self.slot_src[self.slot_ptr[i] as usize] as usize];
+        }
+        self.halo.forward(comm, &mut v, 1);
+        v
+    }
+
+    /// The owned nodes whose heat operator changed (crack closure) since the last call.
+    pub fn take_changed_nodes(&mut self) -> Vec<bool> {
+        let n = self.n_owned;
+        std::mem::replace(&mut self.changed_nodes, vec![false; n])
+    }
+
+    /// Per owned node, whether its temperature is computed (not prescribed).
+    pub fn free_nodes(&self) -> Vec<bool> {
+        (0..self.n_owned).map(|i| !self.is_fixed[i]).collect()
     }
 
     /// Largest explicit time step (forward Euler), from the Gershgorin bound

@@ -397,6 +397,7 @@ pub fn transient_strip(
     // errors at the check times (max over them is the case's convergence measure)
     let solve = |s: &Scene,
                  scheme: Scheme,
+                 adaptive: bool,
                  pts: Option<&mut Vec<f64>>|
      -> Result<TransientErrors, String> {
         let mut out = Vec::new();
@@ -406,6 +407,7 @@ pub fn transient_strip(
             scheme: Some(scheme),
             time_step: None,
             automatic_step: scheme == Scheme::Explicit,
+            fixed_step: !adaptive,
         };
         let (_, summary) = run_and_observe(comm, s, &ov, &times, &mut |t, sub, temps| {
             if times.iter().any(|&c| (c - t).abs() <= 1e-9 * t.max(1.0)) {
@@ -426,11 +428,25 @@ pub fn transient_strip(
         }
         Ok((out, h, summary))
     };
+    // every scheme at its fixed step; the implicit ones also with the case's adaptive steps
+    let mut runs: Vec<(Scheme, bool)> = schemes.iter().map(|&s| (s, false)).collect();
+    if th.adaptive.is_some() {
+        runs.extend(
+            schemes
+                .iter()
+                .filter(|&&s| s != Scheme::Explicit)
+                .map(|&s| (s, true)),
+        );
+    }
     let mut rows = Vec::new();
-    for &scheme in &schemes {
+    for &(scheme, adaptive) in &runs {
         let start = Instant::now();
         let mut pts = Vec::new();
-        let (errs, _, summary) = solve(scene, scheme, Some(&mut pts))?;
+        let (errs, _, summary) = solve(scene, scheme, adaptive, Some(&mut pts))?;
+        let label = match adaptive {
+            true => format!("{} adaptive", scheme.name()),
+            false => scheme.name().to_string(),
+        };
         if errs.len() != times.len() {
             return Err(format!(
                 "{}: verify.times must lie in [0, time.end]",
@@ -441,7 +457,7 @@ pub fn transient_strip(
         for (t, e) in errs {
             rows.push(Row::new(
                 &scene.name,
-                &format!("{} relative L2 error at t = {t} s", scheme.name()),
+                &format!("{label} relative L2 error at t = {t} s"),
                 e,
                 spec.tolerance,
                 Check::AtMost,
@@ -450,17 +466,36 @@ pub fn transient_strip(
         }
         rows.push(Row::new(
             &scene.name,
-            &format!("{} heat balance (relative)", scheme.name()),
+            &format!("{label} heat balance (relative)"),
             summary.heat_imbalance,
             1e-6,
             Check::AtMost,
             wall,
         ));
+        if let (true, Some(dt)) = (adaptive, th.time_step) {
+            // the controller must reach the tolerance in fewer steps than the fixed step
+            let log = summary
+                .adaptive
+                .as_ref()
+                .ok_or("adaptive run without its log")?;
+            rows.push(Row::new(
+                &scene.name,
+                &format!(
+                    "{label}: heat steps taken ({} rejected; fixed step {dt} s takes {})",
+                    log.rejected,
+                    (scene.end_time / dt).ceil()
+                ),
+                summary.steps as f64,
+                (scene.end_time / dt).ceil(),
+                Check::AtMost,
+                wall,
+            ));
+        }
         let tl = *times.last().unwrap();
         maybe_plot(
             comm,
             opts,
-            &format!("{}_{}", scene.name, scheme.name()),
+            &format!("{}_{}", scene.name, label.replace(' ', "_")),
             "x (m)",
             &pts,
             &|x| strip_transient(x, tl, l, kappa, t1, t2, tinit),
@@ -470,7 +505,7 @@ pub fn transient_strip(
         let start = Instant::now();
         let (mut hs, mut es) = (Vec::new(), Vec::new());
         for &h in sizes {
-            let (errs, hm, _) = solve(&with_size(scene, h), Scheme::Explicit, None)?;
+            let (errs, hm, _) = solve(&with_size(scene, h), Scheme::Explicit, false, None)?;
             hs.push(hm);
             es.push(errs.iter().map(|e| e.1).fold(0.0, f64::max));
         }

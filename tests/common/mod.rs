@@ -26,6 +26,23 @@ pub fn fdemtm(args: &[&str], cwd: &Path) -> Output {
 }
 
 /// Starts `fdemtm ARGS` as one process in the background, stdout and stderr piped.
+/// Starts `fdemtm ARGS` in `cwd`, waits (at most 60 s) until `checkpoint` exists, sends
+/// SIGTERM (the shell's kill builtin: no procps needed) and returns the finished output.
+pub fn stop_after_checkpoint(args: &[&str], cwd: &Path, checkpoint: &Path) -> Output {
+    let child = spawn(args, cwd);
+    let start = std::time::Instant::now();
+    while !checkpoint.exists() && start.elapsed() < std::time::Duration::from_secs(60) {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    assert!(checkpoint.exists(), "no checkpoint after 60 s");
+    let k = Command::new("sh")
+        .args(["-c", &format!("kill -TERM {}", child.id())])
+        .status()
+        .unwrap();
+    assert!(k.success());
+    child.wait_with_output().unwrap()
+}
+
 pub fn spawn(args: &[&str], cwd: &Path) -> std::process::Child {
     let mut c = with_env(Command::new(BIN));
     c.args(args)
