@@ -14,7 +14,8 @@
 //! /joint_damage        f64 [3N] damage of the joint on edge e of triangle t at 3t + e (0: none)
 //! /joint_broken        f64 [3N] 1 where that joint is broken
 //! /newton_load         f64 [N] the Newton path's last equilibrium temperature rise (if any)
-//! /events              f64 [n, 8] every crack event so far (joint, time, x, y, mode, d1, d2, step)
+//! /events              f64 [n, 16] every crack event so far (`coupled::event_row`; 8 columns
+//!                      in checkpoints without `summary.event_columns`)
 //! /contact_history     f64 [n, 4] candidate pairs with friction history (gid a, gid b, h0, h1)
 //! /scalars             u8 JSON: [`Scalars`] (time, counters, ledgers, the run summary so far)
 //! /case                u8 the case file's text
@@ -145,7 +146,8 @@ pub fn write(
     }
     let root = comm.is_root();
     let rows = |v: &[f64]| if root { v.to_vec() } else { Vec::new() };
-    w.write_root_table("events", 8, &rows(&state.events))
+    let width = crate::coupled::EVENT_COLUMNS as u64;
+    w.write_root_table("events", width, &rows(&state.events))
         .map_err(err)?;
     w.write_root_table("contact_history", 4, &rows(&state.contact_history))
         .map_err(err)?;

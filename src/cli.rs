@@ -46,10 +46,14 @@ pub struct RunArgs {
     /// Hide the progress bar.
     #[arg(long)]
     pub quiet: bool,
-    /// Write a machine-readable summary of the run (counts, convergence, seconds per phase)
-    /// to this JSON file.
+    /// Also write the run's machine-readable summary (counts, convergence, seconds per phase),
+    /// always written to `<output>/<prefix>_summary.json`, to this JSON file.
     #[arg(long)]
     pub summary_json: Option<PathBuf>,
+    /// Skip the PNG plots a run leaves beside its outputs (crack pattern, crack events against
+    /// time and temperature, rose diagram of crack orientations).
+    #[arg(long)]
+    pub no_plots: bool,
     /// Continue the run from this checkpoint (`<output>/<prefix>.checkpoint.h5`, written
     /// every `output.checkpoint_interval` or on SIGTERM/SIGINT/SIGUSR1); the case must be the
     /// one that wrote it (its output settings and end time may change). Any rank count.

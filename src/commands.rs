@@ -1,10 +1,11 @@
 //! The commands of the binary: each reads its inputs, calls the library, and prints on rank 0.
 
 use crate::cli::{Command, MeshArgs, PartitionArgs, RunArgs, VerifyArgs};
+use crate::run_outputs;
 use fdemtm::case;
 use fdemtm::comm::Comm;
 use fdemtm::guard::print_line;
-use fdemtm::io::{remove_if_present, write_bytes_atomic, FieldWriter};
+use fdemtm::io::{cracks, remove_if_present, run_files, write_bytes_atomic, FieldWriter};
 use fdemtm::model::{build_mesh, distribute, partition};
 use fdemtm::solver::{run_thermal, Overrides};
 use fdemtm::verify::{self, report, VerifyOptions};
@@ -111,8 +112,8 @@ fn run(comm: &Comm, a: &RunArgs) -> Result<i32, String> {
             )
             .map_err(|e| format!("restart: {e}"))?,
         ),
-        (true, None) => Some(
-            FieldWriter::create(
+        (true, None) => {
+            let mut w = FieldWriter::create(
                 world,
                 &h5,
                 sub.n_triangles_global,
@@ -120,8 +121,19 @@ fn run(comm: &Comm, a: &RunArgs) -> Result<i32, String> {
                 &sub.node_xy,
                 &sub.tri_region,
             )
-            .map_err(|e| e.to_string())?,
-        ),
+            .map_err(|e| e.to_string())?;
+            run_files::write_mesh_tables(&mut w, comm.is_root(), info.as_ref().map(|i| &i.fdem))
+                .map_err(|e| e.to_string())?;
+            Some(w)
+        }
+    };
+    if let Some(w) = writer.as_mut() {
+        run_files::write_file_attributes(w, &scene.text, &sub.region_names, &sub.boundary_names)
+            .map_err(|e| e.to_string())?;
+    }
+    let summary_paths = SummaryPaths {
+        beside: dir.join(format!("{}_summary.json", scene.output.prefix)),
+        extra: a.summary_json.clone(),
     };
     let progress = !a.quiet;
     if scene.mechanics.is_some() {
@@ -132,7 +144,8 @@ fn run(comm: &Comm, a: &RunArgs) -> Result<i32, String> {
             info.as_ref(),
             writer,
             progress,
-            a.summary_json.as_deref(),
+            &summary_paths,
+            !a.no_plots,
             restart,
         );
     }
@@ -191,8 +204,8 @@ fn run(comm: &Comm, a: &RunArgs) -> Result<i32, String> {
             ),
         );
     }
-    if let (Some(path), true) = (a.summary_json.as_deref(), comm.is_root()) {
-        // a heat-only run: no equilibria, no cracks
+    if comm.is_root() {
+        // a heat-only run: no equilibria, no cracks (and no plots)
         let v = serde_json::json!({
             "triangles": sub.n_triangles_global,
             "ranks": comm.size(),
@@ -213,10 +226,27 @@ fn run(comm: &Comm, a: &RunArgs) -> Result<i32, String> {
             "wall_s": summary.wall_s,
             "phases_s": { "heat": summary.wall_s, "halo": summary.halo_seconds },
         });
-        let text = serde_json::to_string_pretty(&v).map_err(|e| e.to_string())? + "\n";
-        write_bytes_atomic(path, text.as_bytes()).map_err(|e| e.to_string())?;
+        summary_paths.write(&v)?;
     }
     Ok(0)
+}
+
+/// Where a run's summary JSON goes: `<output>/<prefix>_summary.json` always, and the
+/// `--summary-json` path too.
+struct SummaryPaths {
+    beside: std::path::PathBuf,
+    extra: Option<std::path::PathBuf>,
+}
+
+impl SummaryPaths {
+    /// Rank 0: writes `v` to every path, atomically.
+    fn write(&self, v: &serde_json::Value) -> Result<(), String> {
+        let text = serde_json::to_string_pretty(v).map_err(|e| e.to_string())? + "\n";
+        for p in std::iter::once(&self.beside).chain(self.extra.as_ref()) {
+            write_bytes_atomic(p, text.as_bytes()).map_err(|e| e.to_string())?;
+        }
+        Ok(())
+    }
 }
 
 fn verify_cmd(comm: &Comm, a: &VerifyArgs) -> Result<(), String> {
@@ -335,23 +365,6 @@ fn write_partition(p: &Path, part: &[u32], n: u32) -> Result<(), String> {
         .map_err(|e| e.to_string())
 }
 
-/// The crack event list as CSV.
-fn crack_csv(events: &[fdemtm::mechanics::joint::BreakEvent]) -> String {
-    let mut text = String::from("time_s,step,x_m,y_m,mode,joint\n");
-    for e in events {
-        let mode = match e.mode {
-            fdemtm::mechanics::joint::BreakMode::Tensile => "I",
-            fdemtm::mechanics::joint::BreakMode::Shear => "II",
-            fdemtm::mechanics::joint::BreakMode::Mixed => "mixed",
-        };
-        text += &format!(
-            "{:.9e},{},{:.9e},{:.9e},{mode},{}\n",
-            e.time, e.step, e.x, e.y, e.joint
-        );
-    }
-    text
-}
-
 /// `fdemtm run` for a scene with mechanics: coupled loop, fields and the crack event list,
 /// checkpoints, and a clean stop on a signal. While it runs, `<prefix>.partial.{h5,xdmf}` and
 /// `<prefix>_cracks.partial.csv` hold everything up to the last output; the final names
@@ -364,7 +377,8 @@ fn run_mechanics(
     info: Option<&fdemtm::model::ModelInfo>,
     mut writer: Option<FieldWriter>,
     progress: bool,
-    summary_json: Option<&Path>,
+    summary_paths: &SummaryPaths,
+    plots: bool,
     restart: Option<fdemtm::checkpoint::CheckpointState>,
 ) -> Result<i32, String> {
     use fdemtm::coupled::{gather_events, run_coupled, RunControl};
@@ -418,7 +432,7 @@ fn run_mechanics(
                 // the crack events so far, readable while the run goes on
                 let events = gather_events(comm, m);
                 if comm.is_root() {
-                    write_bytes_atomic(&partial_csv, crack_csv(&events).as_bytes())
+                    write_bytes_atomic(&partial_csv, cracks::csv(&events).as_bytes())
                         .map_err(|e| e.to_string())?;
                 }
             }
@@ -442,7 +456,7 @@ fn run_mechanics(
             None => None,
         };
         if comm.is_root() && out.fields {
-            write_bytes_atomic(&partial_csv, crack_csv(&s.crack_events).as_bytes())
+            write_bytes_atomic(&partial_csv, cracks::csv(&s.crack_events).as_bytes())
                 .map_err(|e| e.to_string())?;
         }
         let ck = s.last_checkpoint.as_deref().unwrap_or(Path::new("?"));
@@ -462,48 +476,34 @@ fn run_mechanics(
                 ck.display()
             ),
         );
-        if let Some(p) = summary_json {
-            write_summary_json(comm, p, sub, s)?;
-        }
+        write_summary_json(comm, summary_paths, sub, s)?;
         warn_unconverged(comm, s);
         return Ok(fdemtm::signals::EXIT_INTERRUPTED);
     }
     // crack events: a table in the HDF5 file and a CSV beside it
-    let rows: Vec<f64> = summary
-        .as_ref()
-        .map(|s| {
-            s.crack_events
-                .iter()
-                .flat_map(|e| {
-                    [
-                        e.time,
-                        e.x,
-                        e.y,
-                        fdemtm::coupled::mode_code(e.mode),
-                        e.joint as f64,
-                    ]
-                })
-                .collect()
-        })
-        .unwrap_or_default();
+    let no_events = Vec::new();
+    let events = summary.as_ref().map_or(&no_events, |s| &s.crack_events);
+    let mut finished = None;
     if let Some(mut w) = writer {
-        w.write_root_table("cracks", 5, if comm.is_root() { &rows } else { &[] })
-            .map_err(|e| e.to_string())?;
+        run_files::write_crack_table(&mut w, comm.is_root(), events).map_err(|e| e.to_string())?;
         let p = w.finish().map_err(|e| e.to_string())?;
         say(
             comm,
             format!(
-                "fields: {} (crack events in /cracks: time, x, y, mode, joint)",
-                p.display()
+                "fields: {} (crack events in /cracks, columns named by its attribute `columns`; \
+                 for meshio.read: {})",
+                p.display(),
+                fdemtm::io::mesh_xdmf_path_for(&p.with_extension("h5")).display()
             ),
         );
+        finished = Some(p.with_extension("h5"));
     }
     if let Some(f) = failure {
         return Err(f.msg);
     }
     let s = summary.expect("summary");
     if comm.is_root() && out.fields {
-        write_bytes_atomic(&csv, crack_csv(&s.crack_events).as_bytes())
+        write_bytes_atomic(&csv, cracks::csv(&s.crack_events).as_bytes())
             .map_err(|e| e.to_string())?;
         remove_if_present(&partial_csv)
             .map_err(|e| format!("{}: removing: {e}", partial_csv.display()))?;
@@ -586,9 +586,10 @@ fn run_mechanics(
             ),
         );
     }
-    if let Some(p) = summary_json {
-        write_summary_json(comm, p, sub, &s)?;
+    if let (Some(h5), true) = (&finished, comm.is_root()) {
+        run_outputs::history_and_plots(scene, info, h5, &s, plots)?;
     }
+    write_summary_json(comm, summary_paths, sub, &s)?;
     warn_unconverged(comm, &s);
     Ok(0)
 }
@@ -630,7 +631,7 @@ fn warn_unconverged(comm: &Comm, s: &fdemtm::coupled::CoupledSummary) {
 /// Writes the run's machine-readable summary (rank 0, atomically).
 fn write_summary_json(
     comm: &Comm,
-    path: &Path,
+    paths: &SummaryPaths,
     sub: &fdemtm::subdomain::Subdomain,
     s: &fdemtm::coupled::CoupledSummary,
 ) -> Result<(), String> {
@@ -643,6 +644,9 @@ fn write_summary_json(
     if !comm.is_root() {
         return Ok(());
     }
+    let mut heat_steps: Vec<u64> = s.crack_events.iter().map(|e| e.at.heat_step).collect();
+    heat_steps.dedup();
+    let heat_steps_with_cracks = heat_steps.len();
     let v = serde_json::json!({
         "triangles": sub.n_triangles_global,
         "joints": joints,
@@ -677,9 +681,7 @@ fn write_summary_json(
         },
         "checkpoints": s.checkpoints,
         "restarts": s.restarts,
+        "heat_steps_with_cracks": heat_steps_with_cracks,
     });
-    let text = serde_json::to_string_pretty(&v).map_err(|e| e.to_string())? + "\n";
-    write_bytes_atomic(path, text.as_bytes())
-        .map(|_| ())
-        .map_err(|e| e.to_string())
+    paths.write(&v)
 }

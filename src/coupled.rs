@@ -10,7 +10,7 @@ use crate::checkpoint::{CheckpointPlan, CheckpointState, Scalars};
 use crate::comm::Comm;
 use crate::contact::narrow::ContactLaw;
 use crate::contact::set::ContactSettings;
-use crate::mechanics::joint::{BreakEvent, BreakMode};
+use crate::mechanics::joint::{BreakContext, BreakEvent, BreakMode};
 use crate::mechanics::material::{ElasticConstants, JointMaterial};
 use crate::mechanics::newton::{newton_equilibrium, NewtonSettings, NewtonSolver};
 use crate::mechanics::problem::{MechanicalEnergy, MechanicalProblem, MechanicalSettings};
@@ -82,6 +82,10 @@ pub struct CoupledSummary {
     pub checkpoints: u64,
     pub checkpoint_s: f64,
     pub restarts: u64,
+    /// Columns of a checkpoint's crack event rows ([`EVENT_COLUMNS`]; absent, 0, in
+    /// checkpoints whose rows had the first 8 only).
+    #[serde(default)]
+    pub event_columns: u64,
     /// The newest checkpoint this segment wrote.
     #[serde(skip)]
     pub last_checkpoint: Option<std::path::PathBuf>,
@@ -299,6 +303,7 @@ pub fn assemble_mechanics(
         &bound.mech_conditions,
         settings,
     )?;
+    p.reference_temperature = me.reference_temperature;
     let e_max = bound.elastic.iter().map(|m| m.young).fold(0.0, f64::max);
     p.force_floor = 1e-9 * e_max * h;
     // pre-existing cracks: their joints start broken (no crack event)
@@ -346,7 +351,10 @@ pub fn assemble_mechanics(
 pub fn gather_events(comm: &Comm, mech: &MechanicalProblem) -> Vec<BreakEvent> {
     let local: Vec<f64> = mech.events.iter().flat_map(event_row).collect();
     let all = comm.all_gather(&local);
-    let mut v: Vec<BreakEvent> = all.chunks_exact(8).map(event_from_row).collect();
+    let mut v: Vec<BreakEvent> = all
+        .chunks_exact(EVENT_COLUMNS)
+        .map(event_from_row)
+        .collect();
     v.sort_by(|a, b| {
         a.time
             .total_cmp(&b.time)
@@ -1050,7 +1058,10 @@ fn write_checkpoint(
             wall_s: l.summary.wall_s,
             has_temperature: thermal.is_some(),
             has_newton_load: newton_load.is_some(),
-            summary: l.summary.clone(),
+            summary: CoupledSummary {
+                event_columns: EVENT_COLUMNS as u64,
+                ..l.summary.clone()
+            },
         },
         x: mech.x[..3 * n].to_vec(),
         y: mech.y[..3 * n].to_vec(),
@@ -1103,18 +1114,40 @@ fn restore(
             }
         }
     }
-    // the events of owned joints
+    // the events of owned joints (rows of 8 from earlier checkpoints: the joint's ends from
+    // the mesh, the rest unknown)
+    let width = match s.summary.event_columns {
+        0 => 8,
+        c => c as usize,
+    };
+    if width != 8 && width != EVENT_COLUMNS {
+        return Err(format!(
+            "checkpoint: crack events of {width} columns (this build reads 8 or {EVENT_COLUMNS})"
+        )
+        .into());
+    }
     mech.events = ck
         .events
-        .chunks_exact(8)
-        .map(event_from_row)
-        .filter(|e| {
-            mech.joint_gid
-                .binary_search(&(e.joint as u64))
-                .is_ok_and(|j| (mech.joint_tri[j][0] as usize) < n)
+        .chunks_exact(width)
+        .filter_map(|c| {
+            let mut row = [f64::NAN; EVENT_COLUMNS];
+            row[..width].copy_from_slice(c);
+            let mut e = event_from_row(&row);
+            let j = mech.joint_gid.binary_search(&(e.joint as u64)).ok()?;
+            if (mech.joint_tri[j][0] as usize) >= n {
+                return None;
+            }
+            if width == 8 {
+                let nd = mech.joints.nodes[j].map(|i| i as usize);
+                e.at.end0 = [mech.x0[nd[0]], mech.y0[nd[0]]];
+                e.at.end1 = [mech.x0[nd[1]], mech.y0[nd[1]]];
+            }
+            Some(e)
         })
         .collect();
     mech.steps = s.mechanical_steps;
+    mech.heat_step = s.summary.steps;
+    mech.heat_step_time = s.time;
     if comm.is_root() {
         [
             mech.energy.external_work,
@@ -1161,8 +1194,18 @@ fn restore(
     Ok(s)
 }
 
-/// A crack event as a checkpoint row (the order [`event_from_row`] reads).
-fn event_row(e: &BreakEvent) -> [f64; 8] {
+/// Values in a crack event row of a checkpoint ([`event_row`]).
+pub const EVENT_COLUMNS: usize = 16;
+
+/// A crack event as a checkpoint row (the order [`event_from_row`] reads): joint, time, x, y,
+/// mode, d1, d2, mechanical step (the rows of format-1 checkpoints end here), heat step (-1:
+/// unknown), the joint's initial ends x0, y0, x1, y1, temperature, sigma_n, tau.
+fn event_row(e: &BreakEvent) -> [f64; EVENT_COLUMNS] {
+    let a = &e.at;
+    let heat_step = match a.heat_step {
+        BreakContext::UNKNOWN_STEP => -1.0,
+        k => k as f64,
+    };
     [
         e.joint as f64,
         e.time,
@@ -1172,11 +1215,30 @@ fn event_row(e: &BreakEvent) -> [f64; 8] {
         e.d_mode1,
         e.d_mode2,
         e.step as f64,
+        heat_step,
+        a.end0[0],
+        a.end0[1],
+        a.end1[0],
+        a.end1[1],
+        a.temperature,
+        a.sigma_n,
+        a.tau,
     ]
 }
 
 fn event_from_row(c: &[f64]) -> BreakEvent {
     BreakEvent {
+        at: BreakContext {
+            heat_step: match c[8] {
+                k if k >= 0.0 => k as u64,
+                _ => BreakContext::UNKNOWN_STEP,
+            },
+            end0: [c[9], c[10]],
+            end1: [c[11], c[12]],
+            temperature: c[13],
+            sigma_n: c[14],
+            tau: c[15],
+        },
         joint: c[0] as usize,
         time: c[1],
         step: c[7] as u64,

@@ -8,6 +8,7 @@ use mpi::traits::Communicator;
 
 mod cli;
 mod commands;
+mod run_outputs;
 
 fn main() {
     let args = cli::Cli::parse();

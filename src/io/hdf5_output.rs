@@ -75,7 +75,9 @@ use mpi::traits::*;
 use mpi::Count;
 
 use super::atomic::{remove_if_present, write_bytes_atomic, write_new, TempFileGuard};
-use super::xdmf::{temporal_xdmf, Center, NumberType, XdmfAttribute, XdmfMesh, XdmfStep};
+use super::xdmf::{
+    single_grid_xdmf, temporal_xdmf, Center, NumberType, XdmfAttribute, XdmfMesh, XdmfStep,
+};
 use super::OutputError;
 
 // Not bound by hdf5-sys 0.12: the parallel library's report of what a transfer really did.
@@ -97,6 +99,16 @@ pub const AUTO_DIRECT_MAX_RUNS: usize = 1024;
 /// The XDMF file written beside an HDF5 field file: same directory and stem, `.xdmf`.
 pub fn xdmf_path_for(h5_path: &Path) -> PathBuf {
     h5_path.with_extension("xdmf")
+}
+
+/// The single-grid XDMF beside a field file `<stem>.h5`: `<stem>_mesh.xdmf` (the mesh and the
+/// last step, for `meshio.read`).
+pub fn mesh_xdmf_path_for(h5_path: &Path) -> PathBuf {
+    let stem = h5_path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    h5_path.with_file_name(format!("{stem}_mesh.xdmf"))
 }
 
 /// `<stem>.partial.h5` beside `path` (`out/run.h5` -> `out/run.partial.h5`): the file a
@@ -604,6 +616,39 @@ impl Which {
             Which::NodeVec => 6,
             Which::NodeVec3 => 9,
         }
+    }
+}
+
+/// Sets string attribute `name` of `loc` (replacing one of that name): a 1-D array of
+/// `values` with `list`, else the scalar `values[0]`.
+fn set_string_attr(
+    loc: &hdf5::Location,
+    name: &str,
+    values: &[&str],
+    list: bool,
+) -> hdf5::Result<()> {
+    use hdf5::types::VarLenUnicode;
+    if loc.attr_names()?.iter().any(|a| a == name) {
+        loc.delete_attr(name)?;
+    }
+    let v: Vec<VarLenUnicode> = values
+        .iter()
+        .map(|s| {
+            s.parse::<VarLenUnicode>()
+                .map_err(|e| hdf5::Error::from(e.to_string()))
+        })
+        .collect::<hdf5::Result<_>>()?;
+    if list {
+        loc.new_attr::<VarLenUnicode>()
+            .shape(v.len())
+            .create(name)?
+            .write_raw(&v)
+    } else {
+        let first = v.first().cloned().unwrap_or_default();
+        loc.new_attr::<VarLenUnicode>()
+            .shape(())
+            .create(name)?
+            .write_scalar(&first)
     }
 }
 
@@ -1176,7 +1221,13 @@ impl FieldWriter {
         if !self.index {
             return rename(&self.live, &self.path);
         }
-        let text = temporal_xdmf(&self.xdmf_mesh(&self.path), &self.xdmf_steps());
+        let mesh = self.xdmf_mesh(&self.path);
+        let steps = self.xdmf_steps();
+        write_bytes_atomic(
+            &mesh_xdmf_path_for(&self.path),
+            single_grid_xdmf(&mesh, steps.last()).as_bytes(),
+        )?;
+        let text = temporal_xdmf(&mesh, &steps);
         let xguard = TempFileGuard::new(xdmf_path);
         write_new(xguard.temp_path(), text.as_bytes())?;
         remove_if_present(&xdmf_path_for(&self.live))
@@ -1311,13 +1362,42 @@ impl FieldWriter {
     ) -> Result<Dataset, OutputError> {
         let shape: Vec<usize> = dims.iter().map(|&d| d as usize).collect();
         self.collective(&format!("creating dataset {name}"), || {
-            group
+            let d = group
                 .new_dataset::<T>()
                 .no_chunk()
                 .fill_time(FillTime::Never)
                 .obj_track_times(false)
                 .shape(shape)
-                .create(name)
+                .create(name)?;
+            if let Some(u) = super::units::units_of(name) {
+                set_string_attr(&d, "units", &[u], false)?;
+            }
+            Ok(d)
+        })
+    }
+
+    /// Collective: sets string attributes on the object at `object` (a group or dataset
+    /// path; "/" the file), replacing any of the same name. `list: true` writes each value
+    /// list as a 1-D string array (also with one value), otherwise the first value as a
+    /// scalar string. Values must be the same on all ranks.
+    pub fn write_string_attrs(
+        &mut self,
+        object: &str,
+        attrs: &[(&str, &[&str], bool)],
+    ) -> Result<(), OutputError> {
+        let file = &self.state().file;
+        self.collective(&format!("writing attributes of {object}"), || {
+            let loc: hdf5::Location = if object == "/" {
+                (***file).clone()
+            } else if let Ok(d) = file.dataset(object) {
+                (**d).clone()
+            } else {
+                (*file.group(object)?).clone()
+            };
+            for (name, values, list) in attrs {
+                set_string_attr(&loc, name, values, *list)?;
+            }
+            Ok(())
         })
     }
 

@@ -5,16 +5,22 @@
 //! This file owns the module list and [`OutputError`], the one error type of all output.
 
 pub mod atomic;
+pub mod cracks;
 pub mod hdf5_input;
 pub mod hdf5_output;
 pub mod plot;
+pub mod run_files;
+pub mod run_plots;
+pub mod units;
 pub mod xdmf;
 
 pub use atomic::{
     create_new, remove_if_present, write_bytes_atomic, write_json_atomic, write_new, TempFileGuard,
 };
 pub use hdf5_input::FieldReader;
-pub use hdf5_output::{live_path, xdmf_path_for, FieldWriter, IoModeStats, WriteStrategy};
+pub use hdf5_output::{
+    live_path, mesh_xdmf_path_for, xdmf_path_for, FieldWriter, IoModeStats, WriteStrategy,
+};
 pub use plot::{plot_profiles, Series, SeriesStyle};
 
 use std::path::PathBuf;

@@ -2,7 +2,9 @@
 //! Temporal collection with one Uniform grid per output step; every step grid carries its own
 //! Topology (Triangle) and Geometry (XY) referencing the same `/mesh` datasets, its Time and its
 //! Attributes (Node or Cell centred, scalar or 3-component vector). Read by ParaView (Xdmf3
-//! reader) and by `meshio.xdmf.TimeSeriesReader`.
+//! reader) and by `meshio.xdmf.TimeSeriesReader`. Beside it, [`single_grid_xdmf`]: one
+//! Uniform grid (the mesh and one step's fields) for `meshio.read`, which takes a domain of
+//! exactly one grid and no collection.
 
 use std::fmt::Write as _;
 
@@ -331,4 +333,30 @@ mod tests {
             "a&lt;b&amp;&quot;c&quot;&gt;&apos;"
         );
     }
+}
+
+/// An XDMF 3 document of one Uniform grid: the mesh with its static attributes and, if given,
+/// one step's attributes (no Time element). The form `meshio.read` accepts.
+pub fn single_grid_xdmf(mesh: &XdmfMesh, step: Option<&XdmfStep>) -> String {
+    let mut out = String::new();
+    out.push_str("<?xml version=\"1.0\" encoding=\"utf-8\"?>\n");
+    out.push_str("<Xdmf Version=\"3.0\">\n");
+    out.push_str("  <Domain>\n");
+    let untimed = step.map(|s| XdmfStep {
+        time: s.time,
+        attributes: s.attributes.clone(),
+    });
+    let mut body = String::new();
+    grid(&mut body, "    ", "mesh", mesh, untimed.as_ref());
+    // the grid without its Time line
+    for line in body
+        .lines()
+        .filter(|l| !l.trim_start().starts_with("<Time "))
+    {
+        out.push_str(line);
+        out.push('\n');
+    }
+    out.push_str("  </Domain>\n");
+    out.push_str("</Xdmf>\n");
+    out
 }

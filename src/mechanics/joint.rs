@@ -207,6 +207,45 @@ pub struct BreakEvent {
     /// Damage components at the breaking point (for a finer classification).
     pub d_mode1: f64,
     pub d_mode2: f64,
+    /// Where, when and under what the joint broke (filled by the mechanical problem; unknown
+    /// values NaN where a caller has no mesh context).
+    pub at: BreakContext,
+}
+
+/// What a crack event records beside the joint law's result: the heat step, the joint's
+/// geometry at its initial coordinates, and the temperature and stress at breaking.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BreakContext {
+    /// Heat step (quasi-static) or shared step (dynamic) of the breakage: 0 for the t = 0
+    /// equilibrium; [`BreakContext::UNKNOWN_STEP`] where not known.
+    pub heat_step: u64,
+    /// Initial coordinates of the joint's two ends (face a, nodes 0 and 1) (m).
+    pub end0: [f64; 2],
+    pub end1: [f64; 2],
+    /// Temperature of the joint's side-a triangle at breaking (K).
+    pub temperature: f64,
+    /// Stress of the side-a triangle resolved on the joint at breaking: normal (tension
+    /// positive) and shear magnitude (Pa).
+    pub sigma_n: f64,
+    pub tau: f64,
+}
+
+impl BreakContext {
+    /// The heat step of an event read from a file that did not record it.
+    pub const UNKNOWN_STEP: u64 = u64::MAX;
+}
+
+impl Default for BreakContext {
+    fn default() -> Self {
+        BreakContext {
+            heat_step: Self::UNKNOWN_STEP,
+            end0: [f64::NAN; 2],
+            end1: [f64::NAN; 2],
+            temperature: f64::NAN,
+            sigma_n: f64::NAN,
+            tau: f64::NAN,
+        }
+    }
 }
 
 /// Tractions and damage at one point of a joint.
@@ -493,6 +532,7 @@ fn step_joint(
             mode,
             d_mode1: d1,
             d_mode2: d2,
+            at: BreakContext::default(),
         });
     }
     r.force

@@ -10,7 +10,8 @@ use super::cst::{
     cst_response, triangle_energies, triangle_forces, Coords, CstGeometry, Forces, TriangleFields,
 };
 use super::joint::{
-    joint_energies, joint_response, joint_response_frozen, BreakEvent, JointGeometry, JointState,
+    joint_energies, joint_response, joint_response_frozen, BreakContext, BreakEvent, JointGeometry,
+    JointState,
 };
 use rayon::prelude::*;
 use std::time::Instant;
@@ -124,6 +125,13 @@ pub struct MechanicalProblem {
     just_broke: Vec<Option<BreakEvent>>,
     /// Mechanical steps taken (relaxation included): the order of crack events.
     pub steps: u64,
+    /// Heat step of the forces (the crack events' `heat_step`): counts the distinct times
+    /// `compute_forces` was called at since `heat_step_time` (0 for the t = 0 equilibrium;
+    /// a restart sets both).
+    pub heat_step: u64,
+    pub heat_step_time: f64,
+    /// Stress-free temperature (K): a crack event's temperature is it plus the rise.
+    pub reference_temperature: f64,
     pub timers: MechanicalTimers,
     int_fx: Vec<f64>,
     int_fy: Vec<f64>,
@@ -253,6 +261,9 @@ impl MechanicalProblem {
             contrib: vec![[0.0; 8]; nj],
             just_broke: vec![None; nj],
             steps: 0,
+            heat_step: 0,
+            heat_step_time: 0.0,
+            reference_temperature: 0.0,
             timers: MechanicalTimers::default(),
             int_fx: vec![0.0; 3 * n],
             int_fy: vec![0.0; 3 * n],
@@ -392,6 +403,10 @@ impl MechanicalProblem {
     pub fn compute_forces(&mut self, comm: &Comm, time: f64) -> usize {
         let n = self.n_tri;
         let step = self.steps;
+        if time != self.heat_step_time {
+            self.heat_step += 1;
+            self.heat_step_time = time;
+        }
         self.forward_positions(comm);
         self.fx.copy_from_slice(&self.ext_fx);
         self.fy.copy_from_slice(&self.ext_fy);
@@ -485,6 +500,7 @@ impl MechanicalProblem {
                             mode,
                             d_mode1: d1,
                             d_mode2: d2,
+                            at: BreakContext::default(),
                         });
                     }
                 });
@@ -608,13 +624,18 @@ impl MechanicalProblem {
         self.int_fx = ifx;
         self.int_fy = ify;
         let broke = self.step_events.len();
-        for ev in self.step_events.drain(..) {
+        let step_events = std::mem::take(&mut self.step_events);
+        for ev in step_events.iter().copied() {
             if (self.joint_tri[ev.joint][0] as usize) < n {
                 let mut ev = ev;
+                ev.at = self.break_context(ev.joint);
                 ev.joint = self.joint_gid[ev.joint] as usize;
                 self.events.push(ev);
             }
         }
+        // the buffer back, emptied (its capacity kept)
+        self.step_events = step_events;
+        self.step_events.clear();
         // residual (exact maximum, any order) and reactions (boundary nodes, in node order)
         let (fxa, fya, vxf, vyf) = (&self.fx, &self.fy, &self.vx_fixed, &self.vy_fixed);
         let rmax = (0..3 * n)
@@ -851,6 +872,44 @@ impl MechanicalProblem {
         // side a's edge runs counter-clockwise: its outward normal is (dy, -dx) / len
         let (a, b) = (nd[end], nd[2 + end]);
         ((self.x[b] - self.x[a]) * dy - (self.y[b] - self.y[a]) * dx) / len
+    }
+
+    /// The context of a breakage of owned local joint `j` at the current positions: the heat
+    /// step, the joint's initial ends, and its side-a triangle's temperature and stress
+    /// resolved on the joint (the joint has just released; the triangle still carries what it
+    /// transmitted in this evaluation).
+    fn break_context(&self, j: usize) -> BreakContext {
+        let nd = self.joints.nodes[j].map(|i| i as usize);
+        let t = self.joint_tri[j][0] as usize;
+        let xs = [self.x[3 * t], self.x[3 * t + 1], self.x[3 * t + 2]];
+        let ys = [self.y[3 * t], self.y[3 * t + 1], self.y[3 * t + 2]];
+        let r = cst_response(
+            &self.geom.inv0[t],
+            self.geom.area[t],
+            &self.mats[self.tri_mat[t] as usize],
+            xs,
+            ys,
+            self.delta_t[t],
+        );
+        let (dx, dy) = (self.x[nd[1]] - self.x[nd[0]], self.y[nd[1]] - self.y[nd[0]]);
+        let len = dx.hypot(dy);
+        let (sigma_n, tau) = if len > 0.0 {
+            let (tx, ty) = (dx / len, dy / len);
+            let (nx, ny) = (ty, -tx);
+            let [sxx, syy, sxy, _] = r.stress;
+            let (fx, fy) = (sxx * nx + sxy * ny, sxy * nx + syy * ny);
+            (fx * nx + fy * ny, (fx * tx + fy * ty).abs())
+        } else {
+            (f64::NAN, f64::NAN)
+        };
+        BreakContext {
+            heat_step: self.heat_step,
+            end0: [self.x0[nd[0]], self.y0[nd[0]]],
+            end1: [self.x0[nd[1]], self.y0[nd[1]]],
+            temperature: self.reference_temperature + self.delta_t[t],
+            sigma_n,
+            tau,
+        }
     }
 
     /// Displacements of owned nodes.
