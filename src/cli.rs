@@ -1,4 +1,4 @@
-//! Command-line interface (clap): `run`, `verify`, `mesh`, `partition`, `bench`. Parsing only;
+//! Command-line interface (clap): `run`, `verify`, `mesh`, `partition`, `bench`, `convert`. Parsing only;
 //! the commands live in `commands.rs`.
 
 use clap::{Args, Parser, Subcommand};
@@ -31,6 +31,18 @@ pub enum Command {
     Partition(PartitionArgs),
     /// Measure the heat step's throughput on a generated mesh.
     Bench(BenchArgs),
+    /// Convert a finished field file (`OUT.h5`) to VTK: one `.vtu` per output step, a `.pvd`
+    /// collection, and the crack events as lines (`_cracks.vtp`).
+    Convert(ConvertArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct ConvertArgs {
+    /// The field file a run wrote (`<output>/<prefix>.h5`).
+    pub fields: PathBuf,
+    /// Where to write (default: beside the field file).
+    #[arg(long)]
+    pub output_dir: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]

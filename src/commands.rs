@@ -1,6 +1,6 @@
 //! The commands of the binary: each reads its inputs, calls the library, and prints on rank 0.
 
-use crate::cli::{Command, MeshArgs, PartitionArgs, RunArgs, VerifyArgs};
+use crate::cli::{Command, ConvertArgs, MeshArgs, PartitionArgs, RunArgs, VerifyArgs};
 use crate::run_outputs;
 use fdemtm::case;
 use fdemtm::comm::Comm;
@@ -21,6 +21,7 @@ pub fn dispatch(comm: &Comm, cmd: &Command) -> Result<i32, String> {
         Command::Verify(a) => verify_cmd(comm, a),
         Command::Mesh(a) => mesh(comm, a),
         Command::Partition(a) => partition_cmd(comm, a),
+        Command::Convert(a) => convert(comm, a),
         Command::Bench(a) if a.contact => fdemtm::bench::run_contact(
             comm,
             a.triangles,
@@ -316,6 +317,37 @@ fn mesh(comm: &Comm, a: &MeshArgs) -> Result<(), String> {
         let p = w.finish().map_err(|e| e.to_string())?;
         say(comm, format!("wrote {}", p.display()));
     }
+    Ok(())
+}
+
+fn convert(comm: &Comm, a: &ConvertArgs) -> Result<(), String> {
+    if comm.size() > 1 {
+        return Err("`fdemtm convert` runs on one rank".into());
+    }
+    if !a.fields.is_file() {
+        return Err(format!(
+            "{}: no such field file (convert takes the .h5 a run wrote)",
+            a.fields.display()
+        ));
+    }
+    let dir = match &a.output_dir {
+        Some(d) => d.clone(),
+        None => a.fields.parent().map(Path::to_path_buf).unwrap_or_default(),
+    };
+    std::fs::create_dir_all(&dir)
+        .map_err(|e| format!("{}: cannot create the output directory: {e}", dir.display()))?;
+    let c = fdemtm::io::vtu::convert(&a.fields, &dir).map_err(|e| e.to_string())?;
+    say(
+        comm,
+        format!(
+            "wrote {} ({} steps as .vtu){}",
+            c.pvd.display(),
+            c.steps.len(),
+            c.cracks
+                .map(|p| format!(", crack events as lines in {}", p.display()))
+                .unwrap_or_default()
+        ),
+    );
     Ok(())
 }
 

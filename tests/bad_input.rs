@@ -502,6 +502,39 @@ fn a_closed_stdout_does_not_stop_the_run() {
     }
 }
 
+/// `fdemtm mesh CASE | head`: the mesh report to a closed pipe ends quietly (exit 0, no
+/// panic), and the mesh file asked for is still written.
+#[test]
+fn mesh_to_a_closed_pipe_exits_quietly() {
+    let d = tempdir();
+    let case = write(d.path(), "case.toml", &mech_case());
+    let mut child = spawn(
+        &["mesh", case.to_str().unwrap(), "--write", "m.h5"],
+        d.path(),
+    );
+    drop(child.stdout.take());
+    let o = child.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !err.contains("panicked") && !err.contains("Broken pipe"),
+        "{err}"
+    );
+    assert!(d.path().join("m.h5").exists() && d.path().join("m.xdmf").exists());
+    // and through a shell pipe into head, as a user types it
+    let o = std::process::Command::new("bash")
+        .arg("-c")
+        .arg(format!(
+            "set -o pipefail; {BIN} mesh {} | head -1",
+            case.display()
+        ))
+        .current_dir(d.path())
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).starts_with("mesh of "));
+}
+
 /// Errors point at the line and column of the offending value from the TOML spans, and show
 /// that line: an error in the second `[[thermal.boundary]]` table is reported there (the
 /// first one sets the same keys), also where the tables are written inline or with other

@@ -12,6 +12,7 @@ pub mod plot;
 pub mod run_files;
 pub mod run_plots;
 pub mod units;
+pub mod vtu;
 pub mod xdmf;
 
 pub use atomic::{

@@ -5,6 +5,7 @@
 //! temperature at the time), and a rose diagram of the crack orientations (10 degree bins,
 //! mirrored: a joint line has no direction).
 
+use std::f64::consts::FRAC_1_SQRT_2;
 use std::path::{Path, PathBuf};
 
 use plotters::coord::Shift;
@@ -264,7 +265,7 @@ fn rose(file: &Path, p: &RunPlots) -> Result<(), Box<dyn std::error::Error>> {
         chart.draw_series(std::iter::once(PathElement::new(circle, grey)))?;
         chart.draw_series(std::iter::once(Text::new(
             format!("{:.0}", max * r),
-            (r * 0.7071, r * 0.7071),
+            (r * FRAC_1_SQRT_2, r * FRAC_1_SQRT_2),
             ("sans-serif", 14).into_font(),
         )))?;
     }

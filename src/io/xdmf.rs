@@ -201,6 +201,32 @@ pub fn temporal_xdmf(mesh: &XdmfMesh, steps: &[XdmfStep]) -> String {
     out
 }
 
+/// An XDMF 3 document of one Uniform grid: the mesh with its static attributes and, if given,
+/// one step's attributes (no Time element). The form `meshio.read` accepts.
+pub fn single_grid_xdmf(mesh: &XdmfMesh, step: Option<&XdmfStep>) -> String {
+    let mut out = String::new();
+    out.push_str("<?xml version=\"1.0\" encoding=\"utf-8\"?>\n");
+    out.push_str("<Xdmf Version=\"3.0\">\n");
+    out.push_str("  <Domain>\n");
+    let untimed = step.map(|s| XdmfStep {
+        time: s.time,
+        attributes: s.attributes.clone(),
+    });
+    let mut body = String::new();
+    grid(&mut body, "    ", "mesh", mesh, untimed.as_ref());
+    // the grid without its Time line
+    for line in body
+        .lines()
+        .filter(|l| !l.trim_start().starts_with("<Time "))
+    {
+        out.push_str(line);
+        out.push('\n');
+    }
+    out.push_str("  </Domain>\n");
+    out.push_str("</Xdmf>\n");
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -333,30 +359,31 @@ mod tests {
             "a&lt;b&amp;&quot;c&quot;&gt;&apos;"
         );
     }
-}
 
-/// An XDMF 3 document of one Uniform grid: the mesh with its static attributes and, if given,
-/// one step's attributes (no Time element). The form `meshio.read` accepts.
-pub fn single_grid_xdmf(mesh: &XdmfMesh, step: Option<&XdmfStep>) -> String {
-    let mut out = String::new();
-    out.push_str("<?xml version=\"1.0\" encoding=\"utf-8\"?>\n");
-    out.push_str("<Xdmf Version=\"3.0\">\n");
-    out.push_str("  <Domain>\n");
-    let untimed = step.map(|s| XdmfStep {
-        time: s.time,
-        attributes: s.attributes.clone(),
-    });
-    let mut body = String::new();
-    grid(&mut body, "    ", "mesh", mesh, untimed.as_ref());
-    // the grid without its Time line
-    for line in body
-        .lines()
-        .filter(|l| !l.trim_start().starts_with("<Time "))
-    {
-        out.push_str(line);
-        out.push('\n');
+    #[test]
+    fn a_single_grid_has_no_collection_and_no_time() {
+        let mesh = XdmfMesh {
+            h5_file: "f.h5".into(),
+            n_points: 3,
+            n_cells: 1,
+            points_path: "/mesh/points".into(),
+            triangles_path: "/mesh/triangles".into(),
+            triangles_type: NumberType::Int64,
+            static_attributes: vec![],
+        };
+        let step = XdmfStep {
+            time: 2.0,
+            attributes: vec![XdmfAttribute {
+                name: "temperature".into(),
+                center: Center::Node,
+                components: 1,
+                number_type: NumberType::Float64,
+                h5_path: "/steps/4/temperature".into(),
+            }],
+        };
+        let t = single_grid_xdmf(&mesh, Some(&step));
+        assert_eq!(t.matches("<Grid ").count(), 1, "{t}");
+        assert!(!t.contains("Collection") && !t.contains("<Time"), "{t}");
+        assert!(t.contains("f.h5:/steps/4/temperature"), "{t}");
     }
-    out.push_str("  </Domain>\n");
-    out.push_str("</Xdmf>\n");
-    out
 }
