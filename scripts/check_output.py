@@ -114,7 +114,8 @@ def check_smoke(xdmf, errors):
 
 
 def flatten(f):
-    """{path: (kind, dtype, shape, value)} for every dataset and attribute of an HDF5 file."""
+    """{path: (kind, dtype, shape, value)} for every dataset and attribute of an HDF5 file
+    (the root's `case` attribute apart)."""
     out = {}
 
     def visit(name, obj):
@@ -124,7 +125,9 @@ def flatten(f):
             out[name] = ("dataset", obj[()])
 
     for key, val in f.attrs.items():
-        out[f"/@{key}"] = ("attr", np.asarray(val))
+        # the case file's text names each run's output folder: not compared
+        if key != "case":
+            out[f"/@{key}"] = ("attr", np.asarray(val))
     f.visititems(visit)
     return out
 

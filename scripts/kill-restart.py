@@ -74,11 +74,15 @@ def check_dir(d):
         if problems:
             continue
         try:
-            with meshio.xdmf.TimeSeriesReader(str(x)) as r:
-                r.read_points_cells()
-                for k in range(r.num_steps):
-                    r.read_data(k)
-        except Exception as e:  # any reader failure is a finding
+            if x.name.endswith("_mesh.xdmf"):
+                # the single grid (mesh and last step) for meshio.read
+                meshio.read(str(x))
+            else:
+                with meshio.xdmf.TimeSeriesReader(str(x)) as r:
+                    r.read_points_cells()
+                    for k in range(r.num_steps):
+                        r.read_data(k)
+        except (Exception, SystemExit) as e:  # any reader failure is a finding
             problems.append(f"{x}: meshio cannot read it: {e}")
     return problems
 

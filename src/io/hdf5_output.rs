@@ -1207,7 +1207,8 @@ impl FieldWriter {
         Ok(xdmf_path_for(&self.live))
     }
 
-    /// Rank 0: the renames that turn the closed partial pair into the final one.
+    /// Rank 0: the renames that turn the closed partial pair into the final one, then the
+    /// single grid beside it (no instant has an index naming a file or dataset not there).
     fn commit(&self, xdmf_path: &Path) -> Result<(), OutputError> {
         let io = |path: &Path, what: &str| {
             let path = path.to_path_buf();
@@ -1223,18 +1224,19 @@ impl FieldWriter {
         }
         let mesh = self.xdmf_mesh(&self.path);
         let steps = self.xdmf_steps();
-        write_bytes_atomic(
-            &mesh_xdmf_path_for(&self.path),
-            single_grid_xdmf(&mesh, steps.last()).as_bytes(),
-        )?;
         let text = temporal_xdmf(&mesh, &steps);
         let xguard = TempFileGuard::new(xdmf_path);
         write_new(xguard.temp_path(), text.as_bytes())?;
+        let single = mesh_xdmf_path_for(&self.path);
         remove_if_present(&xdmf_path_for(&self.live))
             .map_err(io(&xdmf_path_for(&self.live), "removing the partial index"))?;
         remove_if_present(xdmf_path).map_err(io(xdmf_path, "removing the previous index"))?;
+        // (the previous run's single grid names datasets of the file about to be replaced)
+        remove_if_present(&single).map_err(io(&single, "removing the previous single grid"))?;
         rename(&self.live, &self.path)?;
-        xguard.commit().map(|_| ())
+        xguard.commit()?;
+        // the single grid for meshio.read, once the file it names is in place
+        write_bytes_atomic(&single, single_grid_xdmf(&mesh, steps.last()).as_bytes()).map(|_| ())
     }
 
     /// Collective: `/time`, attribute `n_steps`, and the file closed.
