@@ -1,4 +1,4 @@
-//! Command-line interface (clap): `run`, `verify`, `mesh`, `partition`, `bench`. Parsing only;
+//! Command-line interface (clap): `run`, `verify`, `mesh`, `partition`, `bench`, `convert`. Parsing only;
 //! the commands live in `commands.rs`.
 
 use clap::{Args, Parser, Subcommand};
@@ -31,6 +31,18 @@ pub enum Command {
     Partition(PartitionArgs),
     /// Measure the heat step's throughput on a generated mesh.
     Bench(BenchArgs),
+    /// Convert a finished field file (`OUT.h5`) to VTK: one `.vtu` per output step, a `.pvd`
+    /// collection, and the crack events as lines (`_cracks.vtp`).
+    Convert(ConvertArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct ConvertArgs {
+    /// The field file a run wrote (`<output>/<prefix>.h5`).
+    pub fields: PathBuf,
+    /// Where to write (default: beside the field file).
+    #[arg(long)]
+    pub output_dir: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]
@@ -46,10 +58,14 @@ pub struct RunArgs {
     /// Hide the progress bar.
     #[arg(long)]
     pub quiet: bool,
-    /// Write a machine-readable summary of the run (counts, convergence, seconds per phase)
-    /// to this JSON file.
+    /// Also write the run's machine-readable summary (counts, convergence, seconds per phase),
+    /// always written to `<output>/<prefix>_summary.json`, to this JSON file.
     #[arg(long)]
     pub summary_json: Option<PathBuf>,
+    /// Skip the PNG plots a run leaves beside its outputs (crack pattern, crack events against
+    /// time and temperature, rose diagram of crack orientations).
+    #[arg(long)]
+    pub no_plots: bool,
     /// Continue the run from this checkpoint (`<output>/<prefix>.checkpoint.h5`, written
     /// every `output.checkpoint_interval` or on SIGTERM/SIGINT/SIGUSR1); the case must be the
     /// one that wrote it (its output settings and end time may change). Any rank count.
