@@ -236,18 +236,5 @@ fn vectors_have_three_components_for_meshio_and_paraview() {
         3 * n
     ));
     assert!(o.status.success(), "{}", text(&o));
-    let Some(pv) = ["pvpython", "pvbatch"]
-        .into_iter()
-        .find(|p| Command::new(p).arg("--version").output().is_ok())
-    else {
-        println!("skipped the ParaView check: no pvpython or pvbatch on PATH");
-        return;
-    };
-    let o = Command::new(pv)
-        .arg(root().join("scripts/check_paraview.py"))
-        .arg(&xdmf)
-        .args(["--steps", "3", "--vectors", "displacement", "velocity"])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{pv}: {}", text(&o));
+    check_with_paraview(&xdmf, 3);
 }

@@ -296,3 +296,28 @@ pub fn assert_same_fields(xdmf: &Path, triangles: usize, steps: usize, same_as: 
         .expect("python3");
     assert!(o.status.success(), "{}", text(&o));
 }
+
+/// Runs scripts/check_paraview.py on `xdmf` (its steps and 3-component `displacement` and
+/// `velocity`, Warp By Vector) where pvpython or pvbatch is on PATH; else says it skipped.
+pub fn check_with_paraview(xdmf: &Path, steps: usize) {
+    let Some(pv) = ["pvpython", "pvbatch"]
+        .into_iter()
+        .find(|p| Command::new(p).arg("--version").output().is_ok())
+    else {
+        println!("skipped the ParaView check: no pvpython or pvbatch on PATH");
+        return;
+    };
+    let o = Command::new(pv)
+        .arg(root().join("scripts/check_paraview.py"))
+        .arg(xdmf)
+        .args([
+            "--steps",
+            &steps.to_string(),
+            "--vectors",
+            "displacement",
+            "velocity",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{pv}: {}", text(&o));
+}
