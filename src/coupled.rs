@@ -879,7 +879,7 @@ pub fn run_coupled(
         let step = loop {
             let before = control
                 .as_ref()
-                .map(|c| (c.clone(), mech.snapshot(), ledger, broke));
+                .map(|c| (c.before_step(), mech.snapshot(), ledger, broke));
             let before_load = match (&before, equilibrium.newton.as_ref()) {
                 (Some(_), Some(n)) => n.load_path().map(<[f64]>::to_vec),
                 _ => None,

@@ -61,6 +61,16 @@ pub struct StepLog {
     pub steps: Vec<[f64; 2]>,
 }
 
+impl StepLog {
+    /// The counts and extremes without the list of steps.
+    fn clone_counts(&self) -> StepLog {
+        StepLog {
+            steps: Vec::new(),
+            ..*self
+        }
+    }
+}
+
 /// Outcome of judging a step.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Verdict {
@@ -304,21 +314,43 @@ impl StepController {
         true
     }
 
+    /// The controller before a step, to [`retract`](Self::retract) it: a copy without the
+    /// list of accepted steps (which grows with the run).
+    pub fn before_step(&self) -> StepController {
+        StepController {
+            settings: self.settings,
+            theta: self.theta,
+            min_step: self.min_step,
+            max_step: self.max_step,
+            dt: self.dt,
+            times: self.times.clone(),
+            states: self.states.clone(),
+            blind: self.blind.clone(),
+            retried: self.retried,
+            burst_tries: self.burst_tries,
+            last_broke: self.last_broke,
+            log: StepLog {
+                steps: Vec::new(),
+                ..self.log.clone_counts()
+            },
+        }
+    }
+
     /// Takes back the newest accepted step (its equilibrium broke too many joints); the
-    /// controller's state from before it is `before` (a clone taken before the step), whose
+    /// controller's state from before it is `before` ([`before_step`](Self::before_step)); the
     /// log keeps the counts and the proposal of this one.
     pub fn retract(&mut self, before: StepController) {
-        let (dt, log) = (self.dt, std::mem::take(&mut self.log));
+        let (dt, mut log) = (self.dt, std::mem::take(&mut self.log));
         let (tries, last) = (self.burst_tries, self.last_broke);
         *self = before;
         (self.burst_tries, self.last_broke) = (tries, last);
         self.dt = dt;
         self.retried = true;
+        log.steps.pop();
         self.log = StepLog {
             accepted: log.accepted - 1,
             smallest: self.log.smallest,
             largest: self.log.largest,
-            steps: std::mem::take(&mut self.log.steps),
             ..log
         };
     }
@@ -486,7 +518,7 @@ mod tests {
         // a burst of 40 breakages with threshold 10 asks for a quarter of the step again; the
         // retracted step leaves the history as before it
         c.dt = 1.0;
-        let before = c.clone();
+        let before = c.before_step();
         c.accept(5.0, 1.0, vec![7.0]);
         assert!(c.burst(40, 1.0));
         c.retract(before);
@@ -496,7 +528,7 @@ mod tests {
         assert!(c.log.steps.is_empty());
         assert!(!c.burst(10, 0.25));
         // the shorter try broke 35 of 40 again: unstable growth, accepted
-        let before = c.clone();
+        let before = c.before_step();
         c.accept(5.25, 0.25, vec![7.0]);
         assert!(c.burst(40, 0.25));
         c.retract(before);
