@@ -585,7 +585,8 @@ fn run_mechanics(
                  Newton iteration; {} direct solves), {} fallbacks \
                  to relaxation; rigid-body modes regularised by a \
                  {:.0e} relative diagonal shift of the tangent\n\
-                 seconds: heat {:.3}, equilibrium {:.3} (assembly {:.3}, linear solves {:.3})",
+                 seconds: heat {:.3}, equilibrium {:.3} (assembly {:.3}, linear solves {:.3}), \
+                 fracture bookkeeping {:.3} ({} thermal rebuilds)",
                 if s.linear_solver == "direct" {
                     "sparse LU by MUMPS"
                 } else {
@@ -603,7 +604,9 @@ fn run_mechanics(
                 s.heat_s,
                 s.equilibrium_s,
                 s.assembly_s,
-                s.linear_s
+                s.linear_s,
+                s.bookkeeping_s,
+                s.thermal_rebuilds
             ),
         );
     }
@@ -750,6 +753,7 @@ fn write_summary_json(
         "unconverged_times": s.unconverged_times,
         "crack_events": s.crack_events.len(),
         "broken_joints": s.broken_joints,
+        "thermal_rebuilds": s.thermal_rebuilds,
         "broken_length_m": s.broken_length,
         "first_crack_time": s.crack_events.first().map(|e| e.time),
         "end_time": s.end_time,
@@ -760,6 +764,7 @@ fn write_summary_json(
             "assembly": s.assembly_s,
             "linear_solves": s.linear_s,
             "checkpoints": s.checkpoint_s,
+            "fracture_bookkeeping": s.bookkeeping_s,
         },
         "checkpoints": s.checkpoints,
         "restarts": s.restarts,

@@ -88,6 +88,10 @@ pub struct CoupledSummary {
     /// spent writing the checkpoints.
     pub checkpoints: u64,
     pub checkpoint_s: f64,
+    /// Seconds in the fracture bookkeeping: the thermal topology rebuilt after breakage (today
+    /// through rank 0's global mesh, issue 11 item 2).
+    #[serde(default)]
+    pub bookkeeping_s: f64,
     pub restarts: u64,
     /// Columns of a checkpoint's crack event rows ([`EVENT_COLUMNS`]; absent, 0, in
     /// checkpoints whose rows had the first 8 only).
@@ -934,6 +938,7 @@ pub fn run_coupled(
         let check_now = me.coupling == Coupling::QuasiStatic || summary.steps.is_multiple_of(100);
         let rebuild = thermal.is_some() && check_now && comm.any(broke > 0);
         if let (true, Some(th)) = (rebuild, thermal.as_mut()) {
+            let t_rebuild = Instant::now();
             broke = 0;
             let new_sub = rebuild_after_breakage(comm, info, &mech.broken_owned())?;
             let mut p =
@@ -949,6 +954,7 @@ pub fn run_coupled(
             free = p.free_nodes();
             *th = p;
             summary.thermal_rebuilds += 1;
+            summary.bookkeeping_s += t_rebuild.elapsed().as_secs_f64();
         }
         // heat through the crack faces that touch now
         if let Some(th) = thermal.as_mut() {

@@ -77,6 +77,13 @@ fn adaptive_steps_are_listed_shortened_by_bursts_and_rank_count_independent() {
     assert!(bursts >= 1, "no burst cut: {s1}");
     let out = String::from_utf8_lossy(&o1.stdout);
     assert!(out.contains("heat steps: adaptive"), "{out}");
+    // the fracture bookkeeping (thermal rebuilds after breakage) is timed apart
+    let v: serde_json::Value = serde_json::from_str(&s1).unwrap();
+    assert!(v["thermal_rebuilds"].as_u64().unwrap() >= 1, "{s1}");
+    assert!(
+        v["phases_s"]["fracture_bookkeeping"].as_f64().unwrap() > 0.0,
+        "{s1}"
+    );
     // two ranks take the same steps (implicit: to the solver tolerance) and break the same
     let (steps2, _, _) = step_log(&s2);
     assert_same_steps(&steps, &steps2, "1 against 2 ranks");
