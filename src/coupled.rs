@@ -789,10 +789,6 @@ pub fn run_coupled(
         }
         _ => None,
     };
-    let mut free = thermal
-        .as_ref()
-        .map(|th| th.free_nodes())
-        .unwrap_or_default();
 
     // initial state: equilibrium under the initial loads (quasi-static), then output; or
     // the state of a checkpoint
@@ -837,10 +833,6 @@ pub fn run_coupled(
             // the closure the restore set is the checkpoint's, not a change
             th.take_changed_nodes();
         }
-        free = thermal
-            .as_ref()
-            .map(|th| th.free_nodes())
-            .unwrap_or_default();
         summary = CoupledSummary {
             restarts: s.summary.restarts + 1,
             ..s.summary
@@ -894,7 +886,6 @@ pub fn run_coupled(
                     thermal: thermal.as_mut(),
                     settings,
                     control: control.as_mut(),
-                    free: &free,
                     ledger: &mut ledger,
                     work: &mut work,
                     theta,
@@ -951,7 +942,6 @@ pub fn run_coupled(
                 ctl.restart_history();
                 ctl.remap(|v| p.nodes_from_corners(comm, &th.corners_of(v)));
             }
-            free = p.free_nodes();
             *th = p;
             summary.thermal_rebuilds += 1;
             summary.bookkeeping_s += t_rebuild.elapsed().as_secs_f64();
@@ -1047,7 +1037,6 @@ struct HeatPart<'a> {
     thermal: Option<&'a mut ThermalProblem>,
     settings: Option<SolverSettings>,
     control: Option<&'a mut StepController>,
-    free: &'a [bool],
     ledger: &'a mut HeatLedger,
     work: &'a mut ThetaWork,
     theta: f64,
@@ -1078,7 +1067,7 @@ fn heat_and_mechanics(
             let (s, reaches, r) = controlled_theta_step(
                 comm,
                 th,
-                heat.control.as_deref_mut().map(|c| (c, heat.free)),
+                heat.control.as_deref_mut(),
                 time,
                 target,
                 dt,
@@ -1127,11 +1116,9 @@ fn thermal_from_corners(
     time: f64,
 ) -> Result<ThermalProblem, String> {
     let mut p = assemble(comm, scene, sub)?;
-    for i in 0..p.n_owned {
-        // the lowest corner of an owned thermal node is local: its old temperature
-        let c = p.slot_src[p.slot_ptr[i] as usize] as usize;
-        p.temperature[i] = corners[c];
-    }
+    let mut t = std::mem::take(&mut p.temperature);
+    p.owned_from_corners(corners, &mut t);
+    p.temperature = t;
     for &(i, f) in &p.fixed {
         p.temperature[i as usize] = f.at(time);
     }

@@ -173,7 +173,7 @@ pub fn step_towards(time: f64, target: f64, dt: f64) -> (f64, bool) {
 pub fn controlled_theta_step(
     comm: &Comm,
     p: &mut ThermalProblem,
-    mut control: Option<(&mut StepController, &[bool])>,
+    mut control: Option<&mut StepController>,
     time: f64,
     target: f64,
     dt: f64,
@@ -184,13 +184,13 @@ pub fn controlled_theta_step(
 ) -> Result<(f64, bool, CgResult), String> {
     let mut iterations = 0;
     loop {
-        let want = control.as_ref().map_or(dt, |(c, _)| c.dt);
+        let want = control.as_ref().map_or(dt, |c| c.dt);
         let (step, reaches) = step_towards(time, target, want);
         let before = *ledger;
         let mut r = p.theta_step(comm, time, step, theta, settings, ledger, work)?;
         iterations += r.iterations;
         r.iterations = iterations;
-        let Some((ctl, free)) = control.as_mut() else {
+        let Some(ctl) = control.as_mut() else {
             return Ok((step, reaches, r));
         };
         if !r.converged {
@@ -199,7 +199,7 @@ pub fn controlled_theta_step(
         let t_new = if reaches { target } else { time + step };
         ctl.note_changes(&p.take_changed_nodes());
         let n = p.n_owned;
-        let local = ctl.local_estimate(t_new, &p.temperature[..n], free);
+        let local = ctl.local_estimate(t_new, &p.temperature[..n], &p.is_fixed);
         let error = local.map(|e| comm.max(e));
         let cut = reaches && step < want * (1.0 - 1e-9);
         match ctl.judge(error, step, cut) {
@@ -303,7 +303,6 @@ pub fn run_thermal(
         next += 1;
     }
     let mut control = step_controller(scene, th, scheme, overrides, &p, 0.0);
-    let free = p.free_nodes();
     while next < times.len() {
         let target = times[next];
         let (mut step, mut reaches_target) = step_towards(time, target, dt);
@@ -313,7 +312,7 @@ pub fn run_thermal(
             let (s, r, res) = controlled_theta_step(
                 comm,
                 &mut p,
-                control.as_mut().map(|c| (c, free.as_slice())),
+                control.as_mut(),
                 time,
                 target,
                 dt,

@@ -336,22 +336,23 @@ impl ThermalProblem {
     /// (always local), ghosts are forwarded. Collective.
     pub fn nodes_from_corners(&mut self, comm: &Comm, corners: &[f64]) -> Vec<f64> {
         let mut v = vec![0.0; self.temperature.len()];
-        for (i, x) in v.iter_mut().enumerate().take(self.n_owned) {
-            *x = corners[self.slot_src[self.slot_ptr[i] as usize] as usize];
-        }
+        self.owned_from_corners(corners, &mut v);
         self.halo.forward(comm, &mut v, 1);
         v
+    }
+
+    /// The owned entries of `nodes` from values at the corners of owned triangles: each
+    /// owned node takes its lowest corner's value (always local).
+    pub fn owned_from_corners(&self, corners: &[f64], nodes: &mut [f64]) {
+        for (i, x) in nodes.iter_mut().enumerate().take(self.n_owned) {
+            *x = corners[self.slot_src[self.slot_ptr[i] as usize] as usize];
+        }
     }
 
     /// The owned nodes whose heat operator changed (crack closure) since the last call.
     pub fn take_changed_nodes(&mut self) -> Vec<bool> {
         let n = self.n_owned;
         std::mem::replace(&mut self.changed_nodes, vec![false; n])
-    }
-
-    /// Per owned node, whether its temperature is computed (not prescribed).
-    pub fn free_nodes(&self) -> Vec<bool> {
-        (0..self.n_owned).map(|i| !self.is_fixed[i]).collect()
     }
 
     /// Largest explicit time step (forward Euler), from the Gershgorin bound

@@ -200,9 +200,9 @@ impl StepController {
         self.states.last().expect("the controller has a state")
     }
 
-    /// This rank's error estimate of a step to `t_new` with result `new` (owned entries
-    /// first, where `free`); None while the history is too short.
-    pub fn local_estimate(&self, t_new: f64, new: &[f64], free: &[bool]) -> Option<f64> {
+    /// This rank's error estimate of a step to `t_new` with result `new` (owned entries;
+    /// `fixed`: the prescribed ones, left out); None while the history is too short.
+    pub fn local_estimate(&self, t_new: f64, new: &[f64], fixed: &[bool]) -> Option<f64> {
         let m = scheme_constant(self.theta).1;
         (self.times.len() >= m).then(|| {
             local_error(
@@ -211,7 +211,7 @@ impl StepController {
                 &self.states[self.states.len() - m..],
                 t_new,
                 new,
-                &self.watched(free),
+                &self.watched(fixed),
             )
         })
     }
@@ -367,11 +367,12 @@ impl StepController {
         }
     }
 
-    /// The nodes an estimate looks at: `free` and not left out.
-    fn watched(&self, free: &[bool]) -> Vec<bool> {
-        free.iter()
+    /// The nodes an estimate looks at: not `fixed` and not left out.
+    fn watched(&self, fixed: &[bool]) -> Vec<bool> {
+        fixed
+            .iter()
             .enumerate()
-            .map(|(i, &f)| f && self.blind.get(i).is_none_or(|&b| b == 0))
+            .map(|(i, &f)| !f && self.blind.get(i).is_none_or(|&b| b == 0))
             .collect()
     }
 
