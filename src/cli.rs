@@ -127,6 +127,11 @@ pub struct BenchArgs {
     /// Benchmark the coupled mechanical step (heat + CST + joints + integration) instead.
     #[arg(long)]
     pub mechanics: bool,
+    /// Benchmark mechanics alone instead (joints on every inner edge, no heat, no contact) on a
+    /// structured block of N x N cells, bottom fixed, top pushed down: the peer comparison of
+    /// explicit FDEM codes (triangle-steps per second per core, bytes per triangle).
+    #[arg(long, conflicts_with_all = ["mechanics", "contact"])]
+    pub mechanics_only: bool,
     /// Benchmark contact instead (detection, pair forces, mechanical step with contact on a
     /// granular and an intact unit square).
     #[arg(long, conflicts_with = "mechanics")]

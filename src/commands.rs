@@ -31,6 +31,10 @@ pub fn dispatch(comm: &Comm, cmd: &Command) -> Result<i32, String> {
             a.json.as_deref(),
         )
         .map(|_| ()),
+        Command::Bench(a) if a.mechanics_only => {
+            fdemtm::bench::run_mechanics_only(comm, a.triangles, a.steps, a.json.as_deref())
+                .map(|_| ())
+        }
         Command::Bench(a) if a.mechanics => {
             fdemtm::bench::run_mechanics(comm, a.triangles, a.steps, a.json.as_deref()).map(|_| ())
         }

@@ -341,19 +341,20 @@ pub fn assemble_mechanics(
     {
         // one material per joint, strengths scaled by a Weibull variate of the global id
         let per_joint: Vec<JointMaterial> = p
-            .joint_mat
+            .joint_materials()
+            .1
             .iter()
             .zip(&p.joint_gid)
             .map(|(&r, &g)| {
-                let mut m = p.joint_mats[r as usize];
+                let mut m = p.joint_materials().0[r as usize];
                 let f = weibull_factor(w.1, g, w.0);
                 m.tensile_strength *= f;
                 m.cohesion *= f;
                 m
             })
             .collect();
-        p.joint_mat = (0..per_joint.len() as u32).collect();
-        p.joint_mats = per_joint;
+        let index = (0..per_joint.len() as u32).collect();
+        p.set_joint_materials(per_joint, index);
     }
     Ok(p)
 }

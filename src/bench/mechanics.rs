@@ -1,5 +1,7 @@
 //! `fdemtm bench --mechanics`: the coupled mechanical step (heat + CST + joints + integration)
-//! per phase on a generated unit square.
+//! per phase on a generated unit square; `--mechanics-only`: the peer comparison of explicit
+//! FDEM codes, mechanics alone (joints on every inner edge, no heat, no contact) on a
+//! structured block of N x N cells, two triangles per cell, bottom fixed, top pushed down.
 
 use super::{rss_bytes, unit_square};
 use crate::case::load_str;
@@ -11,24 +13,40 @@ use serde::Serialize;
 use std::path::Path;
 use std::time::Instant;
 
+/// Seconds per step in each phase of the mechanical step (max over ranks).
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct MechPhases {
+    /// Explicit heat step and thermal load (0 in `--mechanics-only`).
+    pub heat: f64,
+    /// Ghost positions forward.
+    pub exchange: f64,
+    pub triangles: f64,
+    pub joints: f64,
+    /// Fixed-order sums, residual and reactions.
+    pub assembly: f64,
+    /// Damped central difference.
+    pub integration: f64,
+}
+
 /// Mechanical step benchmark figures (global).
 #[derive(Clone, Debug, Serialize)]
 pub struct MechBenchResult {
+    /// `"coupled"` (`--mechanics`) or `"mechanics_only"` (`--mechanics-only`).
+    pub scene: String,
     pub ranks: usize,
-    pub threads_per_rank: usize,
+    pub threads: usize,
     pub triangles: u64,
+    pub joints: u64,
     pub joints_per_rank_max: u64,
     pub steps: usize,
     pub s_per_step: f64,
     pub triangle_steps_per_s: f64,
-    /// Seconds per step in each phase (max over ranks).
-    pub phase_heat: f64,
-    pub phase_exchange: f64,
-    pub phase_triangles: f64,
-    pub phase_joints: f64,
-    pub phase_assembly: f64,
-    pub phase_integration: f64,
-    pub rss_bytes_per_triangle: f64,
+    /// Triangle-steps per CPU second of the processes (user + system time of every rank):
+    /// the rate per core, robust to other load on the machine.
+    pub triangle_steps_per_cpu_s: f64,
+    /// Resident memory of the largest rank after the run over its triangles.
+    pub bytes_per_triangle: f64,
+    pub phases_s: MechPhases,
 }
 
 /// The coupled step (explicit heat + CST + joints + central difference, one shared step) on a
@@ -46,18 +64,7 @@ pub fn run_mechanics(
 thermal = true
 mechanics = true
 fracture = true
-{mesh}[[material]]
-density = 2700.0
-specific_heat = 800.0
-conductivity = 3.0
-young_modulus = 50e9
-poisson_ratio = 0.25
-thermal_expansion = 1e-5
-tensile_strength = 5e6
-cohesion = 20e6
-friction_angle = 30.0
-fracture_energy_mode1 = 20.0
-fracture_energy_mode2 = 100.0
+{mesh}{ROCK}thermal_expansion = 1e-5
 [thermal]
 scheme = "explicit"
 initial_temperature = 293.15
@@ -82,44 +89,127 @@ end = 1.0
 fields = false
 "#
     );
-    let scene = load_str(&text, Path::new("bench_mechanics.toml")).map_err(|e| e.to_string())?;
+    time_steps(comm, "coupled", &text, steps, true, json)
+}
+
+/// Mechanics alone on a structured block of `n x n` cells (`n = round(sqrt(triangles / 2))`)
+/// of a 1 m square: joints with the full law on every inner edge (fracture on), no heat, no
+/// contact, bottom fixed, top pushed down at 0.01 m/s, dynamic (undamped central difference
+/// at half the stable step). What the serial FDEM codes (Y2D and its kin) run.
+pub fn run_mechanics_only(
+    comm: &Comm,
+    triangles: usize,
+    steps: usize,
+    json: Option<&Path>,
+) -> Result<MechBenchResult, String> {
+    let n = ((triangles as f64 / 2.0).sqrt().round() as usize).max(1);
+    let h = 1.0 / n as f64;
+    let text = format!(
+        r#"name = "bench_mechanics_only"
+[physics]
+thermal = false
+mechanics = true
+fracture = true
+[mesh]
+generator = "block"
+width = 1.0
+height = 1.0
+element_size = {h:e}
+allow_large = true
+{ROCK}[mechanics]
+plane = "stress"
+coupling = "dynamic"
+damping = 0.0
+[[mechanics.boundary]]
+name = "bottom"
+type = "fixed"
+[[mechanics.boundary]]
+name = "top"
+type = "velocity"
+vy = -0.01
+[time]
+end = 1.0
+[output]
+fields = false
+"#
+    );
+    time_steps(comm, "mechanics_only", &text, steps, false, json)
+}
+
+/// The rock of both scenes (a granite-like material; heat and expansion keys where used).
+const ROCK: &str = r#"[[material]]
+density = 2700.0
+specific_heat = 800.0
+conductivity = 3.0
+young_modulus = 50e9
+poisson_ratio = 0.25
+tensile_strength = 5e6
+cohesion = 20e6
+friction_angle = 30.0
+fracture_energy_mode1 = 20.0
+fracture_energy_mode2 = 100.0
+"#;
+
+/// Sets the scene up and times `steps` shared steps at half the stable step.
+fn time_steps(
+    comm: &Comm,
+    scene_name: &str,
+    text: &str,
+    steps: usize,
+    heat: bool,
+    json: Option<&Path>,
+) -> Result<MechBenchResult, String> {
+    let scene = load_str(text, Path::new("bench_mechanics.toml")).map_err(|e| e.to_string())?;
     let (sub, _) = distribute(comm, &scene, None)?;
-    let mut th = assemble(comm, &scene, &sub)?;
+    let mut th = match heat {
+        true => Some(assemble(comm, &scene, &sub)?),
+        false => None,
+    };
     let mut mech = crate::coupled::assemble_mechanics(comm, &scene, &sub)?;
     let dt = 0.5 / 0.85 * mech.stable_time_step(comm);
     let mut ledger = HeatLedger::default();
-    let mut heat = 0.0;
+    let mut heat_s = 0.0;
     mech.compute_forces(comm, 0.0);
     comm.barrier();
     mech.timers = Default::default();
+    let cpu0 = cpu_seconds();
     let t0 = Instant::now();
     for k in 0..steps {
-        let th0 = Instant::now();
-        th.explicit_step(comm, k as f64 * dt, dt, &mut ledger);
-        crate::coupled::thermal_load(&mut mech, &th, 293.15);
-        heat += th0.elapsed().as_secs_f64();
+        if let Some(th) = th.as_mut() {
+            let th0 = Instant::now();
+            th.explicit_step(comm, k as f64 * dt, dt, &mut ledger);
+            crate::coupled::thermal_load(&mut mech, th, 293.15);
+            heat_s += th0.elapsed().as_secs_f64();
+        }
         mech.advance(dt);
         mech.compute_forces(comm, (k + 1) as f64 * dt);
     }
     comm.barrier();
     let wall = t0.elapsed().as_secs_f64();
+    let cpu = comm.sum(cpu_seconds() - cpu0);
     let st = steps.max(1) as f64;
     let tm = mech.timers;
+    let tri_steps = sub.n_triangles_global as f64 * st;
     let r = MechBenchResult {
+        scene: scene_name.into(),
         ranks: comm.size(),
-        threads_per_rank: rayon::current_num_threads(),
+        threads: rayon::current_num_threads(),
         triangles: sub.n_triangles_global,
+        joints: comm.sum_u64(mech.owned_joints() as u64),
         joints_per_rank_max: comm.max_u64(mech.joints.len() as u64),
         steps,
         s_per_step: wall / st,
-        triangle_steps_per_s: sub.n_triangles_global as f64 * st / wall,
-        phase_heat: comm.max(heat) / st,
-        phase_exchange: comm.max(tm.exchange) / st,
-        phase_triangles: comm.max(tm.triangles) / st,
-        phase_joints: comm.max(tm.joints) / st,
-        phase_assembly: comm.max(tm.assembly) / st,
-        phase_integration: comm.max(tm.integration) / st,
-        rss_bytes_per_triangle: comm.max(rss_bytes() / sub.n_triangles().max(1) as f64),
+        triangle_steps_per_s: tri_steps / wall,
+        triangle_steps_per_cpu_s: tri_steps / cpu,
+        bytes_per_triangle: comm.max(rss_bytes() / sub.n_triangles().max(1) as f64),
+        phases_s: MechPhases {
+            heat: comm.max(heat_s) / st,
+            exchange: comm.max(tm.exchange) / st,
+            triangles: comm.max(tm.triangles) / st,
+            joints: comm.max(tm.joints) / st,
+            assembly: comm.max(tm.assembly) / st,
+            integration: comm.max(tm.integration) / st,
+        },
     };
     if comm.is_root() {
         let j = serde_json::to_string_pretty(&r).unwrap();
@@ -129,4 +219,13 @@ fields = false
         }
     }
     Ok(r)
+}
+
+/// User + system CPU seconds of this process (all its threads).
+fn cpu_seconds() -> f64 {
+    // SAFETY: getrusage writes into the struct it is given
+    let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+    unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut u) };
+    let s = |t: libc::timeval| t.tv_sec as f64 + 1e-6 * t.tv_usec as f64;
+    s(u.ru_utime) + s(u.ru_stime)
 }

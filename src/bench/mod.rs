@@ -4,14 +4,15 @@
 //! implicit step (PETSc CG + AMG) also the matrix assembly and multigrid set-up, paid once, apart
 //! from the per-step solve, and a steady solve. Measures
 //! only; tests never assert wall time. `--mechanics` (`mechanics.rs`): the coupled mechanical
-//! step; `--contact` (`contact.rs`): contact detection, pair forces and the mechanical step
+//! step; `--mechanics-only`: mechanics alone on a structured block (the peer comparison);
+//! `--contact` (`contact.rs`): contact detection, pair forces and the mechanical step
 //! with contact on a granular (every joint broken) and an intact square.
 
 mod contact;
 mod mechanics;
 
 pub use contact::{run_contact, ContactBenchResult, ContactCaseResult};
-pub use mechanics::{run_mechanics, MechBenchResult};
+pub use mechanics::{run_mechanics, run_mechanics_only, MechBenchResult, MechPhases};
 
 use crate::case::load_str;
 use crate::comm::Comm;

@@ -952,6 +952,10 @@ impl<'a> Validator<'a> {
                         width: self.required("width", m.width, &what)?,
                         height: self.required("height", m.height, &what)?,
                     },
+                    "block" => Shape::Block {
+                        width: self.required("width", m.width, &what)?,
+                        height: self.required("height", m.height, &what)?,
+                    },
                     "disk" => Shape::Disk {
                         radius: self.required("radius", m.radius, &what)?,
                     },
@@ -974,7 +978,7 @@ impl<'a> Validator<'a> {
                     other => {
                         return Err(self.err(
                             "generator",
-                            &format!("unknown generator '{other}': expected rectangle, disk, annulus or plate_with_hole"),
+                            &format!("unknown generator '{other}': expected rectangle, block, disk, annulus or plate_with_hole"),
                         ))
                     }
                 };

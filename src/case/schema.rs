@@ -43,7 +43,7 @@ pub struct CaseFile {
 #[derive(Deserialize, Debug, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct MeshTable {
-    /// `rectangle`, `disk`, `annulus`, `plate_with_hole`; or absent when `file` is given.
+    /// `rectangle`, `block` (structured), `disk`, `annulus`, `plate_with_hole`; or absent when `file` is given.
     pub generator: Option<String>,
     /// Gmsh MSH 4.1 file, relative to the case file.
     pub file: Option<String>,

@@ -164,17 +164,27 @@ pub struct CstResponse {
     pub energy: f64,
 }
 
-/// The response of one triangle: `inv0` and `area` from `CstGeometry`, current corner
-/// coordinates `xs`, `ys`, temperature rise `dt` (K) above the stress-free temperature.
-#[inline]
-pub fn cst_response(
+/// The kinematics and Biot stress of one triangle (what forces, stress and energy share).
+#[derive(Clone, Copy)]
+struct CstState {
+    f: [f64; 4],
+    cs: f64,
+    sn: f64,
+    u: [f64; 3],
+    e: [f64; 3],
+    tr: f64,
+    th: f64,
+    t: [f64; 3],
+}
+
+#[inline(always)]
+fn cst_state(
     inv0: &[f64; 4],
-    area: f64,
     mat: &ElasticConstants,
     xs: [f64; 3],
     ys: [f64; 3],
     dt: f64,
-) -> CstResponse {
+) -> CstState {
     // Current edge matrix D = [[a, b], [c, d]] (columns: edges 0->1, 0->2).
     let (a, c) = (xs[1] - xs[0], ys[1] - ys[0]);
     let (b, d) = (xs[2] - xs[0], ys[2] - ys[0]);
@@ -204,6 +214,24 @@ pub fn cst_response(
     let t11 = p + 2.0 * mat.mu * e11;
     let t22 = p + 2.0 * mat.mu * e22;
     let t12 = 2.0 * mat.mu * e12;
+    CstState {
+        f: [f11, f12, f21, f22],
+        cs,
+        sn,
+        u: [u11, u22, u12],
+        e: [e11, e22, e12],
+        tr,
+        th,
+        t: [t11, t22, t12],
+    }
+}
+
+/// Node forces `[f0, f1, f2]` of a triangle in state `st`.
+#[inline(always)]
+fn forces_of(st: &CstState, inv0: &[f64; 4], area: f64) -> [[f64; 2]; 3] {
+    let [i00, i01, i10, i11] = *inv0;
+    let (cs, sn) = (st.cs, st.sn);
+    let [t11, t22, t12] = st.t;
     // P = R T.
     let p11 = cs * t11 - sn * t12;
     let p12 = cs * t12 - sn * t22;
@@ -219,6 +247,42 @@ pub fn cst_response(
         -area * (p21 * i10 + p22 * i11),
     ];
     let f0 = [-(f1[0] + f2[0]), -(f1[1] + f2[1])];
+    [f0, f1, f2]
+}
+
+/// The node forces of one triangle alone (what the mechanical step needs): equal to
+/// `cst_response(..).force`, without the stress and energy.
+#[inline(always)]
+pub fn cst_forces(
+    inv0: &[f64; 4],
+    area: f64,
+    mat: &ElasticConstants,
+    xs: [f64; 3],
+    ys: [f64; 3],
+    dt: f64,
+) -> [[f64; 2]; 3] {
+    forces_of(&cst_state(inv0, mat, xs, ys, dt), inv0, area)
+}
+
+/// The response of one triangle: `inv0` and `area` from `CstGeometry`, current corner
+/// coordinates `xs`, `ys`, temperature rise `dt` (K) above the stress-free temperature.
+#[inline]
+pub fn cst_response(
+    inv0: &[f64; 4],
+    area: f64,
+    mat: &ElasticConstants,
+    xs: [f64; 3],
+    ys: [f64; 3],
+    dt: f64,
+) -> CstResponse {
+    let st = cst_state(inv0, mat, xs, ys, dt);
+    let force = forces_of(&st, inv0, area);
+    let [f11, f12, f21, f22] = st.f;
+    let (cs, sn) = (st.cs, st.sn);
+    let [u11, u22, u12] = st.u;
+    let [e11, e22, e12] = st.e;
+    let [t11, t22, t12] = st.t;
+    let (tr, th) = (st.tr, st.th);
     // Cauchy stress sigma = P F^T / J = R (T U) R^T / J.
     let j = f11 * f22 - f12 * f21;
     let (m11, m22, m12, jd) = if j > 0.0 {
@@ -245,7 +309,7 @@ pub fn cst_response(
         * (mat.lambda_2d * (d11 + d22) * (d11 + d22)
             + 2.0 * mat.mu * (d11 * d11 + d22 * d22 + 2.0 * e12 * e12));
     CstResponse {
-        force: [f0, f1, f2],
+        force,
         stress: [s11, s22, s12, szz],
         strain: [g11, g22, g12],
         energy,

@@ -10,7 +10,7 @@
 //! live at half steps; without damping the scheme is the symplectic leapfrog (second order,
 //! energy bounded, stable for `dt < 2 / omega_max`). With damping it also needs
 //! `mu dt / m < 2` (for `mu dt / m > 1` the velocity flips sign each step: use less damping or
-//! a smaller step). A node with infinite mass does not move (fixed).
+//! a smaller step). A prescribed component moves at its velocity.
 //!
 //! Kinetic energy at a whole step `t` uses the synchronised velocity
 //! `v(t) = v(t - dt/2) + (F(t) - mu v(t - dt/2)) dt / (2m)` (`kinetic_energy_at_step`); with it
@@ -18,13 +18,10 @@
 //! as they are.
 //!
 //! Critical damping `mu_c = 2 h sqrt(rho E)` (units kg/(m s): a force per unit thickness per
-//! velocity). Time step `dt = safety h_min / sqrt(max(E_eff, p) / rho)` with `E_eff` the P-wave
-//! modulus of the plane mode, `p` the largest joint penalty, `h_min` the smallest triangle
-//! altitude; see `stable_time_step` for the measured margin.
+//! velocity). Time step: `stable_time_step`, the one estimate the code uses.
 
-use super::cst::{self, Coords, CstGeometry};
-use super::joint::{self, JointGeometry, JointState};
-use super::material::{Assignment, ElasticConstants, JointMaterial};
+use super::cst::CstGeometry;
+use super::material::{Assignment, ElasticConstants};
 
 /// Node positions and (half-step) velocities, all of the same length.
 #[derive(Debug)]
@@ -35,43 +32,98 @@ pub struct Motion<'a> {
     pub vy: &'a mut [f64],
 }
 
-/// One central-difference step: `v += (f - mu v) dt / m`, then `x += v dt`, for every node.
-/// `fx`, `fy` are the total forces at the current positions (without damping).
-pub fn central_difference_step(
-    mass: &[f64],
-    fx: &[f64],
-    fy: &[f64],
+/// What the update reads per node (the same node range as the `Motion` it moves).
+#[derive(Clone, Copy, Debug)]
+pub struct UpdateInputs<'a> {
+    pub mass: &'a [f64],
+    /// Total forces at the current positions (without damping).
+    pub fx: &'a [f64],
+    pub fy: &'a [f64],
+    /// Prescribed velocity per component (NaN: free).
+    pub vx_fixed: &'a [f64],
+    pub vy_fixed: &'a [f64],
+    /// The constant external loads (part of `fx`, `fy`), for their work.
+    pub ext_fx: &'a [f64],
+    pub ext_fy: &'a [f64],
+    /// Contact forces (part of `fx`, `fy`), for their work, where contact runs.
+    pub contact: Option<(&'a [f64], &'a [f64])>,
+}
+
+/// One central-difference step of the nodes of `motion`: a free component
+/// `v += (f - mu v) dt / m`, a prescribed one `v = v_fixed`; then `x += v dt`. Returns the work
+/// of the step `[external loads, damping (dissipated), contact]`, with the free components'
+/// mid-step velocity; on a prescribed component the loads and the support together do minus
+/// the internal force's work.
+pub fn central_difference_update(
+    inp: &UpdateInputs<'_>,
     motion: Motion<'_>,
     mu: f64,
     dt: f64,
-) {
-    let n = mass.len();
+) -> [f64; 3] {
+    let n = motion.x.len();
     assert!(
-        fx.len() == n
-            && fy.len() == n
-            && motion.x.len() == n
-            && motion.y.len() == n
-            && motion.vx.len() == n
-            && motion.vy.len() == n,
-        "central_difference_step: all node arrays must have {n} entries"
+        [
+            inp.mass.len(),
+            inp.fx.len(),
+            inp.fy.len(),
+            inp.vx_fixed.len(),
+            inp.vy_fixed.len(),
+            inp.ext_fx.len(),
+            inp.ext_fy.len(),
+            motion.y.len(),
+            motion.vx.len(),
+            motion.vy.len()
+        ]
+        .iter()
+        .all(|&l| l == n),
+        "central_difference_update: all node arrays must have {n} entries"
     );
+    let (mut work, mut damp, mut cwork) = (0.0, 0.0, 0.0);
+    let zero = [0.0; 2];
     for i in 0..n {
-        let k = dt / mass[i];
-        let vx = motion.vx[i] + (fx[i] - mu * motion.vx[i]) * k;
-        let vy = motion.vy[i] + (fy[i] - mu * motion.vy[i]) * k;
-        motion.vx[i] = vx;
-        motion.vy[i] = vy;
-        motion.x[i] += vx * dt;
-        motion.y[i] += vy * dt;
+        let m = inp.mass[i];
+        let fc = inp.contact.map_or(zero, |(cx, cy)| [cx[i], cy[i]]);
+        for (v, f, fixed, x, ext, fc) in [
+            (
+                &mut motion.vx[i],
+                inp.fx[i],
+                inp.vx_fixed[i],
+                &mut motion.x[i],
+                inp.ext_fx[i],
+                fc[0],
+            ),
+            (
+                &mut motion.vy[i],
+                inp.fy[i],
+                inp.vy_fixed[i],
+                &mut motion.y[i],
+                inp.ext_fy[i],
+                fc[1],
+            ),
+        ] {
+            if fixed.is_nan() {
+                let v_old = *v;
+                *v += (f - mu * *v) * dt / m;
+                let vm = 0.5 * (v_old + *v);
+                work += ext * vm * dt;
+                damp += mu * vm * vm * dt;
+                cwork += fc * vm * dt;
+            } else {
+                *v = fixed;
+                work -= (f - ext) * fixed * dt;
+                cwork += fc * fixed * dt;
+            }
+            *x += *v * dt;
+        }
     }
+    [work, damp, cwork]
 }
 
-/// `sum m |v|^2 / 2` of the stored velocities (nodes with infinite mass are skipped).
+/// `sum m |v|^2 / 2` of the stored velocities.
 pub fn kinetic_energy(mass: &[f64], vx: &[f64], vy: &[f64]) -> f64 {
     assert!(vx.len() == mass.len() && vy.len() == mass.len());
     mass.iter()
         .zip(vx.iter().zip(vy))
-        .filter(|(m, _)| m.is_finite())
         .map(|(m, (a, b))| 0.5 * m * (a * a + b * b))
         .sum()
 }
@@ -91,9 +143,6 @@ pub fn kinetic_energy_at_step(
     assert!(vx.len() == n && vy.len() == n && fx.len() == n && fy.len() == n);
     let mut e = 0.0;
     for i in 0..n {
-        if !mass[i].is_finite() {
-            continue;
-        }
         let k = 0.5 * dt / mass[i];
         let a = vx[i] + (fx[i] - mu * vx[i]) * k;
         let b = vy[i] + (fy[i] - mu * vy[i]) * k;
@@ -107,70 +156,63 @@ pub fn critical_damping(h: f64, density: f64, young: f64) -> f64 {
     2.0 * h * (density * young).sqrt()
 }
 
-/// `dt = safety h / sqrt(max(modulus, penalty) / rho)`.
-///
-/// With `safety = 1` this is close to the stability limit `2 / omega_max` itself: measured on a
-/// two-triangle pair (equilateral, bonded by one joint, `h` = smallest altitude) the limit is
-/// 0.86-0.88 times the `safety = 1` value, i.e. `safety = 1` is NOT stable. Use
-/// `safety` <= 0.5 (room for worse-shaped triangles, contact and the damping term).
-pub fn time_step(h: f64, modulus: f64, penalty: f64, density: f64, safety: f64) -> f64 {
-    safety * h / (modulus.max(penalty) / density).sqrt()
-}
-
-/// The smallest `time_step` over all triangles: `h` = the triangle's smallest altitude,
-/// `modulus` = its P-wave modulus, `penalty` = the largest penalty of the joints (0 if none).
+/// The largest stable step of the central difference (without safety) over the triangles of
+/// `geom`: `0.85 h / sqrt((M + p) / rho)` (h: the triangle's smallest altitude, M: its P-wave
+/// modulus, p: the largest penalty acting at a node, joints' and contacts' together), and with
+/// damping `mu` also `2 m_min / mu` (`m_min`: the smallest node mass). The element's and the
+/// penalties' stiffness add at a node; measured against the true limit `2 / omega_max`, the
+/// estimate is 0.73-0.90 of it on the verification meshes (and on a bonded pair: tested).
 pub fn stable_time_step(
     geom: &CstGeometry,
     mats: Assignment<'_, ElasticConstants>,
     penalty: f64,
-    safety: f64,
+    min_node_mass: f64,
+    mu: f64,
 ) -> f64 {
     mats.check_len(geom.len(), "stable_time_step");
-    (0..geom.len())
+    let mut dt = (0..geom.len())
         .map(|t| {
             let m = mats.get(t);
-            time_step(geom.size[t], m.wave_modulus(), penalty, m.density, safety)
+            0.85 * geom.size[t] / ((m.wave_modulus() + penalty) / m.density).sqrt()
         })
-        .fold(f64::INFINITY, f64::min)
-}
-
-/// The largest normal or tangential penalty in `table` (for `stable_time_step`).
-pub fn max_penalty(table: &[JointMaterial]) -> f64 {
-    table
-        .iter()
-        .map(|m| m.normal_penalty.max(m.tangential_penalty))
-        .fold(0.0, f64::max)
-}
-
-/// Elastic energy of every triangle (see `cst`), written into `energy`; returns the sum.
-pub fn elastic_energy(
-    geom: &CstGeometry,
-    mats: Assignment<'_, ElasticConstants>,
-    pos: Coords<'_>,
-    delta_t: Option<&[f64]>,
-    energy: &mut [f64],
-) -> f64 {
-    cst::triangle_energies(geom, mats, pos, delta_t, energy)
-}
-
-/// Recoverable energy of every joint at its stored damage (see `joint`), written into `energy`;
-/// returns the sum.
-pub fn joint_energy(
-    geom: &JointGeometry,
-    mats: Assignment<'_, JointMaterial>,
-    pos: Coords<'_>,
-    state: &JointState,
-    energy: &mut [f64],
-) -> f64 {
-    joint::joint_energies(geom, mats, pos, state, energy)
+        .fold(f64::INFINITY, f64::min);
+    if mu > 0.0 {
+        dt = dt.min(2.0 * min_node_mass / mu);
+    }
+    dt
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mechanics::cst::{triangle_forces, Forces};
-    use crate::mechanics::joint::joint_forces;
-    use crate::mechanics::material::{ElasticMaterial, PlaneMode};
+    use crate::mechanics::cst::{triangle_energies, triangle_forces, Coords, Forces};
+    use crate::mechanics::forces::TriangleInputs;
+    use crate::mechanics::forces::{joint_pass, triangle_pass, EdgeSlots, JointInputs};
+    use crate::mechanics::joint::{IntactConstants, JointGeometry, JointState};
+    use crate::mechanics::material::{ElasticMaterial, JointMaterial, PlaneMode};
+
+    /// One production update of every node with no loads and no contact.
+    fn update(
+        mass: &[f64],
+        f: (&[f64], &[f64]),
+        fixed: (&[f64], &[f64]),
+        motion: Motion<'_>,
+        mu: f64,
+        dt: f64,
+    ) -> [f64; 3] {
+        let zero = vec![0.0; mass.len()];
+        let inp = UpdateInputs {
+            mass,
+            fx: f.0,
+            fy: f.1,
+            vx_fixed: fixed.0,
+            vy_fixed: fixed.1,
+            ext_fx: &zero,
+            ext_fy: &zero,
+            contact: None,
+        };
+        central_difference_update(&inp, motion, mu, dt)
+    }
 
     fn unit_mat() -> ElasticConstants {
         ElasticMaterial {
@@ -216,7 +258,7 @@ mod tests {
             let (sx, sy) = (x[0] - anchor[0], y[0] - anchor[1]);
             fx[0] -= k * sx;
             fy[0] -= k * sy;
-            let pe = elastic_energy(
+            let pe = triangle_energies(
                 &g,
                 Assignment::uniform(&mat),
                 Coords { x: &x, y: &y },
@@ -227,10 +269,11 @@ mod tests {
             let e0v = *e0.get_or_insert(e);
             drift = drift.max((e - e0v).abs() / e0v);
             last = e / e0v;
-            central_difference_step(
+            let free = [f64::NAN; 3];
+            update(
                 &mass,
-                &fx,
-                &fy,
+                (&fx, &fy),
+                (&free, &free),
                 Motion {
                     x: &mut x,
                     y: &mut y,
@@ -269,13 +312,14 @@ mod tests {
     }
 
     #[test]
-    fn fixed_node_does_not_move() {
-        let mass = [f64::INFINITY, 1.0];
+    fn prescribed_components_move_at_their_velocity() {
+        let mass = [2.0, 1.0];
         let (mut x, mut y, mut vx, mut vy) = ([0.0; 2], [0.0; 2], [0.0; 2], [0.0; 2]);
-        central_difference_step(
+        // node 0: x fixed at rest, y prescribed at 3 m/s; node 1 free
+        let w = update(
             &mass,
-            &[5.0, 1.0],
-            &[5.0, 0.0],
+            (&[5.0, 1.0], &[5.0, 0.0]),
+            (&[0.0, f64::NAN], &[3.0, f64::NAN]),
             Motion {
                 x: &mut x,
                 y: &mut y,
@@ -285,9 +329,14 @@ mod tests {
             0.5,
             0.1,
         );
-        assert_eq!((x[0], y[0]), (0.0, 0.0));
+        assert_eq!((x[0], vx[0]), (0.0, 0.0));
+        assert!((vy[0] - 3.0).abs() < 1e-15 && (y[0] - 0.3).abs() < 1e-15);
         assert!((vx[1] - 0.1).abs() < 1e-15 && (x[1] - 0.01).abs() < 1e-15);
-        assert!((kinetic_energy(&mass, &vx, &vy) - 0.005).abs() < 1e-15);
+        assert!((kinetic_energy(&mass, &vx, &vy) - (9.0 + 0.005)).abs() < 1e-12);
+        // the prescribed y does -(f - 0) v dt = -5 * 3 * 0.1; damping on node 1's x only
+        assert!((w[0] + 1.5).abs() < 1e-12, "{w:?}");
+        assert!((w[1] - 0.5 * 0.05 * 0.05 * 0.1).abs() < 1e-15, "{w:?}");
+        assert_eq!(w[2], 0.0);
     }
 
     /// The time step estimate against the true stability limit `2 / omega_max` of a
@@ -320,32 +369,48 @@ mod tests {
             };
             let mut mass = vec![0.0; 6];
             g.node_masses(&mut mass);
+            let (mut mass_free, free) = (vec![0.0; 6], vec![f64::NAN; 6]);
+            g.node_masses(&mut mass_free);
+            let jk = IntactConstants::of(&jm);
+            let zero = vec![0.0; 6];
+            // the step's own passes: joints into edge slots, then the triangle pass
             let force = |x: &[f64], y: &[f64]| {
-                let (mut fx, mut fy) = (vec![0.0; 6], vec![0.0; 6]);
-                triangle_forces(
-                    &g,
-                    Assignment::uniform(&mat),
-                    Coords { x, y },
-                    None,
-                    Forces {
-                        fx: &mut fx,
-                        fy: &mut fy,
-                    },
-                    None,
-                );
+                let mut slots = vec![[0.0; 4]; 6];
                 let mut st = JointState::new(1);
-                joint_forces(
-                    &jg,
-                    Assignment::uniform(&jm),
-                    Coords { x, y },
-                    &mut st,
-                    0.0,
-                    Forces {
-                        fx: &mut fx,
-                        fy: &mut fy,
-                    },
+                let jin = JointInputs {
+                    geom: &jg,
+                    mats: Assignment::uniform(&jm),
+                    intact: Assignment::uniform(&jk),
+                    x,
+                    y,
+                    frozen_sigma_n: None,
+                };
+                let (d, b) = (&mut st.damage, &mut st.broken);
+                joint_pass(
+                    &jin,
+                    0..1,
+                    d,
+                    b,
+                    EdgeSlots::new(&mut slots),
                     &mut Vec::new(),
                 );
+                let mats = [mat];
+                let tin = TriangleInputs {
+                    geom: &g,
+                    mats: &mats,
+                    tri_mat: &[0, 0],
+                    delta_t: &[0.0, 0.0],
+                    x,
+                    y,
+                    ext_fx: &zero,
+                    ext_fy: &zero,
+                    slots: &slots,
+                    contact: None,
+                    vx_fixed: &free,
+                    vy_fixed: &free,
+                };
+                let (mut fx, mut fy) = (vec![0.0; 6], vec![0.0; 6]);
+                triangle_pass(&tin, 0, &mut fx, &mut fy);
                 let mut f = fx;
                 f.extend(fy);
                 f
@@ -380,17 +445,20 @@ mod tests {
                 .fold(0.0f64, |m, &v| m.max(v))
                 .sqrt();
             let dt_crit = 2.0 / omega_max;
-            let est = stable_time_step(&g, Assignment::uniform(&mat), max_penalty(&[jm]), 1.0);
-            let ratio = dt_crit / est;
-            eprintln!(
-                "p = {pe} E: dt_crit = {dt_crit:e}, estimate(safety 1) = {est:e}, ratio {ratio}"
-            );
-            // The estimate is of the right size, and safety 0.5 is stable with margin.
-            assert!((0.6..1.5).contains(&ratio), "ratio {ratio}");
-            assert!(0.5 * est < 0.8 * dt_crit);
+            let penalty = jm.normal_penalty.max(jm.tangential_penalty);
+            let est = stable_time_step(&g, Assignment::uniform(&mat), penalty, mass[0], 0.0);
+            let ratio = est / dt_crit;
+            eprintln!("p = {pe} E: dt_crit = {dt_crit:e}, estimate = {est:e}, ratio {ratio}");
+            // The estimate is stable and close: 0.73-0.90 of the limit on the verification
+            // meshes.
+            assert!((0.6..1.0).contains(&ratio), "ratio {ratio}");
             // Penalty stiffening matters: without it the estimate would be unstable.
-            let no_p = stable_time_step(&g, Assignment::uniform(&mat), 0.0, 1.0);
+            let no_p = stable_time_step(&g, Assignment::uniform(&mat), 0.0, mass[0], 0.0);
             assert!(no_p > dt_crit);
+            // Damping limits the step to 2 m / mu.
+            let damped = stable_time_step(&g, Assignment::uniform(&mat), penalty, 1.0, 1e9);
+            assert_eq!(damped, 2e-9);
+            assert_eq!(mass_free, mass);
         }
     }
 }

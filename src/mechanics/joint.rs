@@ -42,12 +42,12 @@
 //! One damage value per joint: each Gauss point uses `max(D_hist, its own D)`, and the new
 //! `D_hist` is the largest of them.
 //!
-//! Kernels: `joint_forces` adds forces to the node arrays directly; `joint_contributions` writes
-//! each joint's 8 force components into its own slot (parallel-friendly, state per joint only),
-//! and `assemble_joint_forces` adds them serially in joint order (reproducible sums). Neither
-//! allocates, except that recording a breakage pushes onto the caller's event vector.
+//! Here: the law at a point and for one joint (`joint_response`, the reference; Newton's
+//! frozen variant; `intact_joint_forces`, the same law on its undamaged pre-peak branch without
+//! transcendental calls), the joint geometry and state, and the energies. The step runs them
+//! through `forces::joint_pass`.
 
-use super::cst::{Coords, Forces};
+use super::cst::Coords;
 use super::material::{Assignment, JointMaterial};
 
 /// Softening parameters of Munjiza's curve.
@@ -118,6 +118,9 @@ impl JointGeometry {
         }
         let nt = x0.len() / 3;
         let mut g = JointGeometry::default();
+        // every triangle edge carries at most one joint (the edge slots of the force pass
+        // rely on it)
+        let mut edge_taken = vec![false; 3 * nt];
         for (j, (tri, edge)) in joints.into_iter().enumerate() {
             if tri[0] as usize >= nt || tri[1] as usize >= nt || edge[0] > 2 || edge[1] > 2 {
                 return Err(format!(
@@ -128,6 +131,14 @@ impl JointGeometry {
                 return Err(format!("joint {j}: bonds triangle {} to itself", tri[0]));
             }
             let n = joint_nodes(tri, edge).map(|v| v as usize);
+            for (t, e) in [(tri[0], edge[0]), (tri[1], edge[1])] {
+                let slot = 3 * t as usize + e as usize;
+                if std::mem::replace(&mut edge_taken[slot], true) {
+                    return Err(format!(
+                        "joint {j}: edge {e} of triangle {t} carries a joint already"
+                    ));
+                }
+            }
             let (tx, ty) = (x0[n[1]] - x0[n[0]], y0[n[1]] - y0[n[0]]);
             let h = tx.hypot(ty);
             if !(h > 0.0 && h.is_finite()) {
@@ -479,6 +490,93 @@ fn joint_response_with(
     r
 }
 
+/// The constants of the law's intact branch per material, precomputed so that an intact
+/// joint's evaluation needs no tangent and almost no division.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IntactConstants {
+    pub normal_penalty: f64,
+    pub tensile_strength: f64,
+    pub cohesion: f64,
+    /// `tan(phi)`.
+    pub tan_phi: f64,
+    /// `1 / (2 f_t)`.
+    pub half_inv_ft: f64,
+    /// `p_t / 2`.
+    pub half_pt: f64,
+}
+
+impl IntactConstants {
+    pub fn of(m: &JointMaterial) -> Self {
+        IntactConstants {
+            normal_penalty: m.normal_penalty,
+            tensile_strength: m.tensile_strength,
+            cohesion: m.cohesion,
+            tan_phi: m.friction_angle.tan(),
+            half_inv_ft: 0.5 / m.tensile_strength,
+            half_pt: 0.5 * m.tangential_penalty,
+        }
+    }
+}
+
+/// The forces of an undamaged joint (`D_hist = 0`) while both Gauss points lie before the
+/// peak in opening and in slip, where the law is `sigma = f_t g(o / o_t)` (or the penalty
+/// `p_n o / h` in compression) and `tau = f_s g(|s| / s_p) sign(s)` with no damage: the
+/// state of almost every joint in a scene. `None` where a point leaves that branch (or face
+/// A has collapsed): the caller evaluates the full law ([`joint_response`]), which equals
+/// this on the branch (tested to round-off). Node order as `JointResponse::force`.
+#[inline(always)]
+pub fn intact_joint_forces(
+    k: &IntactConstants,
+    h: f64,
+    orient: f64,
+    p: [[f64; 2]; 4],
+) -> Option<[f64; 8]> {
+    let (tx, ty) = (p[1][0] - p[0][0], p[1][1] - p[0][1]);
+    let l2 = tx * tx + ty * ty;
+    if l2.is_nan() || l2 <= 0.0 {
+        return None;
+    }
+    let len = l2.sqrt();
+    let inv_len = 1.0 / len;
+    let et = [tx * inv_len, ty * inv_len];
+    let en = [orient * et[1], -orient * et[0]];
+    let d0 = [p[2][0] - p[0][0], p[2][1] - p[0][1]];
+    let d1 = [p[3][0] - p[1][0], p[3][1] - p[1][1]];
+    let opening = [d0[0] * en[0] + d0[1] * en[1], d1[0] * en[0] + d1[1] * en[1]];
+    let slip = [d0[0] * et[0] + d0[1] * et[1], d1[0] * et[0] + d1[1] * et[1]];
+    let inv_h = 1.0 / h;
+    let kn = k.normal_penalty * inv_h;
+    let w = 0.5 * len;
+    let (mut fa0, mut fa1) = ([0.0; 2], [0.0; 2]);
+    for xi in GAUSS_XI {
+        let o = (1.0 - xi) * opening[0] + xi * opening[1];
+        let s = (1.0 - xi) * slip[0] + xi * slip[1];
+        let (sigma, fs) = if o < 0.0 {
+            let sigma = kn * o;
+            (sigma, k.cohesion - sigma * k.tan_phi)
+        } else {
+            let u = o * kn * k.half_inv_ft;
+            if u >= 1.0 {
+                return None;
+            }
+            (k.tensile_strength * u * (2.0 - u), k.cohesion)
+        };
+        let us = s.abs() * k.half_pt * inv_h / fs;
+        if us >= 1.0 {
+            return None;
+        }
+        let tau = fs * us * (2.0 - us) * s.signum();
+        let tr = [sigma * en[0] + tau * et[0], sigma * en[1] + tau * et[1]];
+        for c in 0..2 {
+            fa0[c] += w * (1.0 - xi) * tr[c];
+            fa1[c] += w * xi * tr[c];
+        }
+    }
+    Some([
+        fa0[0], fa0[1], fa1[0], fa1[1], -fa0[0], -fa0[1], -fa1[0], -fa1[1],
+    ])
+}
+
 #[inline]
 fn node_positions(pos: Coords<'_>, n: &[u32; 4]) -> [[f64; 2]; 4] {
     n.map(|i| [pos.x[i as usize], pos.y[i as usize]])
@@ -501,101 +599,6 @@ fn check_lengths(
         pos.y.len(),
         "joint kernel: x and y lengths differ"
     );
-}
-
-/// Evaluates joint `j`, updates its state and records a breakage; returns its forces (zero
-/// when broken).
-#[inline]
-fn step_joint(
-    j: usize,
-    geom: &JointGeometry,
-    mats: Assignment<'_, JointMaterial>,
-    pos: Coords<'_>,
-    state: &mut JointState,
-    time: f64,
-    events: &mut Vec<BreakEvent>,
-) -> [f64; 8] {
-    if state.broken[j] {
-        return [0.0; 8];
-    }
-    let p = node_positions(pos, &geom.nodes[j]);
-    let r = joint_response(mats.get(j), geom.h[j], geom.orient[j], state.damage[j], p);
-    state.damage[j] = r.damage;
-    if let Some((mode, d1, d2)) = r.broke {
-        state.broken[j] = true;
-        events.push(BreakEvent {
-            joint: j,
-            time,
-            step: 0,
-            x: 0.25 * (p[0][0] + p[1][0] + p[2][0] + p[3][0]),
-            y: 0.25 * (p[0][1] + p[1][1] + p[2][1] + p[3][1]),
-            mode,
-            d_mode1: d1,
-            d_mode2: d2,
-            at: BreakContext::default(),
-        });
-    }
-    r.force
-}
-
-/// Adds the forces of all intact joints to the node force arrays, updates the damage state and
-/// appends a `BreakEvent` (at `time`) for every joint that breaks now.
-pub fn joint_forces(
-    geom: &JointGeometry,
-    mats: Assignment<'_, JointMaterial>,
-    pos: Coords<'_>,
-    state: &mut JointState,
-    time: f64,
-    forces: Forces<'_>,
-    events: &mut Vec<BreakEvent>,
-) {
-    check_lengths(geom, mats, pos, state);
-    assert!(forces.fx.len() == pos.x.len() && forces.fy.len() == pos.x.len());
-    for j in 0..geom.len() {
-        let f = step_joint(j, geom, mats, pos, state, time, events);
-        for (k, &n) in geom.nodes[j].iter().enumerate() {
-            forces.fx[n as usize] += f[2 * k];
-            forces.fy[n as usize] += f[2 * k + 1];
-        }
-    }
-}
-
-/// Like `joint_forces`, but writes each joint's node forces into `contrib[j]` (node order of
-/// `JointGeometry::nodes`, zero for broken joints) instead of the node arrays.
-pub fn joint_contributions(
-    geom: &JointGeometry,
-    mats: Assignment<'_, JointMaterial>,
-    pos: Coords<'_>,
-    state: &mut JointState,
-    time: f64,
-    contrib: &mut [[f64; 8]],
-    events: &mut Vec<BreakEvent>,
-) {
-    check_lengths(geom, mats, pos, state);
-    assert_eq!(
-        contrib.len(),
-        geom.len(),
-        "joint_contributions: one slot per joint"
-    );
-    for (j, c) in contrib.iter_mut().enumerate() {
-        *c = step_joint(j, geom, mats, pos, state, time, events);
-    }
-}
-
-/// Adds per-joint contributions to the node force arrays in joint order (a fixed order: the
-/// sums do not depend on how the contributions were computed).
-pub fn assemble_joint_forces(geom: &JointGeometry, contrib: &[[f64; 8]], forces: Forces<'_>) {
-    assert_eq!(
-        contrib.len(),
-        geom.len(),
-        "assemble_joint_forces: one slot per joint"
-    );
-    for (n, f) in geom.nodes.iter().zip(contrib) {
-        for k in 0..4 {
-            forces.fx[n[k] as usize] += f[2 * k];
-            forces.fy[n[k] as usize] += f[2 * k + 1];
-        }
-    }
 }
 
 /// Recoverable energy per unit length of a joint point at frozen damage `d_hist`: the
@@ -678,7 +681,47 @@ pub fn joint_energies(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::mechanics::forces::{joint_pass, EdgeSlots, JointBreak, JointInputs};
     use crate::mechanics::material::SOFTENING_AREA;
+
+    /// Node forces of all joints through the step's own joint pass (`forces::joint_pass`
+    /// into edge slots, read back per node), the state updated and breakages appended.
+    fn joint_node_forces(
+        g: &JointGeometry,
+        m: &JointMaterial,
+        pos: Coords<'_>,
+        st: &mut JointState,
+        breaks: &mut Vec<JointBreak>,
+    ) -> (Vec<f64>, Vec<f64>) {
+        let n = pos.x.len();
+        let mut slots = vec![[0.0; 4]; n];
+        let k = IntactConstants::of(m);
+        let inp = JointInputs {
+            geom: g,
+            mats: Assignment::uniform(m),
+            intact: Assignment::uniform(&k),
+            x: pos.x,
+            y: pos.y,
+            frozen_sigma_n: None,
+        };
+        joint_pass(
+            &inp,
+            0..g.len(),
+            &mut st.damage,
+            &mut st.broken,
+            EdgeSlots::new(&mut slots),
+            breaks,
+        );
+        let (mut fx, mut fy) = (vec![0.0; n], vec![0.0; n]);
+        for (i, s) in slots.iter().enumerate() {
+            let next = 3 * (i / 3) + (i % 3 + 1) % 3;
+            fx[i] += s[0];
+            fy[i] += s[1];
+            fx[next] += s[2];
+            fy[next] += s[3];
+        }
+        (fx, fy)
+    }
 
     fn mat() -> JointMaterial {
         JointMaterial {
@@ -788,7 +831,7 @@ mod tests {
         u_peak: f64,
         n: usize,
         angle: f64,
-    ) -> (f64, f64, Vec<BreakEvent>) {
+    ) -> (f64, f64, Vec<(usize, JointBreak)>) {
         let m = mat();
         let (x0, y0, g) = pair(angle);
         let (s, c) = angle.sin_cos();
@@ -805,19 +848,9 @@ mod tests {
                 x[k] += d[0] * u;
                 y[k] += d[1] * u;
             }
-            let (mut fx, mut fy) = (vec![0.0; 6], vec![0.0; 6]);
-            joint_forces(
-                &g,
-                Assignment::uniform(&m),
-                Coords { x: &x, y: &y },
-                &mut st,
-                i as f64,
-                Forces {
-                    fx: &mut fx,
-                    fy: &mut fy,
-                },
-                &mut ev,
-            );
+            let mut br = Vec::new();
+            let (fx, fy) = joint_node_forces(&g, &m, Coords { x: &x, y: &y }, &mut st, &mut br);
+            ev.extend(br.into_iter().map(|b| (i, b)));
             // Force the joint exerts on face B along the pull; the puller works against it.
             let fb = (fx[3] + fx[5]) * d[0] + (fy[3] + fy[5]) * d[1];
             let sum: f64 = fx.iter().sum::<f64>().abs() + fy.iter().sum::<f64>().abs();
@@ -863,14 +896,15 @@ mod tests {
                 "{pre} vs {pre_exact}"
             );
             assert_eq!(ev.len(), 1);
-            assert_eq!(ev[0].mode, BreakMode::Tensile);
+            let (i_b, b) = ev[0];
+            assert_eq!(b.mode, BreakMode::Tensile);
             let (s, c) = angle.sin_cos();
-            let u_b = ev[0].time / n as f64 * umax;
+            let u_b = i_b as f64 / n as f64 * umax;
             assert!(u_b >= or * (1.0 - 1e-6) && u_b <= or * 1.001);
             // Midpoint: (H/2, -u/2) rotated.
             let (mx, my) = (0.5 * H, -0.5 * u_b);
-            assert!((ev[0].x - (c * mx - s * my)).abs() < 1e-12);
-            assert!((ev[0].y - (s * mx + c * my)).abs() < 1e-12);
+            assert!((b.x - (c * mx - s * my)).abs() < 1e-12);
+            assert!((b.y - (s * mx + c * my)).abs() < 1e-12);
         }
     }
 
@@ -892,7 +926,7 @@ mod tests {
         );
         assert!((pre - 2.0 / 3.0 * c * sp * H).abs() < 0.01 * pre);
         assert_eq!(ev.len(), 1);
-        assert_eq!(ev[0].mode, BreakMode::Shear);
+        assert_eq!(ev[0].1.mode, BreakMode::Shear);
     }
 
     #[test]
@@ -903,24 +937,12 @@ mod tests {
         let (x0, y0, g) = pair(0.0);
         let mut st = JointState::new(1);
         let mut ev = Vec::new();
-        let at = |o: f64, st: &mut JointState, ev: &mut Vec<BreakEvent>| {
+        let at = |o: f64, st: &mut JointState, ev: &mut Vec<JointBreak>| {
             let mut y = y0.clone();
             for v in &mut y[3..6] {
                 *v -= o;
             }
-            let (mut fx, mut fy) = (vec![0.0; 6], vec![0.0; 6]);
-            joint_forces(
-                &g,
-                Assignment::uniform(&m),
-                Coords { x: &x0, y: &y },
-                st,
-                0.0,
-                Forces {
-                    fx: &mut fx,
-                    fy: &mut fy,
-                },
-                ev,
-            );
+            let (_, fy) = joint_node_forces(&g, &m, Coords { x: &x0, y: &y }, st, ev);
             // Normal force pulling face B back (+y).
             fy[3] + fy[5]
         };
@@ -971,45 +993,43 @@ mod tests {
             yc[k] += 0.3 * ot;
             xc[k] += 0.1 * ot;
         }
-        let (mut fx, mut fy) = (vec![0.0; 12], vec![0.0; 12]);
-        let mut s1 = JointState::new(2);
+        let mut st = JointState::new(2);
         let mut ev = Vec::new();
         let pos = Coords { x: &xc, y: &yc };
-        joint_forces(
-            &g,
-            Assignment::uniform(&m),
-            pos,
-            &mut s1,
-            0.0,
-            Forces {
-                fx: &mut fx,
-                fy: &mut fy,
-            },
-            &mut ev,
-        );
-        let mut c = vec![[0.0; 8]; 2];
-        let mut s2 = JointState::new(2);
-        joint_contributions(
-            &g,
-            Assignment::uniform(&m),
-            pos,
-            &mut s2,
-            0.0,
-            &mut c,
-            &mut ev,
-        );
-        let (mut gx, mut gy) = (vec![0.0; 12], vec![0.0; 12]);
-        assemble_joint_forces(
-            &g,
-            &c,
-            Forces {
-                fx: &mut gx,
-                fy: &mut gy,
-            },
-        );
-        assert_eq!(fx, gx);
-        assert_eq!(fy, gy);
-        assert_eq!(s1, s2);
+        let (gx, gy) = joint_node_forces(&g, &m, pos, &mut st, &mut ev);
+        // the pass's node sums are each joint's full-law forces scattered to its nodes (the
+        // pass takes the intact branch here: equal to round-off)
+        let (mut fx, mut fy) = (vec![0.0; 12], vec![0.0; 12]);
+        for j in 0..2 {
+            let r = joint_response(
+                &m,
+                g.h[j],
+                g.orient[j],
+                0.0,
+                node_positions(pos, &g.nodes[j]),
+            );
+            for (k, &nd) in g.nodes[j].iter().enumerate() {
+                fx[nd as usize] += r.force[2 * k];
+                fy[nd as usize] += r.force[2 * k + 1];
+            }
+        }
+        let scale = m.tensile_strength * H;
+        for i in 0..12 {
+            assert!(
+                (fx[i] - gx[i]).abs() <= 1e-12 * scale,
+                "node {i}: {} vs {}",
+                fx[i],
+                gx[i]
+            );
+            assert!(
+                (fy[i] - gy[i]).abs() <= 1e-12 * scale,
+                "node {i}: {} vs {}",
+                fy[i],
+                gy[i]
+            );
+        }
+        assert_eq!(st, JointState::new(2));
+        assert!(ev.is_empty());
         // Both joints are open by 0.3 o_t: the mirror image has the mirrored forces.
         for (jj, sign) in [(0usize, 1.0), (1, -1.0)] {
             let r = joint_response(
@@ -1028,6 +1048,61 @@ mod tests {
         let dx: f64 = (0..6).map(|k| gx[k] - gx[k + 6]).map(f64::abs).sum();
         let dy: f64 = (0..6).map(|k| gy[k] + gy[k + 6]).map(f64::abs).sum();
         assert!(dx + dy < 1e-9 * m.tensile_strength * H);
+    }
+
+    /// The intact branch equals the full law wherever it answers, and answers exactly where
+    /// the joint is undamaged and both points are before the peak.
+    #[test]
+    fn intact_branch_equals_full_law() {
+        let m = mat();
+        let k = IntactConstants::of(&m);
+        let ot = m.peak_opening(H);
+        let sp = m.peak_slip(H, m.cohesion);
+        let (x0, y0, g) = pair(0.4);
+        // a fixed pseudo-random walk over openings and slips of both ends, -2 .. 2 peaks
+        let mut seed = 12345u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 4.0 - 2.0
+        };
+        let (mut hits, mut misses) = (0, 0);
+        for _ in 0..4000 {
+            let (o0, o1, s0, s1) = (rnd() * ot, rnd() * ot, rnd() * sp, rnd() * sp);
+            let (mut x, mut y) = (x0.clone(), y0.clone());
+            // node 3 starts on node 0 (corner 0 of triangle 1), node 5 on node 1
+            let (sn, cs) = 0.4f64.sin_cos();
+            let (en, et) = ([sn, -cs], [cs, sn]);
+            for (node, o, s) in [(3, o0, s0), (5, o1, s1)] {
+                x[node] += o * en[0] + s * et[0];
+                y[node] += o * en[1] + s * et[1];
+            }
+            let p = g.nodes[0].map(|i| [x[i as usize], y[i as usize]]);
+            let full = joint_response(&m, g.h[0], g.orient[0], 0.0, p);
+            let fast = intact_joint_forces(&k, g.h[0], g.orient[0], p);
+            let on_branch = full.damage == 0.0
+                && full.opening.iter().all(|&o| o < ot * (1.0 - 1e-9))
+                && full.slip.iter().all(|&s| s.abs() < 0.5 * sp);
+            match fast {
+                Some(f) => {
+                    hits += 1;
+                    assert_eq!(full.damage, 0.0, "fast branch taken with damage");
+                    let scale = m.cohesion.max(m.tensile_strength) * H;
+                    for (c, (a, b)) in f.iter().zip(&full.force).enumerate() {
+                        assert!((a - b).abs() <= 1e-12 * scale, "component {c}: {a} vs {b}");
+                    }
+                }
+                None => {
+                    misses += 1;
+                    assert!(!on_branch, "undamaged pre-peak state refused: {full:?}");
+                }
+            }
+        }
+        assert!(
+            hits > 300 && misses > 300,
+            "{hits} on the branch, {misses} off"
+        );
     }
 
     #[test]

@@ -2,6 +2,7 @@
 //! Munjiza/Yan joint law. Plain functions over slices; no MPI, no I/O.
 
 pub mod cst;
+pub mod forces;
 pub mod integrate;
 pub mod joint;
 pub mod material;

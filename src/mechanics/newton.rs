@@ -221,8 +221,8 @@ impl NewtonSolver {
             tri_mat: &mech.tri_mat,
             delta_t: &mech.delta_t,
             joints: &mech.joints,
-            joint_mats: &mech.joint_mats,
-            joint_mat: &mech.joint_mat,
+            joint_mats: mech.joint_materials().0,
+            joint_mat: mech.joint_materials().1,
             state: &mech.state,
             sigma_n: &mech.frozen_sigma_n,
             // the floor serves the multigrid only: a direct solve factorises the tangent
@@ -371,21 +371,16 @@ fn triangle_tangent(mech: &TangentView<'_>, t: usize, x: &[f64], y: &[f64]) -> [
 
 /// Holds every joint's shear strength at its current compression (the frozen law's).
 fn freeze_compression(mech: &mut MechanicalProblem) {
-    let (g, jm, jmat, x, y) = (
-        &mech.joints,
-        &mech.joint_mats,
-        &mech.joint_mat,
-        &mech.x,
-        &mech.y,
-    );
-    mech.frozen_sigma_n
-        .par_iter_mut()
-        .enumerate()
+    let (g, (jm, jmat), x, y) = (&mech.joints, mech.joint_materials(), &mech.x, &mech.y);
+    let frozen: Vec<[f64; 2]> = (0..g.len())
+        .into_par_iter()
         .with_min_len(CHUNK)
-        .for_each(|(j, c)| {
+        .map(|j| {
             let p = g.nodes[j].map(|i| [x[i as usize], y[i as usize]]);
-            *c = joint_compression(&jm[jmat[j] as usize], g.h[j], g.orient[j], p);
-        });
+            joint_compression(&jm[jmat[j] as usize], g.h[j], g.orient[j], p)
+        })
+        .collect();
+    mech.frozen_sigma_n = frozen;
 }
 
 /// An intact joint's 8 x 8 tangent and, where its pre-peak stiffness is low, the floor that

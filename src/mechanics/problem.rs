@@ -9,9 +9,14 @@
 use super::cst::{
     cst_response, triangle_energies, triangle_forces, Coords, CstGeometry, Forces, TriangleFields,
 };
+use super::forces::{
+    joint_pass, triangle_pass, EdgeSlots, JointBreak, JointInputs, TriangleInputs,
+};
+use super::integrate::{
+    central_difference_update, kinetic_energy, stable_time_step, Motion, UpdateInputs,
+};
 use super::joint::{
-    joint_energies, joint_response, joint_response_frozen, BreakContext, BreakEvent, JointGeometry,
-    JointState,
+    joint_energies, BreakContext, BreakEvent, IntactConstants, JointGeometry, JointState,
 };
 use rayon::prelude::*;
 use std::time::Instant;
@@ -23,11 +28,13 @@ const CHUNK: usize = 2048;
 #[derive(Clone, Copy, Debug, Default)]
 pub struct MechanicalTimers {
     pub exchange: f64,
+    /// The triangle pass: CST forces and the fixed-order node sums with the residual.
     pub triangles: f64,
+    /// The joint pass: the law of every joint into the edge slots.
     pub joints: f64,
     /// Contact detection, exchange and pair forces.
     pub contact: f64,
-    /// Force assembly in fixed order, residual and reactions.
+    /// Crack events and support reactions.
     pub assembly: f64,
     pub integration: f64,
 }
@@ -128,15 +135,18 @@ pub struct MechanicalProblem {
     pub mats: Vec<ElasticConstants>,
     pub tri_mat: Vec<u32>,
     pub joints: JointGeometry,
-    pub joint_mats: Vec<JointMaterial>,
-    pub joint_mat: Vec<u32>,
+    /// Joint materials (set with `set_joint_materials`) and each joint's index into them.
+    joint_mats: Vec<JointMaterial>,
+    /// The intact branch's constants of `joint_mats`.
+    joint_intact: Vec<IntactConstants>,
+    joint_mat: Vec<u32>,
     pub state: JointState,
     /// Local joint on each owned triangle edge (`u32::MAX`: none).
     pub tri_edge_joint: Vec<[u32; 3]>,
     pub joint_tri: Vec<[u32; 2]>,
     pub joint_gid: Vec<u64>,
-    contrib: Vec<[f64; 8]>,
-    just_broke: Vec<Option<BreakEvent>>,
+    /// Joint forces per triangle edge (`forces::EdgeSlots`), owned and ghost triangles.
+    edge_slots: Vec<[f64; 4]>,
     /// Mechanical steps taken (relaxation included): the order of crack events.
     pub steps: u64,
     /// Heat step of the forces (the crack events' `heat_step`): counts the distinct times
@@ -147,8 +157,6 @@ pub struct MechanicalProblem {
     /// Stress-free temperature (K): a crack event's temperature is it plus the rise.
     pub reference_temperature: f64,
     pub timers: MechanicalTimers,
-    int_fx: Vec<f64>,
-    int_fy: Vec<f64>,
     /// Temperature rise above the stress-free temperature, per owned triangle.
     pub delta_t: Vec<f64>,
     /// Cauchy stress and strain per owned triangle (after `update_fields`).
@@ -267,20 +275,18 @@ impl MechanicalProblem {
             tri_mat,
             joints,
             joint_mats: joint.to_vec(),
+            joint_intact: joint.iter().map(IntactConstants::of).collect(),
             joint_mat,
             state: JointState::new(nj),
             tri_edge_joint: sub.tri_edge_joint.clone(),
             joint_tri: sub.joint_tri.clone(),
             joint_gid: sub.joint_gid.clone(),
-            contrib: vec![[0.0; 8]; nj],
-            just_broke: vec![None; nj],
+            edge_slots: vec![[0.0; 4]; n_nodes],
             steps: 0,
             heat_step: 0,
             heat_step_time: 0.0,
             reference_temperature: 0.0,
             timers: MechanicalTimers::default(),
-            int_fx: vec![0.0; 3 * n],
-            int_fy: vec![0.0; 3 * n],
             delta_t: vec![0.0; n],
             stress: std::array::from_fn(|_| vec![0.0; n]),
             strain: std::array::from_fn(|_| vec![0.0; n]),
@@ -383,18 +389,42 @@ impl MechanicalProblem {
         // 5 p_c puts the estimate at ~0.8 of the measured limit of a contact-dominated impact
         // (unstable at 1.2-1.5 times an estimate with 3 p_c), the margin the joints have
         let penalty = penalty + 5.0 * contact_penalty;
-        let mut dt = (0..self.n_tri)
-            .map(|t| {
-                let m = &self.mats[self.tri_mat[t] as usize];
-                0.85 * self.geom.size[t] / ((m.wave_modulus() + penalty) / m.density).sqrt()
-            })
-            .fold(f64::INFINITY, f64::min);
-        let mu = self.settings.damping;
-        if mu > 0.0 {
-            let mmin = self.mass.iter().copied().fold(f64::INFINITY, f64::min);
-            dt = dt.min(2.0 * mmin / mu);
-        }
+        let mmin = self.mass.iter().copied().fold(f64::INFINITY, f64::min);
+        let dt = stable_time_step(
+            &self.geom,
+            Assignment::indexed(&self.mats, &self.tri_mat).expect("materials"),
+            penalty,
+            mmin,
+            self.settings.damping,
+        );
         comm.min(dt)
+    }
+
+    /// Joint materials and each joint's index into them.
+    pub fn joint_materials(&self) -> (&[JointMaterial], &[u32]) {
+        (&self.joint_mats, &self.joint_mat)
+    }
+
+    /// Replaces the joint materials: joint `j` uses `table[index[j]]`.
+    pub fn set_joint_materials(&mut self, table: Vec<JointMaterial>, index: Vec<u32>) {
+        assert_eq!(
+            index.len(),
+            self.joints.len(),
+            "one material index per joint"
+        );
+        assert!(index.iter().all(|&i| (i as usize) < table.len()));
+        self.joint_intact = table.iter().map(IntactConstants::of).collect();
+        self.joint_mats = table;
+        self.joint_mat = index;
+    }
+
+    /// Joints this rank owns (those whose side-a triangle it owns; cut joints are held by
+    /// both ranks).
+    pub fn owned_joints(&self) -> usize {
+        self.joint_tri
+            .iter()
+            .filter(|t| (t[0] as usize) < self.n_tri)
+            .count()
     }
 
     /// The largest contact penalty (Pa), 0 without contact.
@@ -422,108 +452,51 @@ impl MechanicalProblem {
             self.heat_step_time = time;
         }
         self.forward_positions(comm);
-        self.fx.copy_from_slice(&self.ext_fx);
-        self.fy.copy_from_slice(&self.ext_fy);
-        let t_cst = Instant::now();
-        // internal forces: first the triangles', into separate slots to measure them. Each
-        // triangle writes only its own three nodes: parallel over triangles.
-        let mut ifx = std::mem::take(&mut self.int_fx);
-        let mut ify = std::mem::take(&mut self.int_fy);
-        {
-            let (geom, mats, tri_mat, dtemp) =
-                (&self.geom, &self.mats, &self.tri_mat, &self.delta_t);
-            let (x, y) = (&self.x, &self.y);
-            ifx.par_chunks_mut(3 * CHUNK)
-                .zip(ify.par_chunks_mut(3 * CHUNK))
-                .enumerate()
-                .for_each(|(ci, (fx, fy))| {
-                    let t0 = ci * CHUNK;
-                    for k in 0..fx.len() / 3 {
-                        let t = t0 + k;
-                        let xs = [x[3 * t], x[3 * t + 1], x[3 * t + 2]];
-                        let ys = [y[3 * t], y[3 * t + 1], y[3 * t + 2]];
-                        let r = cst_response(
-                            &geom.inv0[t],
-                            geom.area[t],
-                            &mats[tri_mat[t] as usize],
-                            xs,
-                            ys,
-                            dtemp[t],
-                        );
-                        for c in 0..3 {
-                            fx[3 * k + c] = r.force[c][0];
-                            fy[3 * k + c] = r.force[c][1];
-                        }
-                    }
-                });
-        }
+        // 1. joints: the law of every joint, forces into the per-edge slots (parallel over
+        // joint ranges; each edge slot has one writer), breakages gathered in joint order
         let t_joint = Instant::now();
-        self.timers.triangles += (t_joint - t_cst).as_secs_f64();
-        // joints: each writes its own contribution slot and state; parallel over joints,
-        // breakages collected afterwards in joint order
-        if self.frozen_damage {
-            // Newton: the damage held at its stored value, no growth, no breakage
-            let (geom, jm, jmat) = (&self.joints, &self.joint_mats, &self.joint_mat);
-            let (x, y, st, fsn) = (&self.x, &self.y, &self.state, &self.frozen_sigma_n);
-            self.contrib
-                .par_iter_mut()
-                .zip(self.just_broke.par_iter_mut())
-                .with_min_len(CHUNK)
+        let breaks: Vec<JointBreak> = {
+            let inp = JointInputs {
+                geom: &self.joints,
+                mats: Assignment::indexed(&self.joint_mats, &self.joint_mat)
+                    .expect("joint materials"),
+                intact: Assignment::indexed(&self.joint_intact, &self.joint_mat)
+                    .expect("joint materials"),
+                x: &self.x,
+                y: &self.y,
+                frozen_sigma_n: self.frozen_damage.then_some(&self.frozen_sigma_n[..]),
+            };
+            let slots = EdgeSlots::new(&mut self.edge_slots);
+            let per_range: Vec<Vec<JointBreak>> = self
+                .state
+                .damage
+                .par_chunks_mut(CHUNK)
+                .zip(self.state.broken.par_chunks_mut(CHUNK))
                 .enumerate()
-                .for_each(|(j, (c, jb))| {
-                    *jb = None;
-                    if st.broken[j] {
-                        *c = [0.0; 8];
-                        return;
-                    }
-                    let p = geom.nodes[j].map(|i| [x[i as usize], y[i as usize]]);
-                    let m = &jm[jmat[j] as usize];
-                    let sn = fsn[j];
-                    *c = joint_response_frozen(m, geom.h[j], geom.orient[j], st.damage[j], sn, p)
-                        .force;
-                });
-        } else {
-            let (geom, jm, jmat) = (&self.joints, &self.joint_mats, &self.joint_mat);
-            let (x, y) = (&self.x, &self.y);
-            self.contrib
-                .par_iter_mut()
-                .zip(self.state.damage.par_iter_mut())
-                .zip(self.state.broken.par_iter_mut())
-                .zip(self.just_broke.par_iter_mut())
-                .with_min_len(CHUNK)
-                .enumerate()
-                .for_each(|(j, (((c, d), b), jb))| {
-                    *jb = None;
-                    if *b {
-                        *c = [0.0; 8];
-                        return;
-                    }
-                    let n = &geom.nodes[j];
-                    let p = n.map(|i| [x[i as usize], y[i as usize]]);
-                    let r = joint_response(&jm[jmat[j] as usize], geom.h[j], geom.orient[j], *d, p);
-                    *d = r.damage;
-                    *c = r.force;
-                    if let Some((mode, d1, d2)) = r.broke {
-                        *b = true;
-                        *jb = Some(BreakEvent {
-                            joint: j,
-                            time,
-                            step,
-                            x: 0.25 * (p[0][0] + p[1][0] + p[2][0] + p[3][0]),
-                            y: 0.25 * (p[0][1] + p[1][1] + p[2][1] + p[3][1]),
-                            mode,
-                            d_mode1: d1,
-                            d_mode2: d2,
-                            at: BreakContext::default(),
-                        });
-                    }
-                });
-        }
+                .map(|(ci, (d, b))| {
+                    let mut out = Vec::new();
+                    let r = ci * CHUNK..ci * CHUNK + d.len();
+                    joint_pass(&inp, r, d, b, slots, &mut out);
+                    out
+                })
+                .collect();
+            per_range.into_iter().flatten().collect()
+        };
         self.step_events.clear();
-        self.step_events
-            .extend(self.just_broke.iter().filter_map(|e| *e));
+        self.step_events.extend(breaks.iter().map(|b| BreakEvent {
+            joint: b.joint,
+            time,
+            step,
+            x: b.x,
+            y: b.y,
+            mode: b.mode,
+            d_mode1: b.d_mode1,
+            d_mode2: b.d_mode2,
+            at: BreakContext::default(),
+        }));
         let t_contact = Instant::now();
         self.timers.joints += (t_contact - t_joint).as_secs_f64();
+        // 2. contact, a peer of the joints: pair forces per owned node
         if let Some(cs) = self.contact.as_mut() {
             if !self.step_events.is_empty() {
                 cs.invalidate();
@@ -568,75 +541,37 @@ impl MechanicalProblem {
                     }
                 });
         }
-        let t_asm = Instant::now();
-        self.timers.contact += (t_asm - t_contact).as_secs_f64();
-        let with_contact = self.contact.is_some();
-        // force scale of the residual: internal forces, but also the loads (external and
-        // thermal), which do not vanish at a stress-free equilibrium (free expansion)
-        let fmax = {
-            let (mats, tri_mat, dtemp, area) =
-                (&self.mats, &self.tri_mat, &self.delta_t, &self.geom.area);
-            let (ext_fx, ext_fy) = (&self.ext_fx, &self.ext_fy);
-            let (tej, jtri, jnodes, contrib) = (
-                &self.tri_edge_joint,
-                &self.joint_tri,
-                &self.joints.nodes,
-                &self.contrib,
-            );
-            let (ifx, ify) = (&ifx, &ify);
-            let (cfx, cfy) = (&self.cfx, &self.cfy);
-            // per triangle: its CST force, then the joints on its edges 0, 1, 2 (a fixed
-            // order); each triangle writes only its own nodes. Maxima are exact in any order.
+        let t_tri = Instant::now();
+        self.timers.contact += (t_tri - t_contact).as_secs_f64();
+        // 3. triangles: CST forces, loads, edge slots and contact summed per node in a fixed
+        // order, with the residual and its force scale (maxima: exact in any order)
+        let [rmax, fmax] = {
+            let inp = TriangleInputs {
+                geom: &self.geom,
+                mats: &self.mats,
+                tri_mat: &self.tri_mat,
+                delta_t: &self.delta_t,
+                x: &self.x,
+                y: &self.y,
+                ext_fx: &self.ext_fx,
+                ext_fy: &self.ext_fy,
+                slots: &self.edge_slots,
+                contact: self
+                    .contact
+                    .is_some()
+                    .then_some((&self.cfx[..], &self.cfy[..])),
+                vx_fixed: &self.vx_fixed,
+                vy_fixed: &self.vy_fixed,
+            };
             self.fx
                 .par_chunks_mut(3 * CHUNK)
                 .zip(self.fy.par_chunks_mut(3 * CHUNK))
                 .enumerate()
-                .map(|(ci, (fx, fy))| {
-                    let t0 = ci * CHUNK;
-                    let mut fmax = 0.0f64;
-                    for k in 0..fx.len() / 3 {
-                        let t = t0 + k;
-                        let m = &mats[tri_mat[t] as usize];
-                        let thermal = 0.5 * (m.beta * dtemp[t]).abs() * (2.0 * area[t]).sqrt();
-                        fmax = fmax.max(thermal);
-                        for c in 0..3 {
-                            let i = 3 * t + c;
-                            fmax = fmax
-                                .max(ext_fx[i].abs())
-                                .max(ext_fy[i].abs())
-                                .max(ifx[i].abs())
-                                .max(ify[i].abs());
-                            fx[3 * k + c] += ifx[i];
-                            fy[3 * k + c] += ify[i];
-                        }
-                        for &j in &tej[t] {
-                            if j == u32::MAX {
-                                continue;
-                            }
-                            let j = j as usize;
-                            let side = if jtri[j][0] as usize == t { 0 } else { 1 };
-                            let cj = &contrib[j];
-                            for q in [2 * side, 2 * side + 1] {
-                                let node = jnodes[j][q] as usize - 3 * t0;
-                                fx[node] += cj[2 * q];
-                                fy[node] += cj[2 * q + 1];
-                            }
-                        }
-                        if with_contact {
-                            for c in 0..3 {
-                                let i = 3 * t + c;
-                                fmax = fmax.max(cfx[i].abs()).max(cfy[i].abs());
-                                fx[3 * k + c] += cfx[i];
-                                fy[3 * k + c] += cfy[i];
-                            }
-                        }
-                    }
-                    fmax
-                })
-                .reduce(|| 0.0, f64::max)
+                .map(|(ci, (fx, fy))| triangle_pass(&inp, ci * CHUNK, fx, fy))
+                .reduce(|| [0.0; 2], |a, b| [a[0].max(b[0]), a[1].max(b[1])])
         };
-        self.int_fx = ifx;
-        self.int_fy = ify;
+        let t_asm = Instant::now();
+        self.timers.triangles += (t_asm - t_tri).as_secs_f64();
         let broke = self.step_events.len();
         let step_events = std::mem::take(&mut self.step_events);
         for ev in step_events.iter().copied() {
@@ -650,22 +585,7 @@ impl MechanicalProblem {
         // the buffer back, emptied (its capacity kept)
         self.step_events = step_events;
         self.step_events.clear();
-        // residual (exact maximum, any order) and reactions (boundary nodes, in node order)
-        let (fxa, fya, vxf, vyf) = (&self.fx, &self.fy, &self.vx_fixed, &self.vy_fixed);
-        let rmax = (0..3 * n)
-            .into_par_iter()
-            .with_min_len(3 * CHUNK)
-            .map(|i| {
-                let mut r = 0.0f64;
-                if vxf[i].is_nan() {
-                    r = r.max(fxa[i].abs());
-                }
-                if vyf[i].is_nan() {
-                    r = r.max(fya[i].abs());
-                }
-                r
-            })
-            .reduce(|| 0.0, f64::max);
+        // reactions (boundary nodes, in node order)
         for r in self.reaction.iter_mut() {
             *r = [0.0; 2];
         }
@@ -694,51 +614,50 @@ impl MechanicalProblem {
     pub fn advance(&mut self, dt: f64) {
         let t0 = Instant::now();
         self.steps += 1;
-        let mu = self.settings.damping;
         self.last_dt = dt;
-        let mut work = 0.0;
-        let mut damp = 0.0;
-        let mut cwork = 0.0;
-        for i in 0..3 * self.n_tri {
-            let m = self.mass[i];
-            for (v, f, fixed, x, ext, fc) in [
-                (
-                    &mut self.vx[i],
-                    self.fx[i],
-                    self.vx_fixed[i],
-                    &mut self.x[i],
-                    self.ext_fx[i],
-                    self.cfx[i],
-                ),
-                (
-                    &mut self.vy[i],
-                    self.fy[i],
-                    self.vy_fixed[i],
-                    &mut self.y[i],
-                    self.ext_fy[i],
-                    self.cfy[i],
-                ),
-            ] {
-                if fixed.is_nan() {
-                    let v_old = *v;
-                    *v += (f - mu * *v) * dt / m;
-                    let vm = 0.5 * (v_old + *v);
-                    work += ext * vm * dt;
-                    damp += mu * vm * vm * dt;
-                    cwork += fc * vm * dt;
-                } else {
-                    *v = fixed;
-                    // load plus support reaction (minus the net force) equals minus the
-                    // internal force; its work on the prescribed motion
-                    work -= (f - ext) * fixed * dt;
-                    cwork += fc * fixed * dt;
-                }
-                *x += *v * dt;
-            }
+        let n3 = 3 * self.n_tri;
+        let inp = UpdateInputs {
+            mass: &self.mass,
+            fx: &self.fx,
+            fy: &self.fy,
+            vx_fixed: &self.vx_fixed,
+            vy_fixed: &self.vy_fixed,
+            ext_fx: &self.ext_fx,
+            ext_fy: &self.ext_fy,
+            contact: self
+                .contact
+                .is_some()
+                .then_some((&self.cfx[..], &self.cfy[..])),
+        };
+        let mu = self.settings.damping;
+        // node ranges of CHUNK triangles in parallel; their works summed in range order (the
+        // same sums whatever the thread count)
+        let works: Vec<[f64; 3]> = self.x[..n3]
+            .par_chunks_mut(3 * CHUNK)
+            .zip(self.y[..n3].par_chunks_mut(3 * CHUNK))
+            .zip(self.vx[..n3].par_chunks_mut(3 * CHUNK))
+            .zip(self.vy[..n3].par_chunks_mut(3 * CHUNK))
+            .enumerate()
+            .map(|(ci, (((x, y), vx), vy))| {
+                let r = 3 * ci * CHUNK..3 * ci * CHUNK + x.len();
+                let part = UpdateInputs {
+                    mass: &inp.mass[r.clone()],
+                    fx: &inp.fx[r.clone()],
+                    fy: &inp.fy[r.clone()],
+                    vx_fixed: &inp.vx_fixed[r.clone()],
+                    vy_fixed: &inp.vy_fixed[r.clone()],
+                    ext_fx: &inp.ext_fx[r.clone()],
+                    ext_fy: &inp.ext_fy[r.clone()],
+                    contact: inp.contact.map(|(cx, cy)| (&cx[r.clone()], &cy[r.clone()])),
+                };
+                central_difference_update(&part, Motion { x, y, vx, vy }, mu, dt)
+            })
+            .collect();
+        for w in works {
+            self.energy.external_work += w[0];
+            self.energy.damping += w[1];
+            self.energy.contact_work += w[2];
         }
-        self.energy.external_work += work;
-        self.energy.damping += damp;
-        self.energy.contact_work += cwork;
         self.timers.integration += t0.elapsed().as_secs_f64();
     }
 
@@ -796,9 +715,7 @@ impl MechanicalProblem {
             .filter(|(_, t)| (t[0] as usize) < n)
             .map(|(e, _)| e)
             .sum();
-        let ke: f64 = (0..3 * n)
-            .map(|i| 0.5 * self.mass[i] * (self.vx[i].powi(2) + self.vy[i].powi(2)))
-            .sum();
+        let ke = kinetic_energy(&self.mass, &self.vx[..3 * n], &self.vy[..3 * n]);
         let mut s = [
             ke,
             el,

@@ -334,6 +334,10 @@ mod tests {
                 width: 1.0,
                 height: 0.5,
             },
+            Shape::Block {
+                width: 1.0,
+                height: 0.5,
+            },
             Shape::Annulus {
                 inner_radius: 0.2,
                 outer_radius: 0.5,

@@ -1,6 +1,8 @@
 //! Built-in mesh generators for the scenes of rock mechanics: rectangle/strip, disk, annulus
 //! (hollow cylinder), plate with a circular hole. Unstructured, quality (Delaunay-refined)
-//! triangles of a target size, with named boundaries.
+//! triangles of a target size, with named boundaries; and a structured block (square cells of
+//! side at most h, each cut by its diagonal into two triangles), the mesh of the peer
+//! comparison of explicit FDEM codes (`fdemtm bench --mechanics-only`).
 //!
 //! Method: the boundary is discretised into segments of length at most `h` (points on circles
 //! lie on the circle), a constrained Delaunay triangulation of these points (spade) is refined
@@ -22,6 +24,9 @@ use std::f64::consts::PI;
 pub enum Shape {
     /// `[0, width] x [0, height]`; boundaries `left`, `right`, `bottom`, `top`.
     Rectangle { width: f64, height: f64 },
+    /// `[0, width] x [0, height]` in `ceil(width / h) x ceil(height / h)` equal cells, two
+    /// triangles per cell (diagonal from lower left to upper right); boundaries as `Rectangle`.
+    Block { width: f64, height: f64 },
     /// Centred at the origin; boundary `outer`.
     Disk { radius: f64 },
     /// Centred at the origin; boundaries `inner`, `outer`.
@@ -77,7 +82,7 @@ impl Shape {
     /// Exact area of the domain (m^2).
     pub fn area(&self) -> f64 {
         match *self {
-            Shape::Rectangle { width, height } => width * height,
+            Shape::Rectangle { width, height } | Shape::Block { width, height } => width * height,
             Shape::Disk { radius } => PI * radius * radius,
             Shape::Annulus {
                 inner_radius,
@@ -94,7 +99,7 @@ impl Shape {
     /// Boundary names in the order of `Mesh::boundaries`.
     pub fn boundary_names(&self) -> &'static [&'static str] {
         match self {
-            Shape::Rectangle { .. } => &["left", "right", "bottom", "top"],
+            Shape::Rectangle { .. } | Shape::Block { .. } => &["left", "right", "bottom", "top"],
             Shape::Disk { .. } => &["outer"],
             Shape::Annulus { .. } => &["inner", "outer"],
             Shape::PlateWithHole { .. } => &["left", "right", "bottom", "top", "hole"],
@@ -104,7 +109,7 @@ impl Shape {
     /// The geometric curve of each boundary (same order as `boundary_names`).
     fn curves(&self) -> Vec<Curve> {
         match *self {
-            Shape::Rectangle { width, height } => vec![
+            Shape::Rectangle { width, height } | Shape::Block { width, height } => vec![
                 Curve::VLine(0.0),
                 Curve::VLine(width),
                 Curve::HLine(0.0),
@@ -141,7 +146,7 @@ impl Shape {
         };
         positive("element size h", h)?;
         match *self {
-            Shape::Rectangle { width, height } => {
+            Shape::Rectangle { width, height } | Shape::Block { width, height } => {
                 positive("rectangle width", width)?;
                 positive("rectangle height", height)?;
             }
@@ -190,7 +195,13 @@ impl Shape {
 
     /// Rough number of triangles `generate(self, h)` produces.
     pub fn estimated_triangles(&self, h: f64) -> f64 {
-        TRIANGLES_PER_EQUILATERAL * self.area() / (0.25 * 3f64.sqrt() * h * h)
+        match *self {
+            Shape::Block { width, height } => {
+                let (nx, ny) = block_cells(width, height, h);
+                2.0 * nx as f64 * ny as f64
+            }
+            _ => TRIANGLES_PER_EQUILATERAL * self.area() / (0.25 * 3f64.sqrt() * h * h),
+        }
     }
 
     /// Boundary points and constraint edges (closed loops).
@@ -228,7 +239,7 @@ impl Shape {
             }
         };
         match *self {
-            Shape::Rectangle { width, height } => {
+            Shape::Rectangle { width, height } | Shape::Block { width, height } => {
                 rect(&mut pts, 0.0, 0.0, width, height);
                 close_loop(&mut pts, 0);
             }
@@ -273,6 +284,52 @@ fn circle_segments(r: f64, h: f64) -> usize {
 /// boundaries of `Shape::boundary_names` (in that order), each edge oriented as in its triangle.
 pub fn generate(shape: &Shape, h: f64) -> Result<Mesh, MeshError> {
     shape.validate(h)?;
+    let (vx, vy, tris) = match *shape {
+        Shape::Block { width, height } => block_cells_triangulated(width, height, h),
+        _ => refined_triangulation(shape, h)?,
+    };
+    finish(shape, vx, vy, tris)
+}
+
+/// Cells of the structured block in x and y.
+fn block_cells(width: f64, height: f64, h: f64) -> (usize, usize) {
+    let n = |l: f64| ((l / h * (1.0 - 1e-12)).ceil() as usize).max(1);
+    (n(width), n(height))
+}
+
+/// Vertices and triangles of the structured block (counter-clockwise).
+fn block_cells_triangulated(
+    width: f64,
+    height: f64,
+    h: f64,
+) -> (Vec<f64>, Vec<f64>, Vec<[u32; 3]>) {
+    let (nx, ny) = block_cells(width, height, h);
+    let mut vx = Vec::with_capacity((nx + 1) * (ny + 1));
+    let mut vy = Vec::with_capacity((nx + 1) * (ny + 1));
+    for j in 0..=ny {
+        for i in 0..=nx {
+            vx.push(width * i as f64 / nx as f64);
+            vy.push(height * j as f64 / ny as f64);
+        }
+    }
+    let id = |i: usize, j: usize| (j * (nx + 1) + i) as u32;
+    let mut tris = Vec::with_capacity(2 * nx * ny);
+    for j in 0..ny {
+        for i in 0..nx {
+            let (a, b, c, d) = (id(i, j), id(i + 1, j), id(i + 1, j + 1), id(i, j + 1));
+            tris.push([a, b, c]);
+            tris.push([a, c, d]);
+        }
+    }
+    (vx, vy, tris)
+}
+
+/// Delaunay-refined triangulation of a shape's boundary loops.
+#[allow(clippy::type_complexity)]
+fn refined_triangulation(
+    shape: &Shape,
+    h: f64,
+) -> Result<(Vec<f64>, Vec<f64>, Vec<[u32; 3]>), MeshError> {
     let (pts, edges) = shape.boundary_loops(h);
     let n_boundary_points = pts.len();
     let mut cdt = ConstrainedDelaunayTriangulation::<Point2<f64>>::bulk_load_cdt(pts, edges)
@@ -316,6 +373,18 @@ pub fn generate(shape: &Shape, h: f64) -> Result<Mesh, MeshError> {
         tris.push([a, b, c]);
     }
     drop(cdt);
+    Ok((vx, vy, tris))
+}
+
+/// Orders the triangles along a Hilbert curve, makes them counter-clockwise, tags the boundary
+/// edges and moves chord points onto circles.
+fn finish(
+    shape: &Shape,
+    vx: Vec<f64>,
+    vy: Vec<f64>,
+    tris: Vec<[u32; 3]>,
+) -> Result<Mesh, MeshError> {
+    let nv = vx.len();
     if tris.is_empty() {
         return Err(MeshError::Invalid(
             "mesh generator: the triangulation has no triangles inside the domain".into(),
@@ -592,6 +661,44 @@ mod tests {
     /// Area lost by an inscribed regular n-gon of a circle of radius r.
     fn chord_loss(r: f64, n: usize) -> f64 {
         PI * r * r - 0.5 * n as f64 * r * r * (2.0 * PI / n as f64).sin()
+    }
+
+    #[test]
+    fn block() {
+        // 2 x 1 m in cells of at most 0.3 m: 7 x 4 cells, 56 right triangles
+        let (w, hh, h) = (2.0, 1.0, 0.3);
+        let shape = Shape::Block {
+            width: w,
+            height: hh,
+        };
+        let m = generate(&shape, h).unwrap();
+        let q = check(&m).unwrap();
+        assert_eq!(m.n_triangles(), 56);
+        assert_eq!(shape.estimated_triangles(h), 56.0);
+        // cells of 2/7 x 1/4 m: the smallest angle is atan(0.25 / (2/7))
+        let expected = (0.25f64 / (2.0 / 7.0)).atan().to_degrees();
+        assert!((q.min_angle_deg - expected).abs() < 1e-9, "{q}");
+        assert!((total_area(&m) - w * hh).abs() <= 1e-12 * w * hh);
+        for (name, len, edges) in [
+            ("left", hh, 4),
+            ("right", hh, 4),
+            ("bottom", w, 7),
+            ("top", w, 7),
+        ] {
+            assert!((boundary_length(&m, name) - len).abs() < 1e-12, "{name}");
+            let b = &m.boundaries[m.boundary_index(name).unwrap()];
+            assert_eq!(b.edges.len(), edges, "{name}");
+        }
+        // a cell size that divides the side exactly gives exactly that many cells
+        let m = generate(
+            &Shape::Block {
+                width: 1.0,
+                height: 1.0,
+            },
+            0.25,
+        )
+        .unwrap();
+        assert_eq!(m.n_triangles(), 32);
     }
 
     #[test]

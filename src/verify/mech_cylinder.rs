@@ -436,7 +436,8 @@ const STOP: &str = "\u{0}stop after the first breakage";
 /// undamaged joints, global (ties: lowest joint id). Returns (utilisation, joint id, x, y).
 fn most_loaded_joint(comm: &Comm, mech: &MechanicalProblem) -> (f64, u64, f64, f64) {
     const XI: [f64; 2] = [0.211_324_865_405_187_1, 0.788_675_134_594_812_9];
-    let mats = Assignment::indexed(&mech.joint_mats, &mech.joint_mat).expect("joint materials");
+    let mats = Assignment::indexed(mech.joint_materials().0, mech.joint_materials().1)
+        .expect("joint materials");
     let mut best = (0.0f64, u64::MAX, 0.0, 0.0);
     for j in 0..mech.joints.len() {
         if (mech.joint_tri[j][0] as usize) >= mech.n_tri
