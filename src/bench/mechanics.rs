@@ -44,8 +44,12 @@ pub struct MechBenchResult {
     /// Triangle-steps per CPU second of the processes (user + system time of every rank):
     /// the rate per core, robust to other load on the machine.
     pub triangle_steps_per_cpu_s: f64,
-    /// Resident memory of the largest rank after the run over its triangles.
+    /// Bytes of the mechanical state (every array the step reads or writes) per triangle,
+    /// largest rank.
     pub bytes_per_triangle: f64,
+    /// Resident memory of the largest rank after the run over its triangles (the set-up's
+    /// peak included: the allocator keeps freed memory).
+    pub rss_bytes_per_triangle: f64,
     pub phases_s: MechPhases,
 }
 
@@ -201,7 +205,8 @@ fn time_steps(
         s_per_step: wall / st,
         triangle_steps_per_s: tri_steps / wall,
         triangle_steps_per_cpu_s: tri_steps / cpu,
-        bytes_per_triangle: comm.max(rss_bytes() / sub.n_triangles().max(1) as f64),
+        bytes_per_triangle: comm.max(mech.heap_bytes() as f64 / sub.n_triangles().max(1) as f64),
+        rss_bytes_per_triangle: comm.max(rss_bytes() / sub.n_triangles().max(1) as f64),
         phases_s: MechPhases {
             heat: comm.max(heat_s) / st,
             exchange: comm.max(tm.exchange) / st,

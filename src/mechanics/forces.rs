@@ -166,7 +166,15 @@ pub struct TriangleInputs<'a> {
     /// Prescribed velocity per node component (NaN: free).
     pub vx_fixed: &'a [f64],
     pub vy_fixed: &'a [f64],
+    /// Per triangle: [`LOADED`] where a node has an external load, [`FIXED`] where a node
+    /// component is prescribed (the pass reads those arrays only there).
+    pub flags: &'a [u8],
 }
+
+/// Triangle flag: some node carries an external load.
+pub const LOADED: u8 = 1;
+/// Triangle flag: some node component is prescribed.
+pub const FIXED: u8 = 2;
 
 /// Node forces of triangles `first .. first + fx.len() / 3` into `fx`, `fy` (their entries);
 /// returns `[largest unbalanced free component, force scale]`: the scale is the largest of the
@@ -192,12 +200,18 @@ pub fn triangle_pass(
         let ys = [inp.y[i0], inp.y[i0 + 1], inp.y[i0 + 2]];
         let force = cst_forces(&g.inv0[t], g.area[t], m, xs, ys, inp.delta_t[t]);
         fmax = fmax.max(0.5 * (m.beta * inp.delta_t[t]).abs() * (2.0 * g.area[t]).sqrt());
-        let mut f = [[0.0; 2]; 3];
-        for c in 0..3 {
-            let (ex, ey) = (inp.ext_fx[i0 + c], inp.ext_fy[i0 + c]);
-            let [ix, iy] = force[c];
-            fmax = fmax.max(ex.abs()).max(ey.abs()).max(ix.abs()).max(iy.abs());
-            f[c] = [ex + ix, ey + iy];
+        let flags = inp.flags[t];
+        let mut f = force;
+        for [ix, iy] in force {
+            fmax = fmax.max(ix.abs()).max(iy.abs());
+        }
+        if flags & LOADED != 0 {
+            for c in 0..3 {
+                let (ex, ey) = (inp.ext_fx[i0 + c], inp.ext_fy[i0 + c]);
+                let [ix, iy] = force[c];
+                fmax = fmax.max(ex.abs()).max(ey.abs());
+                f[c] = [ex + ix, ey + iy];
+            }
         }
         // the joints on edges 0, 1, 2 in turn: edge e acts on corners e and e + 1
         for e in 0..3 {
@@ -220,11 +234,15 @@ pub fn triangle_pass(
             let i = i0 + c;
             fx[3 * k + c] = f[c][0];
             fy[3 * k + c] = f[c][1];
-            if inp.vx_fixed[i].is_nan() {
-                rmax = rmax.max(f[c][0].abs());
-            }
-            if inp.vy_fixed[i].is_nan() {
-                rmax = rmax.max(f[c][1].abs());
+            if flags & FIXED == 0 {
+                rmax = rmax.max(f[c][0].abs()).max(f[c][1].abs());
+            } else {
+                if inp.vx_fixed[i].is_nan() {
+                    rmax = rmax.max(f[c][0].abs());
+                }
+                if inp.vy_fixed[i].is_nan() {
+                    rmax = rmax.max(f[c][1].abs());
+                }
             }
         }
     }

@@ -47,6 +47,9 @@ pub struct UpdateInputs<'a> {
     pub ext_fy: &'a [f64],
     /// Contact forces (part of `fx`, `fy`), for their work, where contact runs.
     pub contact: Option<(&'a [f64], &'a [f64])>,
+    /// Per triangle of the range (3 nodes each): `forces::LOADED` / `forces::FIXED` where a
+    /// node has a load or a prescribed component (the update reads those arrays only there).
+    pub flags: &'a [u8],
 }
 
 /// One central-difference step of the nodes of `motion`: a free component
@@ -72,7 +75,8 @@ pub fn central_difference_update(
             inp.ext_fy.len(),
             motion.y.len(),
             motion.vx.len(),
-            motion.vy.len()
+            motion.vy.len(),
+            3 * inp.flags.len()
         ]
         .iter()
         .all(|&l| l == n),
@@ -80,40 +84,59 @@ pub fn central_difference_update(
     );
     let (mut work, mut damp, mut cwork) = (0.0, 0.0, 0.0);
     let zero = [0.0; 2];
-    for i in 0..n {
-        let m = inp.mass[i];
-        let fc = inp.contact.map_or(zero, |(cx, cy)| [cx[i], cy[i]]);
-        for (v, f, fixed, x, ext, fc) in [
-            (
-                &mut motion.vx[i],
-                inp.fx[i],
-                inp.vx_fixed[i],
-                &mut motion.x[i],
-                inp.ext_fx[i],
-                fc[0],
-            ),
-            (
-                &mut motion.vy[i],
-                inp.fy[i],
-                inp.vy_fixed[i],
-                &mut motion.y[i],
-                inp.ext_fy[i],
-                fc[1],
-            ),
-        ] {
-            if fixed.is_nan() {
-                let v_old = *v;
-                *v += (f - mu * *v) * dt / m;
-                let vm = 0.5 * (v_old + *v);
-                work += ext * vm * dt;
-                damp += mu * vm * vm * dt;
-                cwork += fc * vm * dt;
-            } else {
-                *v = fixed;
-                work -= (f - ext) * fixed * dt;
-                cwork += fc * fixed * dt;
+    for (t, &flags) in inp.flags.iter().enumerate().take(n / 3) {
+        if flags == 0 && inp.contact.is_none() {
+            // free and unloaded: no work of loads or contacts
+            for i in 3 * t..3 * t + 3 {
+                let m = inp.mass[i];
+                for (v, f, x) in [
+                    (&mut motion.vx[i], inp.fx[i], &mut motion.x[i]),
+                    (&mut motion.vy[i], inp.fy[i], &mut motion.y[i]),
+                ] {
+                    let v_old = *v;
+                    *v += (f - mu * *v) * dt / m;
+                    let vm = 0.5 * (v_old + *v);
+                    damp += mu * vm * vm * dt;
+                    *x += *v * dt;
+                }
             }
-            *x += *v * dt;
+            continue;
+        }
+        for i in 3 * t..3 * t + 3 {
+            let m = inp.mass[i];
+            let fc = inp.contact.map_or(zero, |(cx, cy)| [cx[i], cy[i]]);
+            for (v, f, fixed, x, ext, fc) in [
+                (
+                    &mut motion.vx[i],
+                    inp.fx[i],
+                    inp.vx_fixed[i],
+                    &mut motion.x[i],
+                    inp.ext_fx[i],
+                    fc[0],
+                ),
+                (
+                    &mut motion.vy[i],
+                    inp.fy[i],
+                    inp.vy_fixed[i],
+                    &mut motion.y[i],
+                    inp.ext_fy[i],
+                    fc[1],
+                ),
+            ] {
+                if fixed.is_nan() {
+                    let v_old = *v;
+                    *v += (f - mu * *v) * dt / m;
+                    let vm = 0.5 * (v_old + *v);
+                    work += ext * vm * dt;
+                    damp += mu * vm * vm * dt;
+                    cwork += fc * vm * dt;
+                } else {
+                    *v = fixed;
+                    work -= (f - ext) * fixed * dt;
+                    cwork += fc * fixed * dt;
+                }
+                *x += *v * dt;
+            }
         }
     }
     [work, damp, cwork]
@@ -201,6 +224,17 @@ mod tests {
         dt: f64,
     ) -> [f64; 3] {
         let zero = vec![0.0; mass.len()];
+        let flags: Vec<u8> = (0..mass.len() / 3)
+            .map(|t| {
+                let fixed =
+                    (3 * t..3 * t + 3).any(|i| !fixed.0[i].is_nan() || !fixed.1[i].is_nan());
+                if fixed {
+                    crate::mechanics::forces::FIXED
+                } else {
+                    0
+                }
+            })
+            .collect();
         let inp = UpdateInputs {
             mass,
             fx: f.0,
@@ -210,6 +244,7 @@ mod tests {
             ext_fx: &zero,
             ext_fy: &zero,
             contact: None,
+            flags: &flags,
         };
         central_difference_update(&inp, motion, mu, dt)
     }
@@ -313,13 +348,14 @@ mod tests {
 
     #[test]
     fn prescribed_components_move_at_their_velocity() {
-        let mass = [2.0, 1.0];
-        let (mut x, mut y, mut vx, mut vy) = ([0.0; 2], [0.0; 2], [0.0; 2], [0.0; 2]);
-        // node 0: x fixed at rest, y prescribed at 3 m/s; node 1 free
+        let mass = [2.0, 1.0, 1.0];
+        let (mut x, mut y, mut vx, mut vy) = ([0.0; 3], [0.0; 3], [0.0; 3], [0.0; 3]);
+        // node 0: x fixed at rest, y prescribed at 3 m/s; nodes 1 and 2 free (2 unloaded)
+        let free = f64::NAN;
         let w = update(
             &mass,
-            (&[5.0, 1.0], &[5.0, 0.0]),
-            (&[0.0, f64::NAN], &[3.0, f64::NAN]),
+            (&[5.0, 1.0, 0.0], &[5.0, 0.0, 0.0]),
+            (&[0.0, free, free], &[3.0, free, free]),
             Motion {
                 x: &mut x,
                 y: &mut y,
@@ -408,6 +444,7 @@ mod tests {
                     contact: None,
                     vx_fixed: &free,
                     vy_fixed: &free,
+                    flags: &[0, 0],
                 };
                 let (mut fx, mut fy) = (vec![0.0; 6], vec![0.0; 6]);
                 triangle_pass(&tin, 0, &mut fx, &mut fy);

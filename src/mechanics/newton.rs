@@ -792,14 +792,14 @@ pub fn newton_equilibrium(
                 mech.fx[i],
                 mech.ext_fx[i],
                 mech.vx_fixed[i],
-                mech.cfx[i],
+                mech.cfx.get(i).copied().unwrap_or(0.0),
             ),
             (
                 mech.y[i] - ys[i],
                 mech.fy[i],
                 mech.ext_fy[i],
                 mech.vy_fixed[i],
-                mech.cfy[i],
+                mech.cfy.get(i).copied().unwrap_or(0.0),
             ),
         ] {
             work += if fixed.is_nan() {

@@ -10,7 +10,7 @@ use super::cst::{
     cst_response, triangle_energies, triangle_forces, Coords, CstGeometry, Forces, TriangleFields,
 };
 use super::forces::{
-    joint_pass, triangle_pass, EdgeSlots, JointBreak, JointInputs, TriangleInputs,
+    joint_pass, triangle_pass, EdgeSlots, JointBreak, JointInputs, TriangleInputs, FIXED, LOADED,
 };
 use super::integrate::{
     central_difference_update, kinetic_energy, stable_time_step, Motion, UpdateInputs,
@@ -110,7 +110,8 @@ pub struct MechanicalProblem {
     pub fy: Vec<f64>,
     /// Forces and masses of owned nodes.
     pub mass: Vec<f64>,
-    /// Contact forces on owned nodes (part of `fx`, `fy`), for the contact work.
+    /// Contact forces on owned nodes (part of `fx`, `fy`), for the contact work (empty
+    /// without contact).
     pub cfx: Vec<f64>,
     pub cfy: Vec<f64>,
     /// Global ids of owned then joint-ghost triangles.
@@ -131,6 +132,9 @@ pub struct MechanicalProblem {
     pub node_boundary: Vec<u32>,
     /// The owned nodes with a prescribed velocity, ascending.
     supported: Vec<u32>,
+    /// Per owned triangle `forces::LOADED` / `forces::FIXED` (from the conditions above, set
+    /// once: loads and supports do not change in a run).
+    tri_flags: Vec<u8>,
     pub geom: CstGeometry,
     pub mats: Vec<ElasticConstants>,
     pub tri_mat: Vec<u32>,
@@ -159,7 +163,7 @@ pub struct MechanicalProblem {
     pub timers: MechanicalTimers,
     /// Temperature rise above the stress-free temperature, per owned triangle.
     pub delta_t: Vec<f64>,
-    /// Cauchy stress and strain per owned triangle (after `update_fields`).
+    /// Cauchy stress and strain per owned triangle (allocated and filled by `update_fields`).
     pub stress: [Vec<f64>; 4],
     pub strain: [Vec<f64>; 3],
     pub settings: MechanicalSettings,
@@ -177,7 +181,7 @@ pub struct MechanicalProblem {
     /// solves); the damage grows and joints break only when it is false.
     pub frozen_damage: bool,
     /// Per joint the compression at its Gauss points that the frozen law holds the shear
-    /// strength at (set by the Newton equilibrium).
+    /// strength at (set by the Newton equilibrium before it freezes the damage; empty before).
     pub frozen_sigma_n: Vec<[f64; 2]>,
     /// Smallest force scale of the relative residual (N/m): the force of a strain of 1e-9 on
     /// a mean element, so that a body at rest and unloaded, whose forces are round-off, is in
@@ -250,8 +254,16 @@ impl MechanicalProblem {
             y0,
             vx: vec![0.0; n_nodes],
             vy: vec![0.0; n_nodes],
-            cfx: vec![0.0; 3 * n],
-            cfy: vec![0.0; 3 * n],
+            cfx: if settings.contact.is_some() {
+                vec![0.0; 3 * n]
+            } else {
+                Vec::new()
+            },
+            cfy: if settings.contact.is_some() {
+                vec![0.0; 3 * n]
+            } else {
+                Vec::new()
+            },
             tri_gid: sub
                 .tri_gid
                 .iter()
@@ -270,6 +282,7 @@ impl MechanicalProblem {
             ext_fy: vec![0.0; 3 * n],
             node_boundary: vec![u32::MAX; 3 * n],
             supported: Vec::new(),
+            tri_flags: Vec::new(),
             geom,
             mats: elastic.to_vec(),
             tri_mat,
@@ -288,8 +301,8 @@ impl MechanicalProblem {
             reference_temperature: 0.0,
             timers: MechanicalTimers::default(),
             delta_t: vec![0.0; n],
-            stress: std::array::from_fn(|_| vec![0.0; n]),
-            strain: std::array::from_fn(|_| vec![0.0; n]),
+            stress: Default::default(),
+            strain: Default::default(),
             settings,
             halo: Halo::new(sub.mech_neighbours.clone()),
             events: Vec::new(),
@@ -298,7 +311,7 @@ impl MechanicalProblem {
             reaction: vec![[0.0; 2]; sub.boundary_names.len()],
             residual: [0.0; 2],
             frozen_damage: false,
-            frozen_sigma_n: vec![[0.0; 2]; nj],
+            frozen_sigma_n: Vec::new(),
             force_floor: 0.0,
         };
         // gravity
@@ -365,6 +378,16 @@ impl MechanicalProblem {
                 }
             }
         }
+        p.tri_flags = (0..n)
+            .map(|t| {
+                let mut nodes = 3 * t..3 * t + 3;
+                let loaded = nodes
+                    .clone()
+                    .any(|i| p.ext_fx[i] != 0.0 || p.ext_fy[i] != 0.0);
+                let fixed = nodes.any(|i| !p.vx_fixed[i].is_nan() || !p.vy_fixed[i].is_nan());
+                (u8::from(loaded) * LOADED) | (u8::from(fixed) * FIXED)
+            })
+            .collect();
         Ok(p)
     }
 
@@ -416,6 +439,58 @@ impl MechanicalProblem {
         self.joint_intact = table.iter().map(IntactConstants::of).collect();
         self.joint_mats = table;
         self.joint_mat = index;
+    }
+
+    /// Bytes held by the arrays of this problem (capacities; the halo and contact buffers
+    /// left out): the state a mechanical step reads and writes.
+    pub fn heap_bytes(&self) -> usize {
+        fn b<T>(v: &Vec<T>) -> usize {
+            v.capacity() * std::mem::size_of::<T>()
+        }
+        let g = &self.geom;
+        let j = &self.joints;
+        [
+            b(&self.x0),
+            b(&self.y0),
+            b(&self.x),
+            b(&self.y),
+            b(&self.vx),
+            b(&self.vy),
+            b(&self.fx),
+            b(&self.fy),
+            b(&self.mass),
+            b(&self.cfx),
+            b(&self.cfy),
+            b(&self.tri_gid),
+            b(&self.vx_fixed),
+            b(&self.vy_fixed),
+            b(&self.ext_fx),
+            b(&self.ext_fy),
+            b(&self.node_boundary),
+            b(&self.supported),
+            b(&self.tri_flags),
+            b(&g.inv0),
+            b(&g.area),
+            b(&g.mass),
+            b(&g.size),
+            b(&self.tri_mat),
+            b(&j.nodes),
+            b(&j.h),
+            b(&j.orient),
+            b(&self.joint_mat),
+            b(&self.state.damage),
+            b(&self.state.broken),
+            b(&self.tri_edge_joint),
+            b(&self.joint_tri),
+            b(&self.joint_gid),
+            b(&self.edge_slots),
+            b(&self.delta_t),
+            b(&self.frozen_sigma_n),
+            b(&self.events),
+        ]
+        .iter()
+        .sum::<usize>()
+            + self.stress.iter().chain(&self.strain).map(b).sum::<usize>()
     }
 
     /// Joints this rank owns (those whose side-a triangle it owns; cut joints are held by
@@ -562,6 +637,7 @@ impl MechanicalProblem {
                     .then_some((&self.cfx[..], &self.cfy[..])),
                 vx_fixed: &self.vx_fixed,
                 vy_fixed: &self.vy_fixed,
+                flags: &self.tri_flags,
             };
             self.fx
                 .par_chunks_mut(3 * CHUNK)
@@ -628,6 +704,7 @@ impl MechanicalProblem {
                 .contact
                 .is_some()
                 .then_some((&self.cfx[..], &self.cfy[..])),
+            flags: &self.tri_flags,
         };
         let mu = self.settings.damping;
         // node ranges of CHUNK triangles in parallel; their works summed in range order (the
@@ -649,6 +726,7 @@ impl MechanicalProblem {
                     ext_fx: &inp.ext_fx[r.clone()],
                     ext_fy: &inp.ext_fy[r.clone()],
                     contact: inp.contact.map(|(cx, cy)| (&cx[r.clone()], &cy[r.clone()])),
+                    flags: &inp.flags[r.start / 3..r.end / 3],
                 };
                 central_difference_update(&part, Motion { x, y, vx, vy }, mu, dt)
             })
