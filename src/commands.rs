@@ -617,6 +617,15 @@ fn run_mechanics(
     if let Some(log) = &s.adaptive {
         say(comm, describe_steps(log, scene));
     }
+    if s.heat_interval > 1 {
+        say(
+            comm,
+            format!(
+                "heat: one step of {:.4e} s every {} mechanical steps",
+                s.thermal_time_step, s.heat_interval
+            ),
+        );
+    }
     if let Some(c) = &s.contact {
         say(
             comm,
@@ -758,6 +767,8 @@ fn write_summary_json(
         "crack_events": s.crack_events.len(),
         "broken_joints": s.broken_joints,
         "thermal_rebuilds": s.thermal_rebuilds,
+        "heat_interval": s.heat_interval,
+        "thermal_time_step": s.thermal_time_step,
         "broken_length_m": s.broken_length,
         "first_crack_time": s.crack_events.first().map(|e| e.time),
         "end_time": s.end_time,

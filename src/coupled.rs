@@ -64,6 +64,10 @@ pub struct CoupledSummary {
     pub mechanical_time_step: f64,
     pub mechanical_stable_limit: f64,
     pub thermal_time_step: f64,
+    /// Dynamic coupling: mechanical steps per heat step (the heat advances every so many
+    /// explicit mechanical steps, the thermal load with it); 1 quasi-static.
+    #[serde(default)]
+    pub heat_interval: u64,
     pub end_time: f64,
     pub broken_joints: u64,
     /// Total initial length of the broken joints (m): the crack length of the run.
@@ -768,7 +772,21 @@ pub fn run_coupled(
         }
         (_, ts, _) => (dt_m, ts.as_ref().map(|t| theta_of(t.scheme)).unwrap_or(0.0)),
     };
-    summary.thermal_time_step = if thermal.is_some() { dt } else { 0.0 };
+    // dynamic: the heat, a million times slower than the waves, advances every few
+    // mechanical steps (its own step, at most the explicit limit)
+    let mut clock = HeatClock::every_step();
+    if let (Coupling::Dynamic, Some(ts), Some(th)) = (me.coupling, &scene.thermal, thermal.as_mut())
+    {
+        if ts.scheme != Scheme::Steady {
+            let dt_heat = thermal_time_step(comm, scene, ts, ts.scheme, overrides, th)?.0;
+            clock.every = heat_interval(dt_heat, dt_m);
+        }
+    }
+    summary.heat_interval = clock.every;
+    summary.thermal_time_step = match thermal.is_some() {
+        true => dt * clock.every as f64,
+        false => 0.0,
+    };
     let mut progress = crate::progress::Progress::new(
         comm,
         progress,
@@ -810,6 +828,8 @@ pub fn run_coupled(
             equilibrium.newton.as_mut(),
         )?;
         time = s.time;
+        // checkpoints are taken where the heat is current
+        clock.from = time;
         // the outputs up to the checkpoint are written (the schedule may have changed)
         next = times.iter().take_while(|&&t| t <= time).count();
         dt = s.dt;
@@ -891,6 +911,7 @@ pub fn run_coupled(
                     work: &mut work,
                     theta,
                     t0,
+                    clock: &mut clock,
                 },
                 &mut mech,
                 &mut equilibrium,
@@ -1042,6 +1063,35 @@ struct HeatPart<'a> {
     work: &'a mut ThetaWork,
     theta: f64,
     t0: f64,
+    clock: &'a mut HeatClock,
+}
+
+/// When the heat advances in dynamic coupling: at every `every`-th shared step (and on
+/// reaching an output time), from `from`, the time the temperatures are at.
+#[derive(Clone, Copy, Debug)]
+struct HeatClock {
+    every: u64,
+    from: f64,
+}
+
+impl HeatClock {
+    fn every_step() -> Self {
+        HeatClock {
+            every: 1,
+            from: 0.0,
+        }
+    }
+}
+
+/// Mechanical steps per heat step in dynamic coupling: the most that fit the heat step
+/// `dt_heat`, taken from the divisors of 100 (so that the heat is current at every 100th step,
+/// where the fracture bookkeeping and the checkpoints run).
+pub fn heat_interval(dt_heat: f64, dt_mech: f64) -> u64 {
+    let fit = (dt_heat / dt_mech * (1.0 + 1e-12)).floor();
+    [100, 50, 25, 20, 10, 5, 4, 2]
+        .into_iter()
+        .find(|&k| k as f64 <= fit)
+        .unwrap_or(1)
 }
 
 /// Steps 1-3 of a coupled step from `time` towards `target` (step `dt`, or the controller's):
@@ -1061,7 +1111,47 @@ fn heat_and_mechanics(
 ) -> Result<(f64, f64), RunFailure> {
     let (mut step, mut reaches_target) = step_towards(time, target, dt);
     let heat_start = Instant::now();
-    if let (Some(th), Some(st)) = (heat.thermal.as_deref_mut(), heat.settings) {
+    // dynamic coupling with a heat interval: the heat catches up at every `every`-th shared
+    // step (counted over the run, so the heat is current at every 100th) and at output times
+    let clock = &mut *heat.clock;
+    let t_end = if reaches_target { target } else { time + step };
+    let lagging = !(summary.steps + 1).is_multiple_of(clock.every) && !reaches_target;
+    if let (false, true, Some(th), Some(st)) = (
+        lagging,
+        clock.every > 1,
+        heat.thermal.as_deref_mut(),
+        heat.settings,
+    ) {
+        let h = t_end - clock.from;
+        if heat.theta == 0.0 {
+            th.explicit_step(comm, clock.from, h, heat.ledger);
+        } else {
+            let r = controlled_theta_step(
+                comm,
+                th,
+                None,
+                clock.from,
+                t_end,
+                h,
+                heat.theta,
+                st,
+                heat.ledger,
+                heat.work,
+            )?
+            .2;
+            if !r.converged {
+                return Err(format!(
+                    "CG did not converge at t = {t_end:e} s (relative residual {:.3e})",
+                    r.relative_residual
+                )
+                .into());
+            }
+        }
+        thermal_load(mech, th, heat.t0);
+        clock.from = t_end;
+    } else if let (1, Some(th), Some(st)) =
+        (clock.every, heat.thermal.as_deref_mut(), heat.settings)
+    {
         if heat.theta == 0.0 {
             th.explicit_step(comm, time, step, heat.ledger);
         } else {

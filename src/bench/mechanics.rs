@@ -39,6 +39,8 @@ pub struct MechBenchResult {
     pub joints: u64,
     pub joints_per_rank_max: u64,
     pub steps: usize,
+    /// Mechanical steps per heat step (the heat's own step, as in a dynamic coupled run).
+    pub heat_interval: u64,
     pub s_per_step: f64,
     pub triangle_steps_per_s: f64,
     /// Triangle-steps per CPU second of the processes (user + system time of every rank):
@@ -53,8 +55,9 @@ pub struct MechBenchResult {
     pub phases_s: MechPhases,
 }
 
-/// The coupled step (explicit heat + CST + joints + central difference, one shared step) on a
-/// generated unit square of about N triangles, left edge fixed and heated, right edge pulled.
+/// The coupled step (explicit heat every `heat_interval` steps + thermal load + CST + joints +
+/// central difference) on a generated unit square of about N triangles, left edge fixed and
+/// heated, right edge pulled.
 pub fn run_mechanics(
     comm: &Comm,
     triangles: usize,
@@ -154,7 +157,7 @@ fracture_energy_mode1 = 20.0
 fracture_energy_mode2 = 100.0
 "#;
 
-/// Sets the scene up and times `steps` shared steps at half the stable step.
+/// Sets the scene up and times `steps` mechanical steps at half the stable step.
 fn time_steps(
     comm: &Comm,
     scene_name: &str,
@@ -173,15 +176,21 @@ fn time_steps(
     let dt = 0.5 / 0.85 * mech.stable_time_step(comm);
     let mut ledger = HeatLedger::default();
     let mut heat_s = 0.0;
+    // the heat every `every` steps, as a dynamic coupled run takes it
+    let every = match th.as_mut() {
+        Some(p) => crate::coupled::heat_interval(0.9 * p.stable_time_step(comm), dt),
+        None => 1,
+    };
     mech.compute_forces(comm, 0.0);
     comm.barrier();
     mech.timers = Default::default();
     let cpu0 = cpu_seconds();
     let t0 = Instant::now();
     for k in 0..steps {
-        if let Some(th) = th.as_mut() {
+        if let (Some(th), true) = (th.as_mut(), (k as u64 + 1).is_multiple_of(every)) {
             let th0 = Instant::now();
-            th.explicit_step(comm, k as f64 * dt, dt, &mut ledger);
+            let h = every as f64 * dt;
+            th.explicit_step(comm, (k + 1) as f64 * dt - h, h, &mut ledger);
             crate::coupled::thermal_load(&mut mech, th, 293.15);
             heat_s += th0.elapsed().as_secs_f64();
         }
@@ -202,6 +211,7 @@ fn time_steps(
         joints: comm.sum_u64(mech.owned_joints() as u64),
         joints_per_rank_max: comm.max_u64(mech.joints.len() as u64),
         steps,
+        heat_interval: every,
         s_per_step: wall / st,
         triangle_steps_per_s: tri_steps / wall,
         triangle_steps_per_cpu_s: tri_steps / cpu,

@@ -199,17 +199,18 @@ pub fn triangle_pass(
         let xs = [inp.x[i0], inp.x[i0 + 1], inp.x[i0 + 2]];
         let ys = [inp.y[i0], inp.y[i0 + 1], inp.y[i0 + 2]];
         let force = cst_forces(&g.inv0[t], g.area[t], m, xs, ys, inp.delta_t[t]);
-        fmax = fmax.max(0.5 * (m.beta * inp.delta_t[t]).abs() * (2.0 * g.area[t]).sqrt());
+        let th = m.beta * inp.delta_t[t];
+        if th != 0.0 {
+            fmax = maxf(fmax, 0.5 * th.abs() * (2.0 * g.area[t]).sqrt());
+        }
         let flags = inp.flags[t];
         let mut f = force;
-        for [ix, iy] in force {
-            fmax = fmax.max(ix.abs()).max(iy.abs());
-        }
+        fmax = maxf(fmax, max_abs6(force));
         if flags & LOADED != 0 {
             for c in 0..3 {
                 let (ex, ey) = (inp.ext_fx[i0 + c], inp.ext_fy[i0 + c]);
                 let [ix, iy] = force[c];
-                fmax = fmax.max(ex.abs()).max(ey.abs());
+                fmax = maxf(fmax, maxf(ex.abs(), ey.abs()));
                 f[c] = [ex + ix, ey + iy];
             }
         }
@@ -225,26 +226,47 @@ pub fn triangle_pass(
         if let Some((cfx, cfy)) = inp.contact {
             for c in 0..3 {
                 let (cx, cy) = (cfx[i0 + c], cfy[i0 + c]);
-                fmax = fmax.max(cx.abs()).max(cy.abs());
+                fmax = maxf(fmax, maxf(cx.abs(), cy.abs()));
                 f[c][0] += cx;
                 f[c][1] += cy;
             }
         }
         for c in 0..3 {
-            let i = i0 + c;
             fx[3 * k + c] = f[c][0];
             fy[3 * k + c] = f[c][1];
-            if flags & FIXED == 0 {
-                rmax = rmax.max(f[c][0].abs()).max(f[c][1].abs());
-            } else {
-                if inp.vx_fixed[i].is_nan() {
-                    rmax = rmax.max(f[c][0].abs());
+        }
+        if flags & FIXED == 0 {
+            rmax = maxf(rmax, max_abs6(f));
+        } else {
+            for (c, [a, b]) in f.iter().enumerate() {
+                if inp.vx_fixed[i0 + c].is_nan() {
+                    rmax = maxf(rmax, a.abs());
                 }
-                if inp.vy_fixed[i].is_nan() {
-                    rmax = rmax.max(f[c][1].abs());
+                if inp.vy_fixed[i0 + c].is_nan() {
+                    rmax = maxf(rmax, b.abs());
                 }
             }
         }
     }
     [rmax, fmax]
+}
+
+/// `max(a, b)` as `f64::max` gives it where `a` is not NaN (a NaN `b` is ignored), in one
+/// instruction: the maxima here start at 0 and are never NaN.
+#[inline(always)]
+fn maxf(a: f64, b: f64) -> f64 {
+    if b > a {
+        b
+    } else {
+        a
+    }
+}
+
+/// The largest magnitude of three node forces, as a tree (no long dependency chain).
+#[inline(always)]
+fn max_abs6(f: [[f64; 2]; 3]) -> f64 {
+    let a = maxf(f[0][0].abs(), f[0][1].abs());
+    let b = maxf(f[1][0].abs(), f[1][1].abs());
+    let c = maxf(f[2][0].abs(), f[2][1].abs());
+    maxf(maxf(a, b), c)
 }
