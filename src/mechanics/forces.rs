@@ -15,6 +15,7 @@
 //!
 //! Kernels never see MPI and never allocate (except a breakage pushing onto its vector).
 
+use super::conditions::NodeConditions;
 use super::cst::{cst_forces, CstGeometry};
 use super::joint::{
     intact_joint_forces, joint_response, joint_response_frozen, BreakMode, IntactConstants,
@@ -156,25 +157,15 @@ pub struct TriangleInputs<'a> {
     pub delta_t: &'a [f64],
     pub x: &'a [f64],
     pub y: &'a [f64],
-    /// Constant external node forces.
-    pub ext_fx: &'a [f64],
-    pub ext_fy: &'a [f64],
+    /// Triangle masses (a node carries a third: its gravity force).
+    pub tri_mass: &'a [f64],
+    /// Loads and supports where a node has them.
+    pub conditions: &'a NodeConditions,
     /// Joint forces per edge (see the module comment).
     pub slots: &'a [[f64; 4]],
     /// Contact node forces, where contact runs.
     pub contact: Option<(&'a [f64], &'a [f64])>,
-    /// Prescribed velocity per node component (NaN: free).
-    pub vx_fixed: &'a [f64],
-    pub vy_fixed: &'a [f64],
-    /// Per triangle: [`LOADED`] where a node has an external load, [`FIXED`] where a node
-    /// component is prescribed (the pass reads those arrays only there).
-    pub flags: &'a [u8],
 }
-
-/// Triangle flag: some node carries an external load.
-pub const LOADED: u8 = 1;
-/// Triangle flag: some node component is prescribed.
-pub const FIXED: u8 = 2;
 
 /// Node forces of triangles `first .. first + fx.len() / 3` into `fx`, `fy` (their entries);
 /// returns `[largest unbalanced free component, force scale]`: the scale is the largest of the
@@ -187,7 +178,7 @@ pub fn triangle_pass(
 ) -> [f64; 2] {
     let n = fx.len() / 3;
     assert!(
-        fx.len() == 3 * n && fy.len() == 3 * n && 3 * (first + n) <= inp.ext_fx.len(),
+        fx.len() == 3 * n && fy.len() == 3 * n && first + n <= inp.conditions.row.len(),
         "triangle_pass: force slices must cover whole triangles in range"
     );
     let g = inp.geom;
@@ -203,12 +194,20 @@ pub fn triangle_pass(
         if th != 0.0 {
             fmax = maxf(fmax, 0.5 * th.abs() * (2.0 * g.area[t]).sqrt());
         }
-        let flags = inp.flags[t];
+        let row = inp.conditions.of_triangle(t);
         let mut f = force;
         fmax = maxf(fmax, max_abs6(force));
-        if flags & LOADED != 0 {
+        let ext = match row {
+            Some(r) => Some(r.ext),
+            None if inp.conditions.has_gravity() => {
+                let g = inp.conditions.gravity_force(inp.tri_mass[t] / 3.0);
+                Some([g; 3])
+            }
+            None => None,
+        };
+        if let Some(ext) = ext {
             for c in 0..3 {
-                let (ex, ey) = (inp.ext_fx[i0 + c], inp.ext_fy[i0 + c]);
+                let [ex, ey] = ext[c];
                 let [ix, iy] = force[c];
                 fmax = maxf(fmax, maxf(ex.abs(), ey.abs()));
                 f[c] = [ex + ix, ey + iy];
@@ -235,17 +234,18 @@ pub fn triangle_pass(
             fx[3 * k + c] = f[c][0];
             fy[3 * k + c] = f[c][1];
         }
-        if flags & FIXED == 0 {
-            rmax = maxf(rmax, max_abs6(f));
-        } else {
-            for (c, [a, b]) in f.iter().enumerate() {
-                if inp.vx_fixed[i0 + c].is_nan() {
-                    rmax = maxf(rmax, a.abs());
-                }
-                if inp.vy_fixed[i0 + c].is_nan() {
-                    rmax = maxf(rmax, b.abs());
+        match row {
+            Some(r) if r.supported => {
+                for (c, [a, b]) in f.iter().enumerate() {
+                    if r.fixed[c][0].is_nan() {
+                        rmax = maxf(rmax, a.abs());
+                    }
+                    if r.fixed[c][1].is_nan() {
+                        rmax = maxf(rmax, b.abs());
+                    }
                 }
             }
+            _ => rmax = maxf(rmax, max_abs6(f)),
         }
     }
     [rmax, fmax]

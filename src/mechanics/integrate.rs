@@ -20,6 +20,7 @@
 //! Critical damping `mu_c = 2 h sqrt(rho E)` (units kg/(m s): a force per unit thickness per
 //! velocity). Time step: `stable_time_step`, the one estimate the code uses.
 
+use super::conditions::NodeConditions;
 use super::cst::CstGeometry;
 use super::material::{Assignment, ElasticConstants};
 
@@ -32,24 +33,21 @@ pub struct Motion<'a> {
     pub vy: &'a mut [f64],
 }
 
-/// What the update reads per node (the same node range as the `Motion` it moves).
+/// What the update reads: the nodes of triangles `first ..` (the same node range as the
+/// `Motion` it moves).
 #[derive(Clone, Copy, Debug)]
 pub struct UpdateInputs<'a> {
-    pub mass: &'a [f64],
-    /// Total forces at the current positions (without damping).
+    /// First triangle of the range.
+    pub first: usize,
+    /// Triangle masses (all triangles; a node carries a third).
+    pub tri_mass: &'a [f64],
+    /// Loads (for their work) and supports (all triangles).
+    pub conditions: &'a NodeConditions,
+    /// Total forces at the current positions (without damping), the range's nodes.
     pub fx: &'a [f64],
     pub fy: &'a [f64],
-    /// Prescribed velocity per component (NaN: free).
-    pub vx_fixed: &'a [f64],
-    pub vy_fixed: &'a [f64],
-    /// The constant external loads (part of `fx`, `fy`), for their work.
-    pub ext_fx: &'a [f64],
-    pub ext_fy: &'a [f64],
     /// Contact forces (part of `fx`, `fy`), for their work, where contact runs.
     pub contact: Option<(&'a [f64], &'a [f64])>,
-    /// Per triangle of the range (3 nodes each): `forces::LOADED` / `forces::FIXED` where a
-    /// node has a load or a prescribed component (the update reads those arrays only there).
-    pub flags: &'a [u8],
 }
 
 /// One central-difference step of the nodes of `motion`: a free component
@@ -66,29 +64,29 @@ pub fn central_difference_update(
     let n = motion.x.len();
     assert!(
         [
-            inp.mass.len(),
             inp.fx.len(),
             inp.fy.len(),
-            inp.vx_fixed.len(),
-            inp.vy_fixed.len(),
-            inp.ext_fx.len(),
-            inp.ext_fy.len(),
             motion.y.len(),
             motion.vx.len(),
-            motion.vy.len(),
-            3 * inp.flags.len()
+            motion.vy.len()
         ]
         .iter()
-        .all(|&l| l == n),
-        "central_difference_update: all node arrays must have {n} entries"
+        .all(|&l| l == n)
+            && n.is_multiple_of(3)
+            && inp.first + n / 3 <= inp.tri_mass.len(),
+        "central_difference_update: all node arrays must have {n} entries, whole triangles"
     );
     let (mut work, mut damp, mut cwork) = (0.0, 0.0, 0.0);
     let zero = [0.0; 2];
-    for (t, &flags) in inp.flags.iter().enumerate().take(n / 3) {
-        if flags == 0 && inp.contact.is_none() {
+    let cond = inp.conditions;
+    let simple = !cond.has_gravity() && inp.contact.is_none();
+    for k in 0..n / 3 {
+        let t = inp.first + k;
+        let m = inp.tri_mass[t] / 3.0;
+        let row = cond.of_triangle(t);
+        if simple && row.is_none() {
             // free and unloaded: no work of loads or contacts
-            for i in 3 * t..3 * t + 3 {
-                let m = inp.mass[i];
+            for i in 3 * k..3 * k + 3 {
                 for (v, f, x) in [
                     (&mut motion.vx[i], inp.fx[i], &mut motion.x[i]),
                     (&mut motion.vy[i], inp.fy[i], &mut motion.y[i]),
@@ -102,24 +100,28 @@ pub fn central_difference_update(
             }
             continue;
         }
-        for i in 3 * t..3 * t + 3 {
-            let m = inp.mass[i];
+        for c in 0..3 {
+            let i = 3 * k + c;
+            let (ext, fixed) = match row {
+                Some(r) => (r.ext[c], r.fixed[c]),
+                None => (cond.gravity_force(m), [f64::NAN; 2]),
+            };
             let fc = inp.contact.map_or(zero, |(cx, cy)| [cx[i], cy[i]]);
             for (v, f, fixed, x, ext, fc) in [
                 (
                     &mut motion.vx[i],
                     inp.fx[i],
-                    inp.vx_fixed[i],
+                    fixed[0],
                     &mut motion.x[i],
-                    inp.ext_fx[i],
+                    ext[0],
                     fc[0],
                 ),
                 (
                     &mut motion.vy[i],
                     inp.fy[i],
-                    inp.vy_fixed[i],
+                    fixed[1],
                     &mut motion.y[i],
-                    inp.ext_fy[i],
+                    ext[1],
                     fc[1],
                 ),
             ] {
@@ -142,12 +144,12 @@ pub fn central_difference_update(
     [work, damp, cwork]
 }
 
-/// `sum m |v|^2 / 2` of the stored velocities.
-pub fn kinetic_energy(mass: &[f64], vx: &[f64], vy: &[f64]) -> f64 {
-    assert!(vx.len() == mass.len() && vy.len() == mass.len());
-    mass.iter()
-        .zip(vx.iter().zip(vy))
-        .map(|(m, (a, b))| 0.5 * m * (a * a + b * b))
+/// `sum m |v|^2 / 2` of the stored velocities, a node's mass a third of its triangle's
+/// (`tri_mass`, one per three nodes).
+pub fn kinetic_energy(tri_mass: &[f64], vx: &[f64], vy: &[f64]) -> f64 {
+    assert!(vx.len() == 3 * tri_mass.len() && vy.len() == vx.len());
+    (0..vx.len())
+        .map(|i| 0.5 * (tri_mass[i / 3] / 3.0) * (vx[i] * vx[i] + vy[i] * vy[i]))
         .sum()
 }
 
@@ -214,37 +216,39 @@ mod tests {
     use crate::mechanics::joint::{IntactConstants, JointGeometry, JointState};
     use crate::mechanics::material::{ElasticMaterial, JointMaterial, PlaneMode};
 
-    /// One production update of every node with no loads and no contact.
+    /// One production update of every node (triangle masses `tri_mass`, no loads, no
+    /// contact, the prescribed components of `fixed`).
     fn update(
-        mass: &[f64],
+        tri_mass: &[f64],
         f: (&[f64], &[f64]),
         fixed: (&[f64], &[f64]),
         motion: Motion<'_>,
         mu: f64,
         dt: f64,
     ) -> [f64; 3] {
-        let zero = vec![0.0; mass.len()];
-        let flags: Vec<u8> = (0..mass.len() / 3)
-            .map(|t| {
-                let fixed =
-                    (3 * t..3 * t + 3).any(|i| !fixed.0[i].is_nan() || !fixed.1[i].is_nan());
-                if fixed {
-                    crate::mechanics::forces::FIXED
-                } else {
+        let n = 3 * tri_mass.len();
+        let dense = |v: &[f64]| v.to_vec();
+        let (fxd, fyd) = (dense(fixed.0), dense(fixed.1));
+        let fixed: Vec<[f64; 2]> = (0..n).map(|i| [fxd[i], fyd[i]]).collect();
+        let boundary: Vec<u32> = fixed
+            .iter()
+            .map(|v| {
+                if v.iter().any(|c| !c.is_nan()) {
                     0
+                } else {
+                    u32::MAX
                 }
             })
             .collect();
+        let zero = vec![[0.0; 2]; n];
+        let conditions = NodeConditions::from_dense(&zero, &fixed, &boundary, &zero, [0.0; 2]);
         let inp = UpdateInputs {
-            mass,
+            first: 0,
+            tri_mass,
+            conditions: &conditions,
             fx: f.0,
             fy: f.1,
-            vx_fixed: fixed.0,
-            vy_fixed: fixed.1,
-            ext_fx: &zero,
-            ext_fy: &zero,
             contact: None,
-            flags: &flags,
         };
         central_difference_update(&inp, motion, mu, dt)
     }
@@ -306,7 +310,7 @@ mod tests {
             last = e / e0v;
             let free = [f64::NAN; 3];
             update(
-                &mass,
+                &g.mass,
                 (&fx, &fy),
                 (&free, &free),
                 Motion {
@@ -348,7 +352,8 @@ mod tests {
 
     #[test]
     fn prescribed_components_move_at_their_velocity() {
-        let mass = [2.0, 1.0, 1.0];
+        // one triangle of 3 kg: 1 kg per node
+        let mass = [3.0];
         let (mut x, mut y, mut vx, mut vy) = ([0.0; 3], [0.0; 3], [0.0; 3], [0.0; 3]);
         // node 0: x fixed at rest, y prescribed at 3 m/s; nodes 1 and 2 free (2 unloaded)
         let free = f64::NAN;
@@ -368,7 +373,7 @@ mod tests {
         assert_eq!((x[0], vx[0]), (0.0, 0.0));
         assert!((vy[0] - 3.0).abs() < 1e-15 && (y[0] - 0.3).abs() < 1e-15);
         assert!((vx[1] - 0.1).abs() < 1e-15 && (x[1] - 0.01).abs() < 1e-15);
-        assert!((kinetic_energy(&mass, &vx, &vy) - (9.0 + 0.005)).abs() < 1e-12);
+        assert!((kinetic_energy(&mass, &vx, &vy) - (4.5 + 0.005)).abs() < 1e-12);
         // the prescribed y does -(f - 0) v dt = -5 * 3 * 0.1; damping on node 1's x only
         assert!((w[0] + 1.5).abs() < 1e-12, "{w:?}");
         assert!((w[1] - 0.5 * 0.05 * 0.05 * 0.1).abs() < 1e-15, "{w:?}");
@@ -405,10 +410,13 @@ mod tests {
             };
             let mut mass = vec![0.0; 6];
             g.node_masses(&mut mass);
-            let (mut mass_free, free) = (vec![0.0; 6], vec![f64::NAN; 6]);
+            let mut mass_free = vec![0.0; 6];
             g.node_masses(&mut mass_free);
             let jk = IntactConstants::of(&jm);
-            let zero = vec![0.0; 6];
+            let free = NodeConditions {
+                row: vec![crate::mechanics::conditions::NONE; 2],
+                ..Default::default()
+            };
             // the step's own passes: joints into edge slots, then the triangle pass
             let force = |x: &[f64], y: &[f64]| {
                 let mut slots = vec![[0.0; 4]; 6];
@@ -438,13 +446,10 @@ mod tests {
                     delta_t: &[0.0, 0.0],
                     x,
                     y,
-                    ext_fx: &zero,
-                    ext_fy: &zero,
+                    tri_mass: &g.mass,
+                    conditions: &free,
                     slots: &slots,
                     contact: None,
-                    vx_fixed: &free,
-                    vy_fixed: &free,
-                    flags: &[0, 0],
                 };
                 let (mut fx, mut fy) = (vec![0.0; 6], vec![0.0; 6]);
                 triangle_pass(&tin, 0, &mut fx, &mut fy);

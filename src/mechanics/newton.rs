@@ -182,10 +182,11 @@ impl NewtonSolver {
         let mut gx = vec![-1.0; len];
         let mut gy = vec![-1.0; len];
         for i in 0..3 * n {
-            if mech.vx_fixed[i].is_nan() {
+            let fixed = mech.fixed_velocity(i);
+            if fixed[0].is_nan() {
                 gx[i] = (first + 2 * i) as f64;
             }
-            if mech.vy_fixed[i].is_nan() {
+            if fixed[1].is_nan() {
                 gy[i] = (first + 2 * i + 1) as f64;
             }
         }
@@ -489,16 +490,9 @@ fn free_norm(comm: &Comm, mech: &MechanicalProblem) -> f64 {
     let n = 3 * mech.n_tri;
     let s: f64 = (0..n)
         .map(|i| {
-            let fx = if mech.vx_fixed[i].is_nan() {
-                mech.fx[i]
-            } else {
-                0.0
-            };
-            let fy = if mech.vy_fixed[i].is_nan() {
-                mech.fy[i]
-            } else {
-                0.0
-            };
+            let fixed = mech.fixed_velocity(i);
+            let fx = if fixed[0].is_nan() { mech.fx[i] } else { 0.0 };
+            let fy = if fixed[1].is_nan() { mech.fy[i] } else { 0.0 };
             fx * fx + fy * fy
         })
         .sum();
@@ -538,16 +532,9 @@ fn newton_pass(
         solver.assemble(comm, mech, shift)?;
         let t1 = Instant::now();
         for i in 0..n {
-            rhs[2 * i] = if mech.vx_fixed[i].is_nan() {
-                mech.fx[i]
-            } else {
-                0.0
-            };
-            rhs[2 * i + 1] = if mech.vy_fixed[i].is_nan() {
-                mech.fy[i]
-            } else {
-                0.0
-            };
+            let fixed = mech.fixed_velocity(i);
+            rhs[2 * i] = if fixed[0].is_nan() { mech.fx[i] } else { 0.0 };
+            rhs[2 * i + 1] = if fixed[1].is_nan() { mech.fy[i] } else { 0.0 };
         }
         let mut lin = if solver.direct_now {
             LinearResult::default()
@@ -735,14 +722,7 @@ pub fn newton_equilibrium(
             *d = a + next * (b - a);
         }
         let (px, py) = (mech.x[..n].to_vec(), mech.y[..n].to_vec());
-        for i in 0..n {
-            if !mech.vx_fixed[i].is_nan() {
-                mech.x[i] += mech.vx_fixed[i] * dt_load * (next - lambda);
-            }
-            if !mech.vy_fixed[i].is_nan() {
-                mech.y[i] += mech.vy_fixed[i] * dt_load * (next - lambda);
-            }
-        }
+        mech.move_supports(dt_load, next - lambda);
         match settle_damage(comm, mech, solver, time, &mut stats)? {
             Some(b) => {
                 broke_total += b;
@@ -761,14 +741,7 @@ pub fn newton_equilibrium(
                 if step < MIN_LOAD_FRACTION {
                     stats.converged = false;
                     // the caller relaxes from here at the full load
-                    for i in 0..n {
-                        if !mech.vx_fixed[i].is_nan() {
-                            mech.x[i] += mech.vx_fixed[i] * dt_load * (1.0 - lambda);
-                        }
-                        if !mech.vy_fixed[i].is_nan() {
-                            mech.y[i] += mech.vy_fixed[i] * dt_load * (1.0 - lambda);
-                        }
-                    }
+                    mech.move_supports(dt_load, 1.0 - lambda);
                     break;
                 }
             }
@@ -786,19 +759,20 @@ pub fn newton_equilibrium(
     let mut work = 0.0;
     let mut cwork = 0.0;
     for i in 0..n {
+        let (ext, fixed) = (mech.external_force(i), mech.fixed_velocity(i));
         for (dx, f, ext, fixed, fc) in [
             (
                 mech.x[i] - xs[i],
                 mech.fx[i],
-                mech.ext_fx[i],
-                mech.vx_fixed[i],
+                ext[0],
+                fixed[0],
                 mech.cfx.get(i).copied().unwrap_or(0.0),
             ),
             (
                 mech.y[i] - ys[i],
                 mech.fy[i],
-                mech.ext_fy[i],
-                mech.vy_fixed[i],
+                ext[1],
+                fixed[1],
                 mech.cfy.get(i).copied().unwrap_or(0.0),
             ),
         ] {

@@ -6,11 +6,12 @@
 //!
 //! Reaches other ranks only through `comm::Halo` (forward positions) and `Comm` reductions.
 
+use super::conditions::NodeConditions;
 use super::cst::{
     cst_response, triangle_energies, triangle_forces, Coords, CstGeometry, Forces, TriangleFields,
 };
 use super::forces::{
-    joint_pass, triangle_pass, EdgeSlots, JointBreak, JointInputs, TriangleInputs, FIXED, LOADED,
+    joint_pass, triangle_pass, EdgeSlots, JointBreak, JointInputs, TriangleInputs,
 };
 use super::integrate::{
     central_difference_update, kinetic_energy, stable_time_step, Motion, UpdateInputs,
@@ -108,8 +109,7 @@ pub struct MechanicalProblem {
     pub vy: Vec<f64>,
     pub fx: Vec<f64>,
     pub fy: Vec<f64>,
-    /// Forces and masses of owned nodes.
-    pub mass: Vec<f64>,
+    /// Forces of owned nodes (a node's mass is a third of its triangle's, `geom.mass`).
     /// Contact forces on owned nodes (part of `fx`, `fy`), for the contact work (empty
     /// without contact).
     pub cfx: Vec<f64>,
@@ -122,19 +122,10 @@ pub struct MechanicalProblem {
     base_len: usize,
     /// The last step taken (for the friction increment).
     last_dt: f64,
-    /// Prescribed velocity per owned node component (NaN: free).
-    pub vx_fixed: Vec<f64>,
-    pub vy_fixed: Vec<f64>,
-    /// Constant external forces per owned node (gravity, tractions, pressure, initial stress).
-    pub ext_fx: Vec<f64>,
-    pub ext_fy: Vec<f64>,
-    /// Boundary of every owned node with a prescribed velocity (for reactions), else MAX.
-    pub node_boundary: Vec<u32>,
+    /// Loads and supports, held where a node has one (`conditions.rs`).
+    pub conditions: NodeConditions,
     /// The owned nodes with a prescribed velocity, ascending.
     supported: Vec<u32>,
-    /// Per owned triangle `forces::LOADED` / `forces::FIXED` (from the conditions above, set
-    /// once: loads and supports do not change in a run).
-    tri_flags: Vec<u8>,
     pub geom: CstGeometry,
     pub mats: Vec<ElasticConstants>,
     pub tri_mat: Vec<u32>,
@@ -217,6 +208,10 @@ impl MechanicalProblem {
         )?;
         let mut mass = vec![0.0; 3 * n];
         geom.node_masses(&mut mass);
+        // loads and supports per node while setting up (dense), kept as a table below
+        let mut ext = vec![[0.0f64; 2]; 3 * n];
+        let mut fixed = vec![[f64::NAN; 2]; 3 * n];
+        let mut node_boundary = vec![u32::MAX; 3 * n];
         let region_of = |t: u32| -> u32 {
             if (t as usize) < n {
                 sub.tri_region[t as usize]
@@ -275,14 +270,8 @@ impl MechanicalProblem {
             last_dt: 0.0,
             fx: vec![0.0; 3 * n],
             fy: vec![0.0; 3 * n],
-            mass,
-            vx_fixed: vec![f64::NAN; 3 * n],
-            vy_fixed: vec![f64::NAN; 3 * n],
-            ext_fx: vec![0.0; 3 * n],
-            ext_fy: vec![0.0; 3 * n],
-            node_boundary: vec![u32::MAX; 3 * n],
+            conditions: NodeConditions::default(),
             supported: Vec::new(),
-            tri_flags: Vec::new(),
             geom,
             mats: elastic.to_vec(),
             tri_mat,
@@ -315,13 +304,11 @@ impl MechanicalProblem {
             force_floor: 0.0,
         };
         // gravity
-        for t in 0..n {
-            for k in 0..3 {
-                let i = 3 * t + k;
-                p.ext_fx[i] += p.mass[i] * settings.gravity[0];
-                p.ext_fy[i] += p.mass[i] * settings.gravity[1];
-            }
+        for (e, &m) in ext.iter_mut().zip(&mass) {
+            e[0] += m * settings.gravity[0];
+            e[1] += m * settings.gravity[1];
         }
+        let gravity_force = ext.clone();
         // boundary conditions, edge by edge (sorted by triangle and edge: a fixed order)
         for e in &sub.boundary_edges {
             let Some(c) = conditions[e.boundary as usize] else {
@@ -335,31 +322,31 @@ impl MechanicalProblem {
                 MechanicalCondition::Velocity { vx, vy } => {
                     for i in [a, b] {
                         if let Some(v) = vx {
-                            p.vx_fixed[i] = v;
+                            fixed[i][0] = v;
                         }
                         if let Some(v) = vy {
-                            p.vy_fixed[i] = v;
+                            fixed[i][1] = v;
                         }
-                        p.node_boundary[i] = e.boundary;
+                        node_boundary[i] = e.boundary;
                     }
                 }
                 MechanicalCondition::Traction { tx, ty } => {
                     for i in [a, b] {
-                        p.ext_fx[i] += 0.5 * tx * len;
-                        p.ext_fy[i] += 0.5 * ty * len;
+                        ext[i][0] += 0.5 * tx * len;
+                        ext[i][1] += 0.5 * ty * len;
                     }
                 }
                 MechanicalCondition::Pressure(pr) => {
                     // counter-clockwise triangles: the outward normal is (dy, -dx) / len
                     for i in [a, b] {
-                        p.ext_fx[i] -= 0.5 * pr * dy;
-                        p.ext_fy[i] += 0.5 * pr * dx;
+                        ext[i][0] -= 0.5 * pr * dy;
+                        ext[i][1] += 0.5 * pr * dx;
                     }
                 }
             }
         }
         p.supported = (0..3 * n as u32)
-            .filter(|&i| p.node_boundary[i as usize] != u32::MAX)
+            .filter(|&i| node_boundary[i as usize] != u32::MAX)
             .collect();
         // initial stress: the nodal forces of a uniform stress s on each triangle,
         // f_k = -1/2 s . n_k L_k (as the heat flux), balanced inside, applied at boundaries
@@ -373,21 +360,18 @@ impl MechanicalProblem {
                 let (nx, ny) = (dy, -dx);
                 let (tx, ty) = (s[0] * nx + s[2] * ny, s[2] * nx + s[1] * ny);
                 for i in [a, b] {
-                    p.ext_fx[i] += 0.5 * tx;
-                    p.ext_fy[i] += 0.5 * ty;
+                    ext[i][0] += 0.5 * tx;
+                    ext[i][1] += 0.5 * ty;
                 }
             }
         }
-        p.tri_flags = (0..n)
-            .map(|t| {
-                let mut nodes = 3 * t..3 * t + 3;
-                let loaded = nodes
-                    .clone()
-                    .any(|i| p.ext_fx[i] != 0.0 || p.ext_fy[i] != 0.0);
-                let fixed = nodes.any(|i| !p.vx_fixed[i].is_nan() || !p.vy_fixed[i].is_nan());
-                (u8::from(loaded) * LOADED) | (u8::from(fixed) * FIXED)
-            })
-            .collect();
+        p.conditions = NodeConditions::from_dense(
+            &ext,
+            &fixed,
+            &node_boundary,
+            &gravity_force,
+            settings.gravity,
+        );
         Ok(p)
     }
 
@@ -412,7 +396,9 @@ impl MechanicalProblem {
         // 5 p_c puts the estimate at ~0.8 of the measured limit of a contact-dominated impact
         // (unstable at 1.2-1.5 times an estimate with 3 p_c), the margin the joints have
         let penalty = penalty + 5.0 * contact_penalty;
-        let mmin = self.mass.iter().copied().fold(f64::INFINITY, f64::min);
+        let mmin = (0..3 * self.n_tri)
+            .map(|i| self.node_mass(i))
+            .fold(f64::INFINITY, f64::min);
         let dt = stable_time_step(
             &self.geom,
             Assignment::indexed(&self.mats, &self.tri_mat).expect("materials"),
@@ -421,6 +407,38 @@ impl MechanicalProblem {
             self.settings.damping,
         );
         comm.min(dt)
+    }
+
+    /// Moves every prescribed component by its velocity times `dt * fraction`.
+    pub fn move_supports(&mut self, dt: f64, fraction: f64) {
+        for &i in &self.supported {
+            let i = i as usize;
+            let fixed = self.conditions.fixed(i);
+            if !fixed[0].is_nan() {
+                self.x[i] += fixed[0] * dt * fraction;
+            }
+            if !fixed[1].is_nan() {
+                self.y[i] += fixed[1] * dt * fraction;
+            }
+        }
+    }
+
+    /// Mass of owned node `i` (kg/m): a third of its triangle's.
+    #[inline]
+    pub fn node_mass(&self, i: usize) -> f64 {
+        self.geom.mass[i / 3] / 3.0
+    }
+
+    /// Prescribed velocity of owned node `i` per component (NaN: free).
+    #[inline]
+    pub fn fixed_velocity(&self, i: usize) -> [f64; 2] {
+        self.conditions.fixed(i)
+    }
+
+    /// Constant external force on owned node `i` (gravity, tractions, pressure, initial stress).
+    #[inline]
+    pub fn external_force(&self, i: usize) -> [f64; 2] {
+        self.conditions.external(i, self.node_mass(i))
     }
 
     /// Joint materials and each joint's index into them.
@@ -458,17 +476,11 @@ impl MechanicalProblem {
             b(&self.vy),
             b(&self.fx),
             b(&self.fy),
-            b(&self.mass),
             b(&self.cfx),
             b(&self.cfy),
             b(&self.tri_gid),
-            b(&self.vx_fixed),
-            b(&self.vy_fixed),
-            b(&self.ext_fx),
-            b(&self.ext_fy),
-            b(&self.node_boundary),
+            self.conditions.heap_bytes(),
             b(&self.supported),
-            b(&self.tri_flags),
             b(&g.inv0),
             b(&g.area),
             b(&g.mass),
@@ -628,16 +640,13 @@ impl MechanicalProblem {
                 delta_t: &self.delta_t,
                 x: &self.x,
                 y: &self.y,
-                ext_fx: &self.ext_fx,
-                ext_fy: &self.ext_fy,
+                tri_mass: &self.geom.mass,
+                conditions: &self.conditions,
                 slots: &self.edge_slots,
                 contact: self
                     .contact
                     .is_some()
                     .then_some((&self.cfx[..], &self.cfy[..])),
-                vx_fixed: &self.vx_fixed,
-                vy_fixed: &self.vy_fixed,
-                flags: &self.tri_flags,
             };
             self.fx
                 .par_chunks_mut(3 * CHUNK)
@@ -668,16 +677,18 @@ impl MechanicalProblem {
         for &i in &self.supported {
             let i = i as usize;
             let (fxv, fyv) = (self.fx[i], self.fy[i]);
-            let b = self.node_boundary[i];
-            {
-                // the support supplies minus the net force on fixed components
-                let r = &mut self.reaction[b as usize];
-                if !self.vx_fixed[i].is_nan() {
-                    r[0] -= fxv;
-                }
-                if !self.vy_fixed[i].is_nan() {
-                    r[1] -= fyv;
-                }
+            let row = self
+                .conditions
+                .of_triangle(i / 3)
+                .expect("a supported node has a row");
+            let (fixed, b) = (row.fixed[i % 3], row.boundary[i % 3]);
+            // the support supplies minus the net force on fixed components
+            let r = &mut self.reaction[b as usize];
+            if !fixed[0].is_nan() {
+                r[0] -= fxv;
+            }
+            if !fixed[1].is_nan() {
+                r[1] -= fyv;
             }
         }
         self.residual = [rmax, fmax];
@@ -692,21 +703,13 @@ impl MechanicalProblem {
         self.steps += 1;
         self.last_dt = dt;
         let n3 = 3 * self.n_tri;
-        let inp = UpdateInputs {
-            mass: &self.mass,
-            fx: &self.fx,
-            fy: &self.fy,
-            vx_fixed: &self.vx_fixed,
-            vy_fixed: &self.vy_fixed,
-            ext_fx: &self.ext_fx,
-            ext_fy: &self.ext_fy,
-            contact: self
-                .contact
-                .is_some()
-                .then_some((&self.cfx[..], &self.cfy[..])),
-            flags: &self.tri_flags,
-        };
         let mu = self.settings.damping;
+        let contact = self
+            .contact
+            .is_some()
+            .then_some((&self.cfx[..], &self.cfy[..]));
+        let (fx, fy, tri_mass, conditions) =
+            (&self.fx, &self.fy, &self.geom.mass, &self.conditions);
         // node ranges of CHUNK triangles in parallel; their works summed in range order (the
         // same sums whatever the thread count)
         let works: Vec<[f64; 3]> = self.x[..n3]
@@ -718,15 +721,12 @@ impl MechanicalProblem {
             .map(|(ci, (((x, y), vx), vy))| {
                 let r = 3 * ci * CHUNK..3 * ci * CHUNK + x.len();
                 let part = UpdateInputs {
-                    mass: &inp.mass[r.clone()],
-                    fx: &inp.fx[r.clone()],
-                    fy: &inp.fy[r.clone()],
-                    vx_fixed: &inp.vx_fixed[r.clone()],
-                    vy_fixed: &inp.vy_fixed[r.clone()],
-                    ext_fx: &inp.ext_fx[r.clone()],
-                    ext_fy: &inp.ext_fy[r.clone()],
-                    contact: inp.contact.map(|(cx, cy)| (&cx[r.clone()], &cy[r.clone()])),
-                    flags: &inp.flags[r.start / 3..r.end / 3],
+                    first: ci * CHUNK,
+                    tri_mass,
+                    conditions,
+                    fx: &fx[r.clone()],
+                    fy: &fy[r.clone()],
+                    contact: contact.map(|(cx, cy)| (&cx[r.clone()], &cy[r.clone()])),
                 };
                 central_difference_update(&part, Motion { x, y, vx, vy }, mu, dt)
             })
@@ -793,7 +793,7 @@ impl MechanicalProblem {
             .filter(|(_, t)| (t[0] as usize) < n)
             .map(|(e, _)| e)
             .sum();
-        let ke = kinetic_energy(&self.mass, &self.vx[..3 * n], &self.vy[..3 * n]);
+        let ke = kinetic_energy(&self.geom.mass, &self.vx[..3 * n], &self.vy[..3 * n]);
         let mut s = [
             ke,
             el,

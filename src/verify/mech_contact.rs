@@ -74,7 +74,7 @@ fn region_motion(comm: &Comm, sub: &Subdomain, m: &MechanicalProblem, r: Option<
         }
         for c in 0..3 {
             let i = 3 * t + c;
-            let mi = m.mass[i];
+            let mi = m.node_mass(i);
             s[0] += mi;
             s[1] += mi * m.vx[i];
             s[2] += mi * m.vy[i];

@@ -376,10 +376,10 @@ fn run_and_measure(
             }
             let mut unb = 0.0f64;
             for i in 0..3 * n {
-                if mech.vx_fixed[i].is_nan() {
+                if mech.fixed_velocity(i)[0].is_nan() {
                     unb = unb.max(mech.fx[i].abs());
                 }
-                if mech.vy_fixed[i].is_nan() {
+                if mech.fixed_velocity(i)[1].is_nan() {
                     unb = unb.max(mech.fy[i].abs());
                 }
             }

@@ -587,7 +587,12 @@ fn plot_loads(dir: &std::path::Path, name: &str, run: &BrazilianRun) -> Result<(
 pub fn omega_max_squared(comm: &Comm, mech: &mut MechanicalProblem, iterations: usize) -> f64 {
     let n = 3 * mech.n_tri;
     let free: Vec<[bool; 2]> = (0..n)
-        .map(|i| [mech.vx_fixed[i].is_nan(), mech.vy_fixed[i].is_nan()])
+        .map(|i| {
+            [
+                mech.fixed_velocity(i)[0].is_nan(),
+                mech.fixed_velocity(i)[1].is_nan(),
+            ]
+        })
         .collect();
     let hmin = comm.min(mech.geom.size.iter().copied().fold(f64::INFINITY, f64::min));
     let (x0, y0) = (mech.x[..n].to_vec(), mech.y[..n].to_vec());
@@ -641,7 +646,7 @@ pub fn omega_max_squared(comm: &Comm, mech: &mut MechanicalProblem, iterations: 
         let mut s = [0.0, 0.0];
         for i in 0..n {
             s[0] += u[i][0] * ku[i][0] + u[i][1] * ku[i][1];
-            s[1] += mech.mass[i] * (u[i][0] * u[i][0] + u[i][1] * u[i][1]);
+            s[1] += mech.node_mass(i) * (u[i][0] * u[i][0] + u[i][1] * u[i][1]);
         }
         comm.sum_slice(&mut s);
         rq = s[0] / s[1];
@@ -649,8 +654,8 @@ pub fn omega_max_squared(comm: &Comm, mech: &mut MechanicalProblem, iterations: 
         let scale = 1.0 / (rq * s[1].sqrt());
         for i in 0..n {
             u[i] = [
-                scale * ku[i][0] / mech.mass[i],
-                scale * ku[i][1] / mech.mass[i],
+                scale * ku[i][0] / mech.node_mass(i),
+                scale * ku[i][1] / mech.node_mass(i),
             ];
         }
     }
