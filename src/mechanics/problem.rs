@@ -22,8 +22,9 @@ use super::joint::{
 use rayon::prelude::*;
 use std::time::Instant;
 
-/// Triangles per rayon task.
-const CHUNK: usize = 2048;
+/// Triangles (and joints) per rayon task: 10 tasks at 10^4 triangles, so that two threads
+/// share even small meshes evenly.
+const CHUNK: usize = 1024;
 
 /// Wall time spent in each phase of the mechanical step (s), for benchmarks.
 #[derive(Clone, Copy, Debug, Default)]
