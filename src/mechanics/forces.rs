@@ -110,7 +110,9 @@ pub fn joint_pass(
             slots.write(s3, [0.0; 4]);
             continue;
         }
-        let p = nd.map(|i| [x[i as usize], y[i as usize]]);
+        // (written out: `nd.map` is not always inlined, and a call per joint costs)
+        let at = |i: u32| [x[i as usize], y[i as usize]];
+        let p = [at(nd[0]), at(nd[1]), at(nd[2]), at(nd[3])];
         if damage[k] == 0.0 && inp.frozen_sigma_n.is_none() {
             // the common case: undamaged and before the peak
             if let Some(f) = intact_joint_forces(inp.intact.get(j), g.h[j], g.orient[j], p) {
