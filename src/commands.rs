@@ -439,7 +439,6 @@ fn run_mechanics(
         comm,
         scene,
         sub,
-        info,
         &Overrides::default(),
         progress,
         &mut |t, th, m| {

@@ -5,6 +5,7 @@
 //! output. The dynamic mode is the same with one shared step and no relaxation loop. A scene
 //! without heat runs no heat solver.
 
+use crate::bookkeeping::split_thermal_nodes;
 use crate::case::{Coupling, Equilibrium, LinearSolver, MechanicsSetup, Scene, Scheme};
 use crate::checkpoint::{CheckpointPlan, CheckpointState, Scalars};
 use crate::comm::Comm;
@@ -14,7 +15,6 @@ use crate::mechanics::joint::{BreakContext, BreakEvent, BreakMode};
 use crate::mechanics::material::{ElasticConstants, JointMaterial};
 use crate::mechanics::newton::{newton_equilibrium, NewtonSettings, NewtonSolver};
 use crate::mechanics::problem::{MechanicalEnergy, MechanicalProblem, MechanicalSettings};
-use crate::model::{rebuild_after_breakage, ModelInfo};
 use crate::solver::{
     assemble, controlled_theta_step, output_times, step_controller, step_towards,
     thermal_time_step, theta_of, Overrides,
@@ -68,7 +68,8 @@ pub struct CoupledSummary {
     pub broken_joints: u64,
     /// Total initial length of the broken joints (m): the crack length of the run.
     pub broken_length: f64,
-    /// Rebuilds of the thermal topology after joints broke.
+    /// Rebuilds of the thermal topology after joints broke (bookkeeping steps that split
+    /// thermal nodes).
     pub thermal_rebuilds: u64,
     /// Error-controlled heat steps (None: fixed steps).
     #[serde(default)]
@@ -88,10 +89,21 @@ pub struct CoupledSummary {
     /// spent writing the checkpoints.
     pub checkpoints: u64,
     pub checkpoint_s: f64,
-    /// Seconds in the fracture bookkeeping: the thermal topology rebuilt after breakage (today
-    /// through rank 0's global mesh, issue 11 item 2).
+    /// Seconds in the fracture bookkeeping (rank 0's clock): the thermal nodes split across
+    /// newly broken joints on the ranks that hold them, then the thermal problem assembled
+    /// again on each rank. Of these: the exchange of broken joints and the rebinding of their
+    /// vertex stars, the rebuild of the thermal lists, the reassembly.
     #[serde(default)]
     pub bookkeeping_s: f64,
+    #[serde(default)]
+    pub bookkeeping_split_s: f64,
+    #[serde(default)]
+    pub bookkeeping_lists_s: f64,
+    #[serde(default)]
+    pub bookkeeping_assembly_s: f64,
+    /// Broken joints the bookkeeping split thermal nodes across (all ranks, each once).
+    #[serde(default)]
+    pub split_joints: u64,
     pub restarts: u64,
     /// Columns of a checkpoint's crack event rows ([`EVENT_COLUMNS`]; absent, 0, in
     /// checkpoints whose rows had the first 8 only).
@@ -646,16 +658,13 @@ fn direct_linear_solves(choice: LinearSolver, triangles: u64) -> bool {
     }
 }
 
-/// Runs a scene with mechanics on this rank's subdomain (collective).
-///
-/// `info` is rank 0's global model (None elsewhere): when joints break, rank 0 rebuilds the
-/// thermal topology from it (unbinding the nodes across the cracks).
+/// Runs a scene with mechanics on this rank's subdomain (collective). When joints break, the
+/// thermal nodes across them are split on the ranks that hold them (`crate::bookkeeping`).
 #[allow(clippy::too_many_arguments)]
 pub fn run_coupled(
     comm: &Comm,
     scene: &Scene,
     sub: &Subdomain,
-    info: Option<&ModelInfo>,
     overrides: &Overrides,
     progress: bool,
     observer: &mut CoupledObserver,
@@ -685,6 +694,8 @@ pub fn run_coupled(
         Some(_) => Some(assemble(comm, scene, sub)?),
         None => None,
     };
+    // the thermal topology the bookkeeping splits as joints break (mechanics keeps `sub`)
+    let mut topo = thermal.as_ref().map(|_| sub.clone());
     let newton = match (me.coupling, me.equilibrium) {
         (Coupling::QuasiStatic, Equilibrium::Newton) => Some(NewtonSolver::new(
             comm,
@@ -736,8 +747,10 @@ pub fn run_coupled(
         initial: None,
         floor: 1e-18 * comm.sum(ae),
     };
-    // joints broken since the thermal topology was last rebuilt (this rank's view)
+    // joints broken since the thermal topology was last rebuilt (this rank's view), and the
+    // crack events (owned joints) the bookkeeping has split thermal nodes across
     let mut broke = 0usize;
+    let mut events_split = 0usize;
     let mut ledger = HeatLedger::default();
     let mut work = ThetaWork::default();
 
@@ -801,14 +814,14 @@ pub fn run_coupled(
         let s = restore(
             comm,
             scene,
-            sub,
-            info,
+            topo.as_mut(),
             ck,
             &mut mech,
             &mut thermal,
             equilibrium.newton.as_mut(),
         )?;
         time = s.time;
+        events_split = mech.events.len();
         // the outputs up to the checkpoint are written (the schedule may have changed)
         next = times.iter().take_while(|&&t| t <= time).count();
         dt = s.dt;
@@ -925,15 +938,25 @@ pub fn run_coupled(
         };
         summary.steps += 1;
         progress.tick(comm, time, summary.steps, Some(mech.events.len() as u64));
-        // 4. fracture bookkeeping: unbind the thermal nodes across newly broken joints
+        // 4. fracture bookkeeping: split the thermal nodes across newly broken joints on the
+        // ranks that hold them, then assemble the thermal problem again
         let check_now = me.coupling == Coupling::QuasiStatic || summary.steps.is_multiple_of(100);
         let rebuild = thermal.is_some() && check_now && comm.any(broke > 0);
-        if let (true, Some(th)) = (rebuild, thermal.as_mut()) {
+        if let (true, Some(th), Some(topo)) = (rebuild, thermal.as_mut(), topo.as_mut()) {
             let t_rebuild = Instant::now();
             broke = 0;
-            let new_sub = rebuild_after_breakage(comm, info, &mech.broken_owned())?;
-            let mut p =
-                thermal_from_corners(comm, scene, &new_sub, &th.corner_temperatures(), time)?;
+            let new: Vec<u64> = mech.events[events_split..]
+                .iter()
+                .map(|e| e.joint as u64)
+                .collect();
+            events_split = mech.events.len();
+            let split = split_thermal_nodes(comm, topo, &new);
+            let t_assembly = Instant::now();
+            let mut p = thermal_from_corners(comm, scene, topo, &th.corner_temperatures(), time)?;
+            summary.bookkeeping_assembly_s += t_assembly.elapsed().as_secs_f64();
+            summary.bookkeeping_split_s += split.split_s;
+            summary.bookkeeping_lists_s += split.lists_s;
+            summary.split_joints += comm.sum_u64(new.len() as u64);
             if theta == 0.0 {
                 dt = dt.min(0.9 * p.stable_time_step(comm));
             }
@@ -1224,15 +1247,15 @@ fn write_checkpoint(
 }
 
 /// Collective: puts a checkpoint's state into the freshly assembled problems of a restart and
-/// returns its scalars. The thermal topology is rebuilt from the broken joints, the ghost
+/// returns its scalars. The thermal nodes of `topo` (the set-up's) are split across the
+/// checkpoint's broken joints, the ghost
 /// positions forwarded, and (dynamic) the forces of the state evaluated, which changes
 /// nothing else: no step is taken and no friction increment is added.
 #[allow(clippy::too_many_arguments)]
 fn restore(
     comm: &Comm,
     scene: &Scene,
-    sub: &Subdomain,
-    info: Option<&ModelInfo>,
+    topo: Option<&mut Subdomain>,
     ck: CheckpointState,
     mech: &mut MechanicalProblem,
     thermal: &mut Option<ThermalProblem>,
@@ -1316,19 +1339,12 @@ fn restore(
         nw.set_load_path(ck.newton_load);
     }
     mech.forward_positions(comm);
-    if let (Some(th), Some(corners)) = (thermal.as_mut(), ck.temperature.as_ref()) {
-        let broken = mech.broken_owned();
-        let rebuilt = match comm.any(!broken.is_empty()) {
-            true => Some(rebuild_after_breakage(comm, info, &broken)?),
-            false => None,
-        };
-        *th = thermal_from_corners(
-            comm,
-            scene,
-            rebuilt.as_ref().unwrap_or(sub),
-            corners,
-            s.time,
-        )?;
+    if let (Some(th), Some(corners), Some(topo)) = (thermal.as_mut(), ck.temperature.as_ref(), topo)
+    {
+        if comm.any(mech.state.broken.iter().any(|&b| b)) {
+            split_thermal_nodes(comm, topo, &mech.broken_owned());
+        }
+        *th = thermal_from_corners(comm, scene, topo, corners, s.time)?;
         thermal_load(mech, th, me.reference_temperature);
     }
     if me.coupling == Coupling::Dynamic {

@@ -3,6 +3,7 @@
 //! `cli`/`verify` -> `solver` -> `thermal`, `io` -> `case`, `comm` -> `mesh`, `mechanics`.
 
 pub mod bench;
+pub mod bookkeeping;
 pub mod case;
 pub mod checkpoint;
 pub mod comm;
@@ -18,7 +19,12 @@ pub mod report;
 pub mod signals;
 pub mod solve;
 pub mod solver;
+pub mod stars;
 pub mod subdomain;
 pub mod thermal;
+pub mod thermal_lists;
 pub mod verify;
 pub mod wire;
+
+#[cfg(test)]
+mod bookkeeping_tests;

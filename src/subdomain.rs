@@ -14,6 +14,8 @@
 
 use crate::comm::Neighbour;
 use crate::mesh::FdemMesh;
+use crate::stars::{StarIndex, VertexStars};
+use crate::thermal_lists::ThermalLists;
 
 /// One boundary edge of an owned triangle.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -80,6 +82,9 @@ pub struct Subdomain {
     /// Halo lists for node positions of ghost triangles (forward only: joints on cut edges
     /// are computed by both ranks from the same inputs, each keeping its own side's forces).
     pub mech_neighbours: Vec<Neighbour>,
+    /// The vertex stars of the owned corners: what the fracture bookkeeping binds the thermal
+    /// nodes from after joints break (`crate::stars`).
+    pub stars: VertexStars,
 }
 
 impl Subdomain {
@@ -90,6 +95,22 @@ impl Subdomain {
         self.tnode_gid.len()
     }
     /// Initial area of owned triangle `t` (m^2, positive: triangles are counter-clockwise).
+    /// Puts new thermal lists (after breakage) in place of the present ones.
+    pub fn set_thermal_lists(&mut self, l: ThermalLists) {
+        self.corner_tnode = l.corner_tnode;
+        self.tnode_gid = l.tnode_gid;
+        self.n_owned_tnodes = l.n_owned_tnodes;
+        self.tnode_boundary_ptr = l.tnode_boundary_ptr;
+        self.tnode_boundary = l.tnode_boundary;
+        self.slot_ptr = l.slot_ptr;
+        self.slot_src = l.slot_src;
+        self.neighbours = l.neighbours;
+        self.gap_corner = l.gap_corner;
+        self.gap_partner = l.gap_partner;
+        self.gap_half_length = l.gap_half_length;
+        self.gap_joint = l.gap_joint;
+        self.gap_end = l.gap_end;
+    }
     pub fn triangle_area(&self, t: usize) -> f64 {
         let p = &self.node_xy[3 * t..3 * t + 3];
         0.5 * ((p[1][0] - p[0][0]) * (p[2][1] - p[0][1])
@@ -397,6 +418,7 @@ pub fn build_subdomain(
         })
         .collect();
     let gap_end: Vec<u8> = my_gaps.iter().map(|g| g.4).collect();
+    let stars = StarIndex::new(fdem).stars_of(fdem, part, rank, &tri_gid, broken);
 
     Subdomain {
         rank,
@@ -431,6 +453,7 @@ pub fn build_subdomain(
         gap_half_length,
         gap_joint,
         gap_end,
+        stars,
     }
 }
 
@@ -617,6 +640,7 @@ impl Subdomain {
             e.u32s(&n.forward_send);
             e.u32s(&n.forward_recv);
         }
+        self.stars.encode(&mut e);
         e.buf
     }
 
@@ -694,7 +718,9 @@ impl Subdomain {
                 ..Default::default()
             });
         }
+        let stars = VertexStars::decode(&mut d)?;
         Ok(Subdomain {
+            stars,
             gap_corner,
             gap_partner,
             gap_half_length,

@@ -11,6 +11,7 @@
 //! the plan builder, not a per-step operation. A single rank has no neighbours, so every
 //! phase is a no-op on the same code path.
 
+pub mod exchange;
 pub mod halo;
 pub mod reduce;
 

@@ -24,12 +24,11 @@ pub fn run_mech(
     overrides: &Overrides,
     at: &mut MechObserver,
 ) -> Result<(Subdomain, crate::coupled::CoupledSummary), String> {
-    let (sub, info) = distribute(comm, scene, None)?;
+    let (sub, _) = distribute(comm, scene, None)?;
     let s = run_coupled(
         comm,
         scene,
         &sub,
-        info.as_ref(),
         overrides,
         false,
         &mut |t, th, m| at(t, &sub, th, m),
