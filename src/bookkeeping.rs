@@ -35,7 +35,7 @@ pub fn split_thermal_nodes(comm: &Comm, sub: &mut Subdomain, broken_owned: &[u64
     let mut all = own;
     all.extend(received.into_iter().flatten());
     let mut report = apply_breaks(sub, &all);
-    sub.n_thermal_nodes_global = comm.sum_u64(sub.n_owned_tnodes as u64);
+    sub.n_thermal_nodes_global = comm.sum_u64(sub.thermal.n_owned_tnodes as u64);
     report.split_s = t0.elapsed().as_secs_f64() - report.lists_s;
     report
 }
@@ -67,8 +67,7 @@ pub fn apply_breaks(sub: &mut Subdomain, joints: &[u64]) -> SplitReport {
     let touched = sub.stars.mark_broken(joints);
     sub.stars.rebind(&touched);
     let t1 = Instant::now();
-    let lists = thermal_lists(&sub.tri_gid, &sub.joint_gid, &sub.stars);
-    sub.set_thermal_lists(lists);
+    sub.thermal = thermal_lists(&sub.tri_gid, &sub.joint_gid, &sub.stars);
     SplitReport {
         joints: joints.len() as u64,
         stars: touched.len() as u64,

@@ -3,13 +3,15 @@
 //! equals the one a set-up with the same broken joints builds from the global mesh, and every
 //! corner's thermal node is the one `bind_nodes` gives over the whole mesh; on 1, 2 and 3
 //! ranks. The exchange between ranks is played here by handing each rank what its neighbours
-//! address to it.
+//! address to it. (Before rank 0's global rebuild was removed, the same test compared the
+//! local splits with it, field by field: equal.)
 
 use crate::bookkeeping::{addressed, apply_breaks};
 use crate::mesh::generate::{generate, Shape};
 use crate::mesh::FdemMesh;
 use crate::model::partition;
-use crate::subdomain::{build_subdomain, CornerGroups, Subdomain};
+use crate::stars::StarIndex;
+use crate::subdomain::{build_subdomain, Subdomain};
 use crate::thermal::binding::bind_nodes;
 
 fn disk() -> FdemMesh {
@@ -24,11 +26,14 @@ fn batch(j: usize) -> Option<usize> {
 }
 
 fn global_build(fdem: &FdemMesh, part: &[u32], n: u32, broken: &[bool]) -> Vec<Subdomain> {
-    let intact: Vec<bool> = broken.iter().map(|b| !b).collect();
-    let groups = CornerGroups::new(bind_nodes(fdem.n_nodes(), &fdem.joints, &intact));
-    (0..n)
-        .map(|r| build_subdomain(fdem, part, n, r, &groups, broken))
-        .collect()
+    let index = StarIndex::new(fdem);
+    let mut subs: Vec<Subdomain> = (0..n)
+        .map(|r| build_subdomain(fdem, part, n, r, &index, broken))
+        .collect();
+    let total: usize = subs.iter().map(|s| s.thermal.n_owned_tnodes).sum();
+    subs.iter_mut()
+        .for_each(|s| s.n_thermal_nodes_global = total as u64);
+    subs
 }
 
 #[test]
@@ -64,15 +69,19 @@ fn local_splits_equal_the_global_rebinding() {
             for (sub, ids) in subs.iter_mut().zip(&inbox) {
                 apply_breaks(sub, ids);
             }
-            let total: usize = subs.iter().map(|s| s.n_owned_tnodes).sum();
+            let total: usize = subs.iter().map(|s| s.thermal.n_owned_tnodes).sum();
             let expect = global_build(&fdem, &part, n, &broken);
             let intact: Vec<bool> = broken.iter().map(|b| !b).collect();
             let bound = bind_nodes(fdem.n_nodes(), &fdem.joints, &intact);
+            let mut distinct = bound.clone();
+            distinct.sort_unstable();
+            distinct.dedup();
+            assert_eq!(total, distinct.len());
             for (r, (sub, want)) in subs.iter_mut().zip(&expect).enumerate() {
                 sub.n_thermal_nodes_global = total as u64;
-                for (c, &t) in sub.corner_tnode.iter().enumerate() {
+                for (c, &t) in sub.thermal.corner_tnode.iter().enumerate() {
                     let g = 3 * sub.tri_gid[c / 3] as usize + c % 3;
-                    assert_eq!(sub.tnode_gid[t as usize], bound[g], "corner {g}");
+                    assert_eq!(sub.thermal.tnode_gid[t as usize], bound[g], "corner {g}");
                 }
                 assert!(
                     *sub == *want,
@@ -81,6 +90,6 @@ fn local_splits_equal_the_global_rebinding() {
                 );
             }
         }
-        assert!(subs.iter().all(|s| !s.gap_corner.is_empty()));
+        assert!(subs.iter().all(|s| !s.thermal.gap_corner.is_empty()));
     }
 }

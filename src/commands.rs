@@ -57,7 +57,7 @@ fn run(comm: &Comm, a: &RunArgs) -> Result<i32, String> {
     if let Some(d) = &a.output_dir {
         scene.output.directory = d.clone();
     }
-    let (sub, info) = distribute(comm, &scene, a.partition.as_deref())?;
+    let (sub, mut info) = distribute(comm, &scene, a.partition.as_deref())?;
     if let Some(i) = &info {
         say(
             comm,
@@ -123,11 +123,19 @@ fn run(comm: &Comm, a: &RunArgs) -> Result<i32, String> {
                 &sub.tri_region,
             )
             .map_err(|e| e.to_string())?;
-            run_files::write_mesh_tables(&mut w, comm.is_root(), info.as_ref().map(|i| &i.fdem))
+            let (joints, edges) = match info.as_mut() {
+                Some(i) => (i.joint_rows.take().unwrap_or_default(), &i.outline[..]),
+                None => (Vec::new(), &[][..]),
+            };
+            run_files::write_mesh_tables(&mut w, comm.is_root(), &joints, edges)
                 .map_err(|e| e.to_string())?;
             Some(w)
         }
     };
+    // the joint table is the field file's (or nobody's): rank 0 holds no mesh from here on
+    if let Some(i) = info.as_mut() {
+        i.joint_rows = None;
+    }
     if let Some(w) = writer.as_mut() {
         run_files::write_file_attributes(w, &scene.text, &sub.region_names, &sub.boundary_names)
             .map_err(|e| e.to_string())?;
@@ -764,6 +772,20 @@ fn write_summary_json(
             "linear_solves": s.linear_s,
             "checkpoints": s.checkpoint_s,
             "fracture_bookkeeping": s.bookkeeping_s,
+        },
+        "fracture_bookkeeping": {
+            "steps": s.thermal_rebuilds,
+            "split_joints": s.split_joints,
+            "split_s": s.bookkeeping_split_s,
+            "thermal_lists_s": s.bookkeeping_lists_s,
+            "thermal_reassembly_s": s.bookkeeping_assembly_s,
+            "per_step": s.bookkeeping_steps.iter().map(|r| serde_json::json!({
+                "time": r[0],
+                "joints": r[1] as u64,
+                "split_s": r[2],
+                "thermal_lists_s": r[3],
+                "thermal_reassembly_s": r[4],
+            })).collect::<Vec<_>>(),
         },
         "checkpoints": s.checkpoints,
         "restarts": s.restarts,

@@ -104,6 +104,10 @@ pub struct CoupledSummary {
     /// Broken joints the bookkeeping split thermal nodes across (all ranks, each once).
     #[serde(default)]
     pub split_joints: u64,
+    /// Every bookkeeping step: time (s), joints split (all ranks), and rank 0's seconds in the
+    /// split (exchange and rebinding), the thermal lists and the reassembly.
+    #[serde(default)]
+    pub bookkeeping_steps: Vec<[f64; 5]>,
     pub restarts: u64,
     /// Columns of a checkpoint's crack event rows ([`EVENT_COLUMNS`]; absent, 0, in
     /// checkpoints whose rows had the first 8 only).
@@ -953,10 +957,19 @@ pub fn run_coupled(
             let split = split_thermal_nodes(comm, topo, &new);
             let t_assembly = Instant::now();
             let mut p = thermal_from_corners(comm, scene, topo, &th.corner_temperatures(), time)?;
-            summary.bookkeeping_assembly_s += t_assembly.elapsed().as_secs_f64();
+            let assembly_s = t_assembly.elapsed().as_secs_f64();
+            let joints = comm.sum_u64(new.len() as u64);
+            summary.bookkeeping_assembly_s += assembly_s;
             summary.bookkeeping_split_s += split.split_s;
             summary.bookkeeping_lists_s += split.lists_s;
-            summary.split_joints += comm.sum_u64(new.len() as u64);
+            summary.split_joints += joints;
+            summary.bookkeeping_steps.push([
+                time,
+                joints as f64,
+                split.split_s,
+                split.lists_s,
+                assembly_s,
+            ]);
             if theta == 0.0 {
                 dt = dt.min(0.9 * p.stable_time_step(comm));
             }

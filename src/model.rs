@@ -1,18 +1,27 @@
 //! Building the run's model: rank 0 makes the mesh (generator or Gmsh), checks it, splits it
-//! into the FDEM mesh, binds the thermal nodes, partitions the triangles with METIS and builds
-//! every rank's subdomain, which it sends to that rank. After this no rank holds global arrays.
+//! into the FDEM mesh, partitions the triangles with METIS and builds every rank's subdomain
+//! (its triangles, joints, vertex stars and thermal lists, the joints of pre-cracks broken),
+//! which it sends to that rank. Then rank 0 drops the global mesh and the partition: after
+//! set-up no rank holds global arrays. What rank 0 keeps ([`ModelInfo`]) is figures for the
+//! reports, the mesh outline (boundary edges, for the plots) and the joint table that the field
+//! file's `/mesh/joints` takes at its creation (the run drops it once written). When joints
+//! break during the run, every rank splits its own thermal nodes (`crate::bookkeeping`): the
+//! run never goes back to a global mesh.
 //!
-//! Limit of this design: rank 0 must hold the whole mesh and its partition while it builds the
-//! subdomains (about 0.5 kB per triangle: some 10^7 triangles on a 24 GiB node). Larger runs
-//! need parallel mesh reading and ParMETIS-style parallel partitioning, with each rank
-//! building its own subdomain from its part; the subdomain format would not change.
+//! The set-up limit that remains: rank 0 meshes, checks and partitions the whole mesh and
+//! builds every subdomain, so set-up is serial and rank 0 must hold the whole mesh and its
+//! partition for a while (about 0.5 kB per triangle: some 10^7 triangles on a 24 GiB node).
+//! What would remove it: a parallel mesh read (each rank reading its share of a partitioned
+//! Gmsh file or an HDF5 mesh) and a parallel partitioner (ParMETIS, Debian `libparmetis-dev`),
+//! each rank then building its own subdomain from its part and exchanging the vertex stars of
+//! its boundary vertices with its neighbours; the subdomain format would not change.
 
 use crate::case::{MeshSource, Scene};
 use crate::comm::Comm;
 use crate::mesh::quality::{check, QualityReport};
 use crate::mesh::{generate, gmsh, FdemMesh, Mesh};
-use crate::subdomain::{build_subdomain, CornerGroups, Subdomain};
-use crate::thermal::binding::bind_nodes;
+use crate::stars::StarIndex;
+use crate::subdomain::{build_subdomain, Subdomain};
 use mpi::traits::*;
 use std::path::Path;
 
@@ -140,21 +149,19 @@ pub fn pre_broken_joints(scene: &Scene, fdem: &FdemMesh) -> Result<Vec<bool>, St
     Ok(broken)
 }
 
-/// Corner groups of the initial node binding (every joint intact).
-pub fn initial_groups(fdem: &FdemMesh) -> CornerGroups {
-    let intact = vec![true; fdem.joints.len()];
-    CornerGroups::new(bind_nodes(fdem.n_nodes(), &fdem.joints, &intact))
-}
-
-/// What rank 0 keeps after building the model: figures for reports, and the global FDEM
-/// mesh and partition it needs to rebuild the thermal topology when joints break.
+/// What rank 0 keeps after building the model: figures for reports, the mesh outline, and
+/// the joint table until the field file takes it. Not the mesh.
 pub struct ModelInfo {
     pub quality: QualityReport,
     pub n_triangles: usize,
     pub n_joints: usize,
     pub n_vertices: usize,
-    pub fdem: FdemMesh,
-    pub part: Vec<u32>,
+    /// Every boundary edge as `[boundary id, x0, y0, x1, y1]` (`io::run_files::boundary_rows`):
+    /// the outline of the plots and the field file's `/mesh/boundary_edges`.
+    pub outline: Vec<f64>,
+    /// Every joint as `[global id, x0, y0, x1, y1]` (`io::run_files::joint_rows`) for the field
+    /// file's `/mesh/joints`: taken (and so dropped) by the run when it creates the file.
+    pub joint_rows: Option<Vec<f64>>,
 }
 
 /// Builds the model on rank 0 and hands every rank its subdomain. On failure every rank
@@ -185,51 +192,44 @@ pub fn distribute(
         let failed = built.is_err();
         broadcast_status(comm, failed);
         let (g, part, broken) = built?;
-        let own = if broken.iter().any(|&b| b) {
-            let intact: Vec<bool> = broken.iter().map(|b| !b).collect();
-            let groups = CornerGroups::new(bind_nodes(g.fdem.n_nodes(), &g.fdem.joints, &intact));
-            send_subdomains(comm, &g.fdem, &part, &groups, &broken)
-        } else {
-            send_subdomains(comm, &g.fdem, &part, &initial_groups(&g.fdem), &[])
-        };
+        let mut own = send_subdomains(comm, &g.fdem, &part, &broken);
+        own.n_thermal_nodes_global = comm.sum_u64(own.thermal.n_owned_tnodes as u64);
         let info = ModelInfo {
             quality: g.quality.clone(),
             n_triangles: g.fdem.n_triangles(),
             n_joints: g.fdem.joints.len(),
             n_vertices: g.mesh.n_vertices(),
-            fdem: g.fdem,
-            part,
+            outline: crate::io::run_files::boundary_rows(&g.fdem),
+            joint_rows: Some(crate::io::run_files::joint_rows(&g.fdem)),
         };
         Ok((own, Some(info)))
     } else {
         if broadcast_status(comm, false) {
             return Err("rank 0 failed to build the model".into());
         }
-        receive_subdomain(comm)
-            .map(|s| (s, None))
-            .map_err(|e| format!("rank {rank}: subdomain: {e}"))
+        let got = receive_subdomain(comm);
+        // the global count is collective: every rank takes part, a failed one with none
+        let total = comm.sum_u64(got.as_ref().map_or(0, |s| s.thermal.n_owned_tnodes as u64));
+        let mut own = got.map_err(|e| format!("rank {rank}: subdomain: {e}"))?;
+        own.n_thermal_nodes_global = total;
+        Ok((own, None))
     }
 }
 
 /// Rank 0 builds every rank's subdomain, sends them, and returns its own.
-fn send_subdomains(
-    comm: &Comm,
-    fdem: &FdemMesh,
-    part: &[u32],
-    groups: &CornerGroups,
-    broken: &[bool],
-) -> Subdomain {
+fn send_subdomains(comm: &Comm, fdem: &FdemMesh, part: &[u32], broken: &[bool]) -> Subdomain {
     let n_ranks = comm.size() as u32;
+    let index = StarIndex::new(fdem);
     if let Some(world) = comm.mpi() {
         for r in 1..n_ranks {
-            let s = build_subdomain(fdem, part, n_ranks, r, groups, broken);
+            let s = build_subdomain(fdem, part, n_ranks, r, &index, broken);
             let bytes = s.encode();
             world
                 .process_at_rank(r as i32)
                 .send_with_tag(&bytes[..], TAG_SUBDOMAIN);
         }
     }
-    build_subdomain(fdem, part, n_ranks, 0, groups, broken)
+    build_subdomain(fdem, part, n_ranks, 0, &index, broken)
 }
 
 fn receive_subdomain(comm: &Comm) -> Result<Subdomain, String> {
@@ -238,32 +238,6 @@ fn receive_subdomain(comm: &Comm) -> Result<Subdomain, String> {
         .process_at_rank(0)
         .receive_vec_with_tag::<u8>(TAG_SUBDOMAIN);
     Subdomain::decode(&bytes)
-}
-
-/// The exchange/borders phase after joints broke: rank 0 collects every rank's broken joints
-/// (global ids of the joints each rank owns), unbinds the thermal nodes across them, and hands
-/// every rank its rebuilt subdomain (ownership of triangles does not change). Collective.
-pub fn rebuild_after_breakage(
-    comm: &Comm,
-    info: Option<&ModelInfo>,
-    broken_owned: &[u64],
-) -> Result<Subdomain, String> {
-    let ids: Vec<f64> = broken_owned.iter().map(|&g| g as f64).collect();
-    let all = comm.gather_to_root(&ids);
-    if comm.is_root() {
-        let info = info.ok_or("rank 0 lost the global model")?;
-        let mut broken = vec![false; info.fdem.joints.len()];
-        for g in all.unwrap_or_default() {
-            broken[g as usize] = true;
-        }
-        let intact: Vec<bool> = broken.iter().map(|b| !b).collect();
-        let groups = CornerGroups::new(bind_nodes(info.fdem.n_nodes(), &info.fdem.joints, &intact));
-        Ok(send_subdomains(
-            comm, &info.fdem, &info.part, &groups, &broken,
-        ))
-    } else {
-        receive_subdomain(comm)
-    }
 }
 
 /// Rank 0 tells every rank whether it failed; returns the flag on every rank.

@@ -4,7 +4,7 @@
 
 use fdemtm::coupled::CoupledSummary;
 use fdemtm::guard::print_line;
-use fdemtm::io::run_files::{boundary_rows, history_csv, read_history};
+use fdemtm::io::run_files::{history_csv, read_history};
 use fdemtm::io::run_plots::{write_run_plots, RunPlots};
 use fdemtm::io::write_bytes_atomic;
 use std::path::Path;
@@ -29,8 +29,7 @@ pub fn history_and_plots(
         return Ok(());
     }
     let outline: Vec<[f64; 4]> = info
-        .map(|i| boundary_rows(&i.fdem))
-        .unwrap_or_default()
+        .map_or(&[][..], |i| &i.outline[..])
         .chunks_exact(5)
         .map(|r| [r[1], r[2], r[3], r[4]])
         .collect();

@@ -1,4 +1,4 @@
-//! The thermal part of a subdomain (thermal nodes, corner -> node map, contribution slots,
+//! The thermal part of a subdomain ([`ThermalLists`]: thermal nodes, corner -> node map, contribution slots,
 //! boundary lists, forward/reverse halo lists, gap pairs across broken joints) built from the
 //! rank's own data alone: its owned triangles, its joints and its vertex stars
 //! (`crate::stars`). Set-up and the fracture bookkeeping both build it this way, so a
@@ -12,24 +12,102 @@
 
 use crate::comm::Neighbour;
 use crate::stars::VertexStars;
+use crate::wire::{Decoder, Encoder};
 use std::collections::HashMap;
 
-/// The thermal fields of a [`crate::subdomain::Subdomain`] (same names, same meaning).
+/// The thermal part of a [`crate::subdomain::Subdomain`].
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct ThermalLists {
+    /// Local thermal node of each owned corner (3 per owned triangle).
     pub corner_tnode: Vec<u32>,
+    /// Global ids of local thermal nodes: owned first, then ghosts.
     pub tnode_gid: Vec<u64>,
     pub n_owned_tnodes: usize,
+    /// Per owned thermal node, the boundaries any of its corners (on any rank) lie on: CSR.
     pub tnode_boundary_ptr: Vec<u32>,
     pub tnode_boundary: Vec<u32>,
+    /// Per owned thermal node, its contribution sources in ascending global corner id: CSR over
+    /// `slot_src`; a source `s < 3 * n_owned_triangles` is a local corner, otherwise entry
+    /// `s - 3 n` of the reverse receive buffer.
     pub slot_ptr: Vec<u32>,
     pub slot_src: Vec<u32>,
+    /// Halo lists for thermal nodes (forward) and corner contributions (reverse).
     pub neighbours: Vec<Neighbour>,
+    /// Heat across broken joints: the local corner, the local thermal node of the coincident
+    /// corner across the crack, and half the joint's length (m), one entry per corner.
     pub gap_corner: Vec<u32>,
     pub gap_partner: Vec<u32>,
     pub gap_half_length: Vec<f64>,
+    /// The local joint of each gap entry and the joint end (0: nodes a0/b0, 1: a1/b1) its
+    /// corner sits at: whether the crack is closed there decides its conductance.
     pub gap_joint: Vec<u32>,
     pub gap_end: Vec<u8>,
+}
+
+impl ThermalLists {
+    pub fn encode(&self, e: &mut Encoder) {
+        e.u64(self.n_owned_tnodes as u64);
+        e.u32s(&self.corner_tnode);
+        e.u64s(&self.tnode_gid);
+        e.u32s(&self.tnode_boundary_ptr);
+        e.u32s(&self.tnode_boundary);
+        e.u32s(&self.slot_ptr);
+        e.u32s(&self.slot_src);
+        e.u64(self.neighbours.len() as u64);
+        for n in &self.neighbours {
+            e.u32s(&[n.rank, n.reverse_recv_offset, n.reverse_recv_len]);
+            e.u32s(&n.forward_send);
+            e.u32s(&n.forward_recv);
+            e.u32s(&n.reverse_send);
+        }
+        e.u32s(&self.gap_corner);
+        e.u32s(&self.gap_partner);
+        e.f64s(&self.gap_half_length);
+        e.u32s(&self.gap_joint);
+        let ends: Vec<u32> = self.gap_end.iter().map(|&k| k as u32).collect();
+        e.u32s(&ends);
+    }
+
+    pub fn decode(d: &mut Decoder) -> Result<ThermalLists, String> {
+        let n_owned_tnodes = d.u64()? as usize;
+        let corner_tnode = d.u32s()?;
+        let tnode_gid = d.u64s()?;
+        let tnode_boundary_ptr = d.u32s()?;
+        let tnode_boundary = d.u32s()?;
+        let slot_ptr = d.u32s()?;
+        let slot_src = d.u32s()?;
+        let nn = d.u64()? as usize;
+        let mut neighbours = Vec::with_capacity(nn.min(1 << 16));
+        for _ in 0..nn {
+            let hdr = d.u32s()?;
+            if hdr.len() != 3 {
+                return Err("corrupt neighbour header".into());
+            }
+            neighbours.push(Neighbour {
+                rank: hdr[0],
+                reverse_recv_offset: hdr[1],
+                reverse_recv_len: hdr[2],
+                forward_send: d.u32s()?,
+                forward_recv: d.u32s()?,
+                reverse_send: d.u32s()?,
+            });
+        }
+        Ok(ThermalLists {
+            corner_tnode,
+            tnode_gid,
+            n_owned_tnodes,
+            tnode_boundary_ptr,
+            tnode_boundary,
+            slot_ptr,
+            slot_src,
+            neighbours,
+            gap_corner: d.u32s()?,
+            gap_partner: d.u32s()?,
+            gap_half_length: d.f64s()?,
+            gap_joint: d.u32s()?,
+            gap_end: d.u32s()?.iter().map(|&k| k as u8).collect(),
+        })
+    }
 }
 
 /// One direction of a broken joint end: heat from the corner of entry `corner` to the thermal

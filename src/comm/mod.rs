@@ -7,9 +7,13 @@
 //!   owner, which stores them in fixed slots and sums them in global-id order (heat now; joint
 //!   and contact forces later).
 //!
-//! The exchange/borders phase (ownership and ghost-list changes) is a rebuild of the lists by
-//! the plan builder, not a per-step operation. A single rank has no neighbours, so every
-//! phase is a no-op on the same code path.
+//! - **exchange** (`exchange.rs`): after joints broke, the ids of the broken joints go to the
+//!   neighbour ranks that share a vertex star with them; each rank then rebuilds its own
+//!   ghost and halo lists from them (`crate::bookkeeping`), once per bookkeeping step, never
+//!   per time step.
+//!
+//! The contact borders phase lives with contact (`Comm::all_to_all_v`). A single rank has no
+//! neighbours, so every phase is a no-op on the same code path.
 
 pub mod exchange;
 pub mod halo;

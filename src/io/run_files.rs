@@ -77,16 +77,14 @@ pub fn write_table(
 }
 
 /// Collective, at the creation of a run's field file: `/mesh/joints` and
-/// `/mesh/boundary_edges` from rank 0's global mesh (`fdem`, `None` elsewhere).
+/// `/mesh/boundary_edges` from the rows rank 0 holds ([`joint_rows`], [`boundary_rows`]; empty
+/// elsewhere).
 pub fn write_mesh_tables(
     w: &mut FieldWriter,
     is_root: bool,
-    fdem: Option<&FdemMesh>,
+    joints: &[f64],
+    edges: &[f64],
 ) -> Result<(), OutputError> {
-    let (joints, edges) = match fdem {
-        Some(f) => (joint_rows(f), boundary_rows(f)),
-        None => (Vec::new(), Vec::new()),
-    };
     write_table(
         w,
         is_root,
@@ -94,7 +92,7 @@ pub fn write_mesh_tables(
         &JOINT_COLUMNS,
         &SEGMENT_UNITS,
         &[],
-        &joints,
+        joints,
     )?;
     write_table(
         w,
@@ -103,7 +101,7 @@ pub fn write_mesh_tables(
         &EDGE_COLUMNS,
         &SEGMENT_UNITS,
         &[],
-        &edges,
+        edges,
     )
 }
 

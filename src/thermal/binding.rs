@@ -1,7 +1,11 @@
 //! Node binding: the FDEM nodes of coincident corners joined by intact joints form one thermal
 //! node. A thermal node is named by the lowest global FDEM node id of its group, so the naming
-//! does not depend on the partition. When a joint breaks, rebuilding with it marked broken
+//! does not depend on the partition. When a joint breaks, binding with it marked broken
 //! unbinds the corners across it (heat then crosses only through a gap conductance).
+//!
+//! This is the binding over the whole mesh, the definition the runs follow; the runs
+//! themselves bind per vertex star on each rank (`crate::stars`), and the tests check that the
+//! two agree.
 
 use crate::mesh::Joint;
 

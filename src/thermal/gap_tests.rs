@@ -7,7 +7,8 @@
 
 use crate::comm::Comm;
 use crate::mesh::{Boundary, FdemMesh, Mesh};
-use crate::subdomain::{build_subdomain, CornerGroups};
+use crate::stars::StarIndex;
+use crate::subdomain::build_subdomain;
 use crate::thermal::binding::bind_nodes;
 use crate::thermal::problem::{ThermalMaterial, ThermalProblem};
 use crate::thermal::{BoundaryCondition, TimeFunction};
@@ -60,11 +61,15 @@ fn steady_conduction_through_a_broken_interface() {
         .collect();
     assert_eq!(broken.iter().filter(|&&b| b).count(), ny);
     let intact: Vec<bool> = broken.iter().map(|b| !b).collect();
-    let groups = CornerGroups::new(bind_nodes(fdem.n_nodes(), &fdem.joints, &intact));
+    let mut groups = bind_nodes(fdem.n_nodes(), &fdem.joints, &intact);
+    groups.sort_unstable();
+    groups.dedup();
     // vertices on the cut now carry two thermal nodes each
-    assert_eq!(groups.n_groups(), (nx + 1) * (ny + 1) + (ny + 1));
-    let sub = build_subdomain(&fdem, &vec![0; fdem.n_triangles()], 1, 0, &groups, &broken);
-    assert_eq!(sub.gap_corner.len(), 4 * ny);
+    assert_eq!(groups.len(), (nx + 1) * (ny + 1) + (ny + 1));
+    let part = vec![0; fdem.n_triangles()];
+    let sub = build_subdomain(&fdem, &part, 1, 0, &StarIndex::new(&fdem), &broken);
+    assert_eq!(sub.thermal.n_owned_tnodes, groups.len());
+    assert_eq!(sub.thermal.gap_corner.len(), 4 * ny);
     let mat = ThermalMaterial {
         conductivity: k,
         capacity: 2e6,

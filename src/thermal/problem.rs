@@ -129,22 +129,23 @@ impl ThermalProblem {
                 _ => {}
             }
         }
-        let n_owned = sub.n_owned_tnodes;
+        let th = &sub.thermal;
+        let n_owned = th.n_owned_tnodes;
         let nt = sub.n_tnodes();
-        let halo = Halo::new(sub.neighbours.clone());
+        let halo = Halo::new(th.neighbours.clone());
         // capacities and diagonals are summed onto nodes in `finish_setup` (they need the
         // neighbours' corners)
-        let gap_coef: Vec<f64> = sub
+        let gap_coef: Vec<f64> = th
             .gap_half_length
             .iter()
             .map(|l| gap_conductance * l)
             .collect();
-        let diag_corner = corner_diagonal(&ke, &hl, &sub.gap_corner, &gap_coef);
+        let diag_corner = corner_diagonal(&ke, &hl, &th.gap_corner, &gap_coef);
         let mut fixed = Vec::new();
         let mut is_fixed = vec![false; n_owned];
         for (i, flag) in is_fixed.iter_mut().enumerate() {
-            let bs = &sub.tnode_boundary
-                [sub.tnode_boundary_ptr[i] as usize..sub.tnode_boundary_ptr[i + 1] as usize];
+            let bs = &th.tnode_boundary
+                [th.tnode_boundary_ptr[i] as usize..th.tnode_boundary_ptr[i + 1] as usize];
             let first_fixed = bs.iter().find_map(|&b| match conditions[b as usize] {
                 Some(BoundaryCondition::Temperature(f)) => Some(f),
                 _ => None,
@@ -158,25 +159,25 @@ impl ThermalProblem {
         // a local corner, by the ownership rule)
         let mut temperature = vec![0.0; nt];
         for (i, t) in temperature.iter_mut().enumerate().take(n_owned) {
-            let tri = (sub.slot_src[sub.slot_ptr[i] as usize] / 3) as usize;
+            let tri = (th.slot_src[th.slot_ptr[i] as usize] / 3) as usize;
             *t = initial[sub.tri_region[tri] as usize];
         }
         ThermalProblem {
             n_triangles: n,
             n_owned,
-            corner_tnode: sub.corner_tnode.clone(),
-            tnode_gid: sub.tnode_gid.clone(),
-            slot_ptr: sub.slot_ptr.clone(),
-            slot_src: sub.slot_src.clone(),
+            corner_tnode: th.corner_tnode.clone(),
+            tnode_gid: th.tnode_gid.clone(),
+            slot_ptr: th.slot_ptr.clone(),
+            slot_src: th.slot_src.clone(),
             ke,
             hl,
             q,
-            gap_corner: sub.gap_corner.clone(),
-            gap_partner: sub.gap_partner.clone(),
+            gap_corner: th.gap_corner.clone(),
+            gap_partner: th.gap_partner.clone(),
             gap_coef,
-            gap_half_length: sub.gap_half_length.clone(),
-            gap_joint: sub.gap_joint.clone(),
-            gap_end: sub.gap_end.clone(),
+            gap_half_length: th.gap_half_length.clone(),
+            gap_joint: th.gap_joint.clone(),
+            gap_end: th.gap_end.clone(),
             gap_conductance,
             contact_conductance: gap_conductance,
             // per corner until `finish_setup` sums them onto the nodes
