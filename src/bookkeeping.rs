@@ -13,15 +13,18 @@ use crate::subdomain::Subdomain;
 use crate::thermal_lists::thermal_lists;
 use std::time::Instant;
 
-/// What one bookkeeping step did, for the run's summary.
+/// What one bookkeeping step did on this rank, for the run's summary.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct SplitReport {
     /// Joint ids this rank processed (its own and its neighbours'), and the stars it bound
     /// again.
     pub joints: u64,
     pub stars: u64,
-    /// Seconds in the exchange and rebinding, and in the rebuild of the thermal lists.
-    pub split_s: f64,
+    /// Seconds in the exchange with the neighbours (waiting for them included) and the global
+    /// node count; in this rank's own work on the stars (addressing the joints, marking them,
+    /// binding the stars again); in the rebuild of the thermal lists.
+    pub exchange_s: f64,
+    pub rebind_s: f64,
     pub lists_s: f64,
 }
 
@@ -31,12 +34,18 @@ pub struct SplitReport {
 pub fn split_thermal_nodes(comm: &Comm, sub: &mut Subdomain, broken_owned: &[u64]) -> SplitReport {
     let t0 = Instant::now();
     let (own, send) = addressed(sub, broken_owned);
+    let addressed_s = t0.elapsed().as_secs_f64();
+    let t1 = Instant::now();
     let received = exchange_ids(comm, &sub.stars.neighbours, &send);
+    let mut exchange_s = t1.elapsed().as_secs_f64();
     let mut all = own;
     all.extend(received.into_iter().flatten());
     let mut report = apply_breaks(sub, &all);
+    let t2 = Instant::now();
     sub.n_thermal_nodes_global = comm.sum_u64(sub.thermal.n_owned_tnodes as u64);
-    report.split_s = t0.elapsed().as_secs_f64() - report.lists_s;
+    exchange_s += t2.elapsed().as_secs_f64();
+    report.exchange_s = exchange_s;
+    report.rebind_s += addressed_s;
     report
 }
 
@@ -64,14 +73,17 @@ pub fn addressed(sub: &Subdomain, broken_owned: &[u64]) -> (Vec<u64>, Vec<Vec<u6
 /// the stars they touch again and rebuilds the thermal lists. Leaves the global node count to
 /// the caller.
 pub fn apply_breaks(sub: &mut Subdomain, joints: &[u64]) -> SplitReport {
+    let t0 = Instant::now();
     let touched = sub.stars.mark_broken(joints);
     sub.stars.rebind(&touched);
+    let rebind_s = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
     sub.thermal = thermal_lists(&sub.tri_gid, &sub.joint_gid, &sub.stars);
     SplitReport {
         joints: joints.len() as u64,
         stars: touched.len() as u64,
-        split_s: 0.0,
+        exchange_s: 0.0,
+        rebind_s,
         lists_s: t1.elapsed().as_secs_f64(),
     }
 }

@@ -410,6 +410,28 @@ fn write_partition(p: &Path, part: &[u32], n: u32) -> Result<(), String> {
         .map_err(|e| e.to_string())
 }
 
+/// The summary's `fracture_bookkeeping` object: totals of every column of the bookkeeping
+/// steps (seconds: rank 0's) and the steps themselves.
+fn bookkeeping_json(s: &fdemtm::coupled::CoupledSummary) -> serde_json::Value {
+    use fdemtm::coupled::BOOKKEEPING_COLUMNS as COLS;
+    let row = |r: &[f64; 7]| -> serde_json::Map<String, serde_json::Value> {
+        COLS.iter()
+            .zip(r)
+            .map(|(&c, &v)| (c.to_string(), serde_json::json!(v)))
+            .collect()
+    };
+    let mut total = serde_json::Map::new();
+    total.insert("steps".into(), serde_json::json!(s.bookkeeping_steps.len()));
+    total.insert("joints".into(), serde_json::json!(s.split_joints));
+    for (k, &c) in COLS.iter().enumerate().skip(2) {
+        let sum: f64 = s.bookkeeping_steps.iter().map(|r| r[k]).sum();
+        total.insert(c.to_string(), serde_json::json!(sum));
+    }
+    let steps: Vec<_> = s.bookkeeping_steps.iter().map(row).collect();
+    total.insert("per_step".into(), serde_json::json!(steps));
+    serde_json::Value::Object(total)
+}
+
 /// `fdemtm run` for a scene with mechanics: coupled loop, fields and the crack event list,
 /// checkpoints, and a clean stop on a signal. While it runs, `<prefix>.partial.{h5,xdmf}` and
 /// `<prefix>_cracks.partial.csv` hold everything up to the last output; the final names
@@ -773,20 +795,7 @@ fn write_summary_json(
             "checkpoints": s.checkpoint_s,
             "fracture_bookkeeping": s.bookkeeping_s,
         },
-        "fracture_bookkeeping": {
-            "steps": s.thermal_rebuilds,
-            "split_joints": s.split_joints,
-            "split_s": s.bookkeeping_split_s,
-            "thermal_lists_s": s.bookkeeping_lists_s,
-            "thermal_reassembly_s": s.bookkeeping_assembly_s,
-            "per_step": s.bookkeeping_steps.iter().map(|r| serde_json::json!({
-                "time": r[0],
-                "joints": r[1] as u64,
-                "split_s": r[2],
-                "thermal_lists_s": r[3],
-                "thermal_reassembly_s": r[4],
-            })).collect::<Vec<_>>(),
-        },
+        "fracture_bookkeeping": bookkeeping_json(s),
         "checkpoints": s.checkpoints,
         "restarts": s.restarts,
         "heat_step_control": s.adaptive,

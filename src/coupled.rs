@@ -91,23 +91,24 @@ pub struct CoupledSummary {
     pub checkpoint_s: f64,
     /// Seconds in the fracture bookkeeping (rank 0's clock): the thermal nodes split across
     /// newly broken joints on the ranks that hold them, then the thermal problem assembled
-    /// again on each rank. Of these: the exchange of broken joints and the rebinding of their
-    /// vertex stars, the rebuild of the thermal lists, the reassembly.
+    /// again on each rank (the heat matrix is built at the next heat step, see
+    /// `bookkeeping_steps`).
     #[serde(default)]
     pub bookkeeping_s: f64,
-    #[serde(default)]
-    pub bookkeeping_split_s: f64,
-    #[serde(default)]
-    pub bookkeeping_lists_s: f64,
-    #[serde(default)]
-    pub bookkeeping_assembly_s: f64,
     /// Broken joints the bookkeeping split thermal nodes across (all ranks, each once).
     #[serde(default)]
     pub split_joints: u64,
-    /// Every bookkeeping step: time (s), joints split (all ranks), and rank 0's seconds in the
-    /// split (exchange and rebinding), the thermal lists and the reassembly.
+    /// Every bookkeeping step, [`BOOKKEEPING_COLUMNS`]: time (s), joints split (all ranks),
+    /// and rank 0's seconds in the exchange (waiting for the neighbours included), in its own
+    /// work on the stars, in the thermal lists, in the reassembly of the thermal problem, and
+    /// in the creation, assembly and multigrid set-up of the new heat matrix in the next heat
+    /// step (implicit schemes; its first try).
     #[serde(default)]
-    pub bookkeeping_steps: Vec<[f64; 5]>,
+    pub bookkeeping_steps: Vec<[f64; 7]>,
+    /// Seconds creating and assembling the heat matrix and setting up its preconditioner in
+    /// the last heat step's first try (0: reused, or explicit).
+    #[serde(skip)]
+    pub heat_matrix_s: f64,
     pub restarts: u64,
     /// Columns of a checkpoint's crack event rows ([`EVENT_COLUMNS`]; absent, 0, in
     /// checkpoints whose rows had the first 8 only).
@@ -133,6 +134,17 @@ pub struct RunControl {
     /// Poll the stop signals (see [`crate::signals`]).
     pub stop_on_signal: bool,
 }
+
+/// Names of the columns of [`CoupledSummary::bookkeeping_steps`].
+pub const BOOKKEEPING_COLUMNS: [&str; 7] = [
+    "time",
+    "joints",
+    "exchange_s",
+    "rebind_s",
+    "thermal_lists_s",
+    "thermal_reassembly_s",
+    "heat_matrix_next_step_s",
+];
 
 /// Contact statistics of a run (global).
 #[derive(Clone, Copy, Debug, Default)]
@@ -755,6 +767,8 @@ pub fn run_coupled(
     // crack events (owned joints) the bookkeeping has split thermal nodes across
     let mut broke = 0usize;
     let mut events_split = 0usize;
+    // the next heat step builds the heat matrix of the new topology (timed for the summary)
+    let mut matrix_pending = false;
     let mut ledger = HeatLedger::default();
     let mut work = ThetaWork::default();
 
@@ -940,6 +954,10 @@ pub fn run_coupled(
             time = step.1;
             step.0
         };
+        if let (true, Some(row)) = (matrix_pending, summary.bookkeeping_steps.last_mut()) {
+            row[6] = summary.heat_matrix_s;
+            matrix_pending = false;
+        }
         summary.steps += 1;
         progress.tick(comm, time, summary.steps, Some(mech.events.len() as u64));
         // 4. fracture bookkeeping: split the thermal nodes across newly broken joints on the
@@ -959,17 +977,17 @@ pub fn run_coupled(
             let mut p = thermal_from_corners(comm, scene, topo, &th.corner_temperatures(), time)?;
             let assembly_s = t_assembly.elapsed().as_secs_f64();
             let joints = comm.sum_u64(new.len() as u64);
-            summary.bookkeeping_assembly_s += assembly_s;
-            summary.bookkeeping_split_s += split.split_s;
-            summary.bookkeeping_lists_s += split.lists_s;
             summary.split_joints += joints;
             summary.bookkeeping_steps.push([
                 time,
                 joints as f64,
-                split.split_s,
+                split.exchange_s,
+                split.rebind_s,
                 split.lists_s,
                 assembly_s,
+                0.0,
             ]);
+            matrix_pending = theta > 0.0;
             if theta == 0.0 {
                 dt = dt.min(0.9 * p.stable_time_step(comm));
             }
@@ -1113,6 +1131,7 @@ fn heat_and_mechanics(
                 heat.work,
             )?;
             (step, reaches_target) = (s, reaches);
+            summary.heat_matrix_s = r.assembly_s + r.setup_s;
             if !r.converged {
                 return Err(format!(
                     "CG did not converge at t = {time:e} s (relative residual {:.3e})",

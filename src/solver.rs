@@ -168,7 +168,8 @@ pub fn step_towards(time: f64, target: f64, dt: f64) -> (f64, bool) {
 /// One implicit heat step from `time` towards `target` (the step: `dt`, or the controller's,
 /// shortened to meet `target`). With a controller, a step whose error estimate exceeds the
 /// tolerance is taken again shorter until one is accepted. Returns the step taken, whether it
-/// reached `target`, and the last solve (CG iterations of all tries added). Collective.
+/// reached `target`, and the last solve (CG iterations of all tries added; matrix assembly and
+/// preconditioner set-up seconds of the first try). Collective.
 #[allow(clippy::too_many_arguments)]
 pub fn controlled_theta_step(
     comm: &Comm,
@@ -183,6 +184,7 @@ pub fn controlled_theta_step(
     work: &mut ThetaWork,
 ) -> Result<(f64, bool, CgResult), String> {
     let mut iterations = 0;
+    let mut first_matrix_s = None;
     loop {
         let want = control.as_ref().map_or(dt, |c| c.dt);
         let (step, reaches) = step_towards(time, target, want);
@@ -190,6 +192,9 @@ pub fn controlled_theta_step(
         let mut r = p.theta_step(comm, time, step, theta, settings, ledger, work)?;
         iterations += r.iterations;
         r.iterations = iterations;
+        // the matrix figures of the first try (a retry assembles again for its own step)
+        let (a, s) = *first_matrix_s.get_or_insert((r.assembly_s, r.setup_s));
+        (r.assembly_s, r.setup_s) = (a, s);
         let Some(ctl) = control.as_mut() else {
             return Ok((step, reaches, r));
         };

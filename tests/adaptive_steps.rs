@@ -77,13 +77,36 @@ fn adaptive_steps_are_listed_shortened_by_bursts_and_rank_count_independent() {
     assert!(bursts >= 1, "no burst cut: {s1}");
     let out = String::from_utf8_lossy(&o1.stdout);
     assert!(out.contains("heat steps: adaptive"), "{out}");
-    // the fracture bookkeeping (thermal rebuilds after breakage) is timed apart
-    let v: serde_json::Value = serde_json::from_str(&s1).unwrap();
-    assert!(v["thermal_rebuilds"].as_u64().unwrap() >= 1, "{s1}");
-    assert!(
-        v["phases_s"]["fracture_bookkeeping"].as_f64().unwrap() > 0.0,
-        "{s1}"
-    );
+    // the fracture bookkeeping (thermal nodes split after breakage) is timed apart, every
+    // step of it listed, every crack event's joint split once
+    for s in [&s1, &s2] {
+        let v: serde_json::Value = serde_json::from_str(s).unwrap();
+        let rebuilds = v["thermal_rebuilds"].as_u64().unwrap();
+        assert!(rebuilds >= 1, "{s}");
+        assert!(
+            v["phases_s"]["fracture_bookkeeping"].as_f64().unwrap() > 0.0,
+            "{s}"
+        );
+        let b = &v["fracture_bookkeeping"];
+        assert_eq!(b["steps"].as_u64(), Some(rebuilds), "{s}");
+        assert_eq!(
+            b["per_step"].as_array().map(|a| a.len() as u64),
+            Some(rebuilds)
+        );
+        assert_eq!(
+            b["joints"].as_i64(),
+            Some(json_int(s, "crack_events")),
+            "{s}"
+        );
+        let per_step: u64 = b["per_step"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|r| r["joints"].as_f64().unwrap() as u64)
+            .sum();
+        assert_eq!(Some(per_step), b["joints"].as_u64());
+        assert!(b["thermal_lists_s"].as_f64().unwrap() > 0.0, "{s}");
+    }
     // two ranks take the same steps (implicit: to the solver tolerance) and break the same
     let (steps2, _, _) = step_log(&s2);
     assert_same_steps(&steps, &steps2, "1 against 2 ranks");
