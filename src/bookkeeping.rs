@@ -78,7 +78,7 @@ pub fn apply_breaks(sub: &mut Subdomain, joints: &[u64]) -> SplitReport {
     sub.stars.rebind(&touched);
     let rebind_s = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
-    sub.thermal = thermal_lists(&sub.tri_gid, &sub.joint_gid, &sub.stars);
+    sub.thermal = thermal_lists(&sub.joint_gid, &sub.stars);
     SplitReport {
         joints: joints.len() as u64,
         stars: touched.len() as u64,

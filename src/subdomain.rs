@@ -160,7 +160,7 @@ pub fn build_subdomain(
         stars,
         ..Default::default()
     };
-    sub.thermal = thermal_lists(&sub.tri_gid, &sub.joint_gid, &sub.stars);
+    sub.thermal = thermal_lists(&sub.joint_gid, &sub.stars);
     sub
 }
 

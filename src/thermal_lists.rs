@@ -122,12 +122,17 @@ struct Gap {
     side: u8,
 }
 
-/// Builds the thermal lists of the rank that holds `stars`, whose owned triangles are
-/// `tri_gid` (ascending) and whose joints are `joint_gid` (ascending).
-pub fn thermal_lists(tri_gid: &[u64], joint_gid: &[u64], stars: &VertexStars) -> ThermalLists {
+/// Builds the thermal lists of the rank that holds `stars`, whose joints are `joint_gid`
+/// (ascending). One pass over the rank's stars, indexed by star entry (no global arrays).
+pub fn thermal_lists(joint_gid: &[u64], stars: &VertexStars) -> ThermalLists {
     let rank = stars.rank;
     let s = stars;
-    let local_tri = |t: u64| tri_gid.binary_search(&t).expect("owned triangle") as u32;
+    let n_entries = s.corner.len();
+    // the local corner of each entry whose corner is owned (u32::MAX: another rank's)
+    let mut local_corner = vec![u32::MAX; n_entries];
+    for (c, &e) in s.own_entry.iter().enumerate() {
+        local_corner[e as usize] = c as u32;
+    }
     let mut gaps: Vec<Gap> = Vec::new();
     for k in 0..s.end_joint.len() {
         if !s.end_broken[k] {
@@ -146,65 +151,62 @@ pub fn thermal_lists(tri_gid: &[u64], joint_gid: &[u64], stars: &VertexStars) ->
             });
         }
     }
-    // ranks that need an owned thermal node only as a gap partner
-    let mut gap_needers: HashMap<u64, Vec<u32>> = HashMap::new();
+    // ranks that need an owned thermal node (by root entry) only as a gap partner
+    let mut gap_needers: HashMap<u32, Vec<u32>> = HashMap::new();
     for g in &gaps {
         let r = s.corner_rank[g.corner as usize];
         if s.tnode_owner(g.partner) == rank && r != rank {
-            gap_needers.entry(s.tnode(g.partner)).or_default().push(r);
+            gap_needers
+                .entry(s.root[g.partner as usize])
+                .or_default()
+                .push(r);
         }
     }
     gaps.retain(|g| s.corner_rank[g.corner as usize] == rank);
     gaps.sort_unstable_by_key(|g| (g.joint, g.order));
 
-    // thermal nodes: owned, then ghosts; the root entry of each
-    let mut root_of: HashMap<u64, u32> = HashMap::new();
+    // thermal nodes by their root entries: owned, then ghosts, each in ascending global id
     let (mut owned, mut ghosts) = (Vec::new(), Vec::new());
     let own_partners = gaps.iter().map(|g| g.partner);
     for e in s.own_entry.iter().copied().chain(own_partners) {
-        let g = s.tnode(e);
-        root_of.insert(g, s.root[e as usize]);
-        if s.tnode_owner(e) == rank {
-            owned.push(g);
+        let r = s.root[e as usize];
+        if s.corner_rank[r as usize] == rank {
+            owned.push(r);
         } else {
-            ghosts.push(g);
+            ghosts.push(r);
         }
     }
     // (a gap partner owned here is also one of our corners' nodes: dedup takes it once)
-    owned.sort_unstable();
-    owned.dedup();
-    ghosts.sort_unstable();
-    ghosts.dedup();
+    for list in [&mut owned, &mut ghosts] {
+        list.sort_unstable_by_key(|&r| s.corner[r as usize]);
+        list.dedup();
+    }
     let n_owned = owned.len();
-    let mut tnode_gid = owned;
-    tnode_gid.extend_from_slice(&ghosts);
-    let local_tnode: HashMap<u64, u32> = tnode_gid
+    let mut roots = owned;
+    roots.extend_from_slice(&ghosts);
+    let mut local_tnode = vec![u32::MAX; n_entries];
+    for (i, &r) in roots.iter().enumerate() {
+        local_tnode[r as usize] = i as u32;
+    }
+    let tnode_of = |e: u32| local_tnode[s.root[e as usize] as usize];
+    let corner_tnode: Vec<u32> = s.own_entry.iter().map(|&e| tnode_of(e)).collect();
+    // the entries of each owned thermal node, ascending corner id
+    let groups: Vec<Vec<u32>> = roots[..n_owned]
         .iter()
-        .enumerate()
-        .map(|(i, &g)| (g, i as u32))
+        .map(|&r| {
+            s.entries(s.star_of_entry(r))
+                .filter(|&e| s.root[e as usize] == r)
+                .collect()
+        })
         .collect();
-    let corner_tnode: Vec<u32> = s
-        .own_entry
-        .iter()
-        .map(|&e| local_tnode[&s.tnode(e)])
-        .collect();
-    // the corners (entries) of an owned thermal node, ascending corner id
-    let group = |g: u64| -> Vec<u32> {
-        let r = root_of[&g];
-        s.entries(s.star_of_entry(r))
-            .filter(|&e| s.root[e as usize] == r)
-            .collect()
-    };
-    let groups: Vec<Vec<u32>> = tnode_gid[..n_owned].iter().map(|&g| group(g)).collect();
 
     // neighbours: ranks with corners in our owned nodes (or needing them as gap partners),
     // and the owners of our ghosts
-    let owner_of = |g: u64| s.corner_rank[root_of[&g] as usize];
-    let mut nb_ranks: Vec<u32> = ghosts.iter().map(|&g| owner_of(g)).collect();
-    for (i, &g) in tnode_gid[..n_owned].iter().enumerate() {
+    let mut nb_ranks: Vec<u32> = ghosts.iter().map(|&r| s.corner_rank[r as usize]).collect();
+    for (i, &r) in roots[..n_owned].iter().enumerate() {
         nb_ranks.extend(groups[i].iter().map(|&e| s.corner_rank[e as usize]));
-        if let Some(r) = gap_needers.get(&g) {
-            nb_ranks.extend_from_slice(r);
+        if let Some(g) = gap_needers.get(&r) {
+            nb_ranks.extend_from_slice(g);
         }
     }
     nb_ranks.retain(|&r| r != rank);
@@ -221,21 +223,21 @@ pub fn thermal_lists(tri_gid: &[u64], joint_gid: &[u64], stars: &VertexStars) ->
 
     // forward: owned nodes to every rank with a corner in the group (or a gap needing it);
     // ghosts from their owners; both in ascending global id
-    for (i, &g) in tnode_gid[..n_owned].iter().enumerate() {
+    for (i, &r) in roots[..n_owned].iter().enumerate() {
         let mut to: Vec<u32> = groups[i]
             .iter()
             .map(|&e| s.corner_rank[e as usize])
-            .chain(gap_needers.get(&g).into_iter().flatten().copied())
-            .filter(|&r| r != rank)
+            .chain(gap_needers.get(&r).into_iter().flatten().copied())
+            .filter(|&q| q != rank)
             .collect();
         to.sort_unstable();
         to.dedup();
-        for r in to {
-            neighbours[nb_index(r)].forward_send.push(i as u32);
+        for q in to {
+            neighbours[nb_index(q)].forward_send.push(i as u32);
         }
     }
-    for (j, &g) in ghosts.iter().enumerate() {
-        neighbours[nb_index(owner_of(g))]
+    for (j, &r) in ghosts.iter().enumerate() {
+        neighbours[nb_index(s.corner_rank[r as usize])]
             .forward_recv
             .push((n_owned + j) as u32);
     }
@@ -246,25 +248,25 @@ pub fn thermal_lists(tri_gid: &[u64], joint_gid: &[u64], stars: &VertexStars) ->
             neighbours[nb_index(r)].reverse_send.push(c as u32);
         }
     }
-    // receive layout: per neighbour (ascending rank), its corners of our owned nodes in
-    // ascending corner id (the neighbour's reverse_send order)
-    let mut recv_lists: Vec<Vec<u64>> = vec![Vec::new(); nb_ranks.len()];
+    // receive layout: per neighbour (ascending rank), its corners (entries) of our owned
+    // nodes in ascending corner id (the neighbour's reverse_send order)
+    let mut recv_lists: Vec<Vec<u32>> = vec![Vec::new(); nb_ranks.len()];
     for grp in &groups {
         for &e in grp {
             let r = s.corner_rank[e as usize];
             if r != rank {
-                recv_lists[nb_index(r)].push(s.corner[e as usize]);
+                recv_lists[nb_index(r)].push(e);
             }
         }
     }
-    let mut recv_pos: HashMap<u64, u32> = HashMap::new();
+    let mut recv_pos = vec![u32::MAX; n_entries];
     let mut offset = 0u32;
     for (k, list) in recv_lists.iter_mut().enumerate() {
-        list.sort_unstable();
+        list.sort_unstable_by_key(|&e| s.corner[e as usize]);
         neighbours[k].reverse_recv_offset = offset;
         neighbours[k].reverse_recv_len = list.len() as u32;
-        for (j, &c) in list.iter().enumerate() {
-            recv_pos.insert(c, offset + j as u32);
+        for (j, &e) in list.iter().enumerate() {
+            recv_pos[e as usize] = offset + j as u32;
         }
         offset += list.len() as u32;
     }
@@ -277,12 +279,10 @@ pub fn thermal_lists(tri_gid: &[u64], joint_gid: &[u64], stars: &VertexStars) ->
     for grp in &groups {
         let mut bset: Vec<u32> = Vec::new();
         for &e in grp {
-            let c = s.corner[e as usize];
-            if s.corner_rank[e as usize] == rank {
-                slot_src.push(3 * local_tri(c / 3) + (c % 3) as u32);
-            } else {
-                slot_src.push(nc + recv_pos[&c]);
-            }
+            slot_src.push(match local_corner[e as usize] {
+                u32::MAX => nc + recv_pos[e as usize],
+                c => c,
+            });
             bset.extend_from_slice(s.boundaries(e));
         }
         slot_ptr.push(slot_src.len() as u32);
@@ -293,6 +293,7 @@ pub fn thermal_lists(tri_gid: &[u64], joint_gid: &[u64], stars: &VertexStars) ->
     }
     ThermalLists {
         corner_tnode,
+        tnode_gid: roots.iter().map(|&r| s.corner[r as usize]).collect(),
         n_owned_tnodes: n_owned,
         tnode_boundary_ptr,
         tnode_boundary,
@@ -301,15 +302,9 @@ pub fn thermal_lists(tri_gid: &[u64], joint_gid: &[u64], stars: &VertexStars) ->
         neighbours,
         gap_corner: gaps
             .iter()
-            .map(|g| {
-                let c = s.corner[g.corner as usize];
-                3 * local_tri(c / 3) + (c % 3) as u32
-            })
+            .map(|g| local_corner[g.corner as usize])
             .collect(),
-        gap_partner: gaps
-            .iter()
-            .map(|g| local_tnode[&s.tnode(g.partner)])
-            .collect(),
+        gap_partner: gaps.iter().map(|g| tnode_of(g.partner)).collect(),
         gap_half_length: gaps.iter().map(|g| g.half).collect(),
         gap_joint: gaps
             .iter()
@@ -321,6 +316,5 @@ pub fn thermal_lists(tri_gid: &[u64], joint_gid: &[u64], stars: &VertexStars) ->
             })
             .collect(),
         gap_end: gaps.iter().map(|g| g.side).collect(),
-        tnode_gid,
     }
 }
