@@ -61,7 +61,7 @@ fn run(comm: &Comm, a: &RunArgs) -> Result<i32, String> {
     if let Some(d) = &a.output_dir {
         scene.output.directory = d.clone();
     }
-    let (sub, info) = distribute(comm, &scene, a.partition.as_deref())?;
+    let (sub, mut info) = distribute(comm, &scene, a.partition.as_deref())?;
     if let Some(i) = &info {
         say(
             comm,
@@ -127,11 +127,19 @@ fn run(comm: &Comm, a: &RunArgs) -> Result<i32, String> {
                 &sub.tri_region,
             )
             .map_err(|e| e.to_string())?;
-            run_files::write_mesh_tables(&mut w, comm.is_root(), info.as_ref().map(|i| &i.fdem))
+            let (joints, edges) = match info.as_mut() {
+                Some(i) => (i.joint_rows.take().unwrap_or_default(), &i.outline[..]),
+                None => (Vec::new(), &[][..]),
+            };
+            run_files::write_mesh_tables(&mut w, comm.is_root(), &joints, edges)
                 .map_err(|e| e.to_string())?;
             Some(w)
         }
     };
+    // the joint table is the field file's (or nobody's): rank 0 holds no mesh from here on
+    if let Some(i) = info.as_mut() {
+        i.joint_rows = None;
+    }
     if let Some(w) = writer.as_mut() {
         run_files::write_file_attributes(w, &scene.text, &sub.region_names, &sub.boundary_names)
             .map_err(|e| e.to_string())?;
@@ -406,6 +414,28 @@ fn write_partition(p: &Path, part: &[u32], n: u32) -> Result<(), String> {
         .map_err(|e| e.to_string())
 }
 
+/// The summary's `fracture_bookkeeping` object: totals of every column of the bookkeeping
+/// steps (seconds: rank 0's) and the steps themselves.
+fn bookkeeping_json(s: &fdemtm::coupled::CoupledSummary) -> serde_json::Value {
+    use fdemtm::coupled::BOOKKEEPING_COLUMNS as COLS;
+    let row = |r: &[f64; 7]| -> serde_json::Map<String, serde_json::Value> {
+        COLS.iter()
+            .zip(r)
+            .map(|(&c, &v)| (c.to_string(), serde_json::json!(v)))
+            .collect()
+    };
+    let mut total = serde_json::Map::new();
+    total.insert("steps".into(), serde_json::json!(s.bookkeeping_steps.len()));
+    total.insert("joints".into(), serde_json::json!(s.split_joints));
+    for (k, &c) in COLS.iter().enumerate().skip(2) {
+        let sum: f64 = s.bookkeeping_steps.iter().map(|r| r[k]).sum();
+        total.insert(c.to_string(), serde_json::json!(sum));
+    }
+    let steps: Vec<_> = s.bookkeeping_steps.iter().map(row).collect();
+    total.insert("per_step".into(), serde_json::json!(steps));
+    serde_json::Value::Object(total)
+}
+
 /// `fdemtm run` for a scene with mechanics: coupled loop, fields and the crack event list,
 /// checkpoints, and a clean stop on a signal. While it runs, `<prefix>.partial.{h5,xdmf}` and
 /// `<prefix>_cracks.partial.csv` hold everything up to the last output; the final names
@@ -443,7 +473,6 @@ fn run_mechanics(
         comm,
         scene,
         sub,
-        info,
         &Overrides::default(),
         progress,
         &mut |t, th, m| {
@@ -781,6 +810,7 @@ fn write_summary_json(
             "checkpoints": s.checkpoint_s,
             "fracture_bookkeeping": s.bookkeeping_s,
         },
+        "fracture_bookkeeping": bookkeeping_json(s),
         "checkpoints": s.checkpoints,
         "restarts": s.restarts,
         "heat_step_control": s.adaptive,

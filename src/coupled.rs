@@ -5,6 +5,7 @@
 //! output. The dynamic mode is the same with one shared step and no relaxation loop. A scene
 //! without heat runs no heat solver.
 
+use crate::bookkeeping::split_thermal_nodes;
 use crate::case::{Coupling, Equilibrium, LinearSolver, MechanicsSetup, Scene, Scheme};
 use crate::checkpoint::{CheckpointPlan, CheckpointState, Scalars};
 use crate::comm::Comm;
@@ -14,7 +15,6 @@ use crate::mechanics::joint::{BreakContext, BreakEvent, BreakMode};
 use crate::mechanics::material::{ElasticConstants, JointMaterial};
 use crate::mechanics::newton::{newton_equilibrium, NewtonSettings, NewtonSolver};
 use crate::mechanics::problem::{MechanicalEnergy, MechanicalProblem, MechanicalSettings};
-use crate::model::{rebuild_after_breakage, ModelInfo};
 use crate::solver::{
     assemble, controlled_theta_step, output_times, step_controller, step_towards,
     thermal_time_step, theta_of, Overrides,
@@ -72,7 +72,8 @@ pub struct CoupledSummary {
     pub broken_joints: u64,
     /// Total initial length of the broken joints (m): the crack length of the run.
     pub broken_length: f64,
-    /// Rebuilds of the thermal topology after joints broke.
+    /// Rebuilds of the thermal topology after joints broke (bookkeeping steps that split
+    /// thermal nodes).
     pub thermal_rebuilds: u64,
     /// Error-controlled heat steps (None: fixed steps).
     #[serde(default)]
@@ -92,10 +93,26 @@ pub struct CoupledSummary {
     /// spent writing the checkpoints.
     pub checkpoints: u64,
     pub checkpoint_s: f64,
-    /// Seconds in the fracture bookkeeping: the thermal topology rebuilt after breakage (today
-    /// through rank 0's global mesh, issue 11 item 2).
+    /// Seconds in the fracture bookkeeping (rank 0's clock): the thermal nodes split across
+    /// newly broken joints on the ranks that hold them, then the thermal problem assembled
+    /// again on each rank (the heat matrix is built at the next heat step, see
+    /// `bookkeeping_steps`).
     #[serde(default)]
     pub bookkeeping_s: f64,
+    /// Broken joints the bookkeeping split thermal nodes across (all ranks, each once).
+    #[serde(default)]
+    pub split_joints: u64,
+    /// Every bookkeeping step, [`BOOKKEEPING_COLUMNS`]: time (s), joints split (all ranks),
+    /// and rank 0's seconds in the exchange (waiting for the neighbours included), in its own
+    /// work on the stars, in the thermal lists, in the reassembly of the thermal problem, and
+    /// in the creation, assembly and multigrid set-up of the new heat matrix in the next heat
+    /// step (implicit schemes; its first try).
+    #[serde(default)]
+    pub bookkeeping_steps: Vec<[f64; 7]>,
+    /// Seconds creating and assembling the heat matrix and setting up its preconditioner in
+    /// the last heat step's first try (0: reused, or explicit).
+    #[serde(skip)]
+    pub heat_matrix_s: f64,
     pub restarts: u64,
     /// Columns of a checkpoint's crack event rows ([`EVENT_COLUMNS`]; absent, 0, in
     /// checkpoints whose rows had the first 8 only).
@@ -121,6 +138,17 @@ pub struct RunControl {
     /// Poll the stop signals (see [`crate::signals`]).
     pub stop_on_signal: bool,
 }
+
+/// Names of the columns of [`CoupledSummary::bookkeeping_steps`].
+pub const BOOKKEEPING_COLUMNS: [&str; 7] = [
+    "time",
+    "joints",
+    "exchange_s",
+    "rebind_s",
+    "thermal_lists_s",
+    "thermal_reassembly_s",
+    "heat_matrix_next_step_s",
+];
 
 /// Contact statistics of a run (global).
 #[derive(Clone, Copy, Debug, Default)]
@@ -651,16 +679,13 @@ fn direct_linear_solves(choice: LinearSolver, triangles: u64) -> bool {
     }
 }
 
-/// Runs a scene with mechanics on this rank's subdomain (collective).
-///
-/// `info` is rank 0's global model (None elsewhere): when joints break, rank 0 rebuilds the
-/// thermal topology from it (unbinding the nodes across the cracks).
+/// Runs a scene with mechanics on this rank's subdomain (collective). When joints break, the
+/// thermal nodes across them are split on the ranks that hold them (`crate::bookkeeping`).
 #[allow(clippy::too_many_arguments)]
 pub fn run_coupled(
     comm: &Comm,
     scene: &Scene,
     sub: &Subdomain,
-    info: Option<&ModelInfo>,
     overrides: &Overrides,
     progress: bool,
     observer: &mut CoupledObserver,
@@ -690,6 +715,8 @@ pub fn run_coupled(
         Some(_) => Some(assemble(comm, scene, sub)?),
         None => None,
     };
+    // the thermal topology the bookkeeping splits as joints break (mechanics keeps `sub`)
+    let mut topo = thermal.as_ref().map(|_| sub.clone());
     let newton = match (me.coupling, me.equilibrium) {
         (Coupling::QuasiStatic, Equilibrium::Newton) => Some(NewtonSolver::new(
             comm,
@@ -741,8 +768,12 @@ pub fn run_coupled(
         initial: None,
         floor: 1e-18 * comm.sum(ae),
     };
-    // joints broken since the thermal topology was last rebuilt (this rank's view)
+    // joints broken since the thermal topology was last rebuilt (this rank's view), and the
+    // crack events (owned joints) the bookkeeping has split thermal nodes across
     let mut broke = 0usize;
+    let mut events_split = 0usize;
+    // the next heat step builds the heat matrix of the new topology (timed for the summary)
+    let mut matrix_pending = false;
     let mut ledger = HeatLedger::default();
     let mut work = ThetaWork::default();
 
@@ -820,8 +851,7 @@ pub fn run_coupled(
         let s = restore(
             comm,
             scene,
-            sub,
-            info,
+            topo.as_mut(),
             ck,
             &mut mech,
             &mut thermal,
@@ -830,6 +860,7 @@ pub fn run_coupled(
         time = s.time;
         // checkpoints are taken where the heat is current
         clock.from = time;
+        events_split = mech.events.len();
         // the outputs up to the checkpoint are written (the schedule may have changed)
         next = times.iter().take_while(|&&t| t <= time).count();
         dt = s.dt;
@@ -945,17 +976,40 @@ pub fn run_coupled(
             time = step.1;
             step.0
         };
+        if let (true, Some(row)) = (matrix_pending, summary.bookkeeping_steps.last_mut()) {
+            row[6] = summary.heat_matrix_s;
+            matrix_pending = false;
+        }
         summary.steps += 1;
         progress.tick(comm, time, summary.steps, Some(mech.events.len() as u64));
-        // 4. fracture bookkeeping: unbind the thermal nodes across newly broken joints
+        // 4. fracture bookkeeping: split the thermal nodes across newly broken joints on the
+        // ranks that hold them, then assemble the thermal problem again
         let check_now = me.coupling == Coupling::QuasiStatic || summary.steps.is_multiple_of(100);
         let rebuild = thermal.is_some() && check_now && comm.any(broke > 0);
-        if let (true, Some(th)) = (rebuild, thermal.as_mut()) {
+        if let (true, Some(th), Some(topo)) = (rebuild, thermal.as_mut(), topo.as_mut()) {
             let t_rebuild = Instant::now();
             broke = 0;
-            let new_sub = rebuild_after_breakage(comm, info, &mech.broken_owned())?;
-            let mut p =
-                thermal_from_corners(comm, scene, &new_sub, &th.corner_temperatures(), time)?;
+            let new: Vec<u64> = mech.events[events_split..]
+                .iter()
+                .map(|e| e.joint as u64)
+                .collect();
+            events_split = mech.events.len();
+            let split = split_thermal_nodes(comm, topo, &new);
+            let t_assembly = Instant::now();
+            let mut p = thermal_from_corners(comm, scene, topo, &th.corner_temperatures(), time)?;
+            let assembly_s = t_assembly.elapsed().as_secs_f64();
+            let joints = comm.sum_u64(new.len() as u64);
+            summary.split_joints += joints;
+            summary.bookkeeping_steps.push([
+                time,
+                joints as f64,
+                split.exchange_s,
+                split.rebind_s,
+                split.lists_s,
+                assembly_s,
+                0.0,
+            ]);
+            matrix_pending = theta > 0.0;
             if theta == 0.0 {
                 dt = dt.min(0.9 * p.stable_time_step(comm));
             }
@@ -1168,6 +1222,7 @@ fn heat_and_mechanics(
                 heat.work,
             )?;
             (step, reaches_target) = (s, reaches);
+            summary.heat_matrix_s = r.assembly_s + r.setup_s;
             if !r.converged {
                 return Err(format!(
                     "CG did not converge at t = {time:e} s (relative residual {:.3e})",
@@ -1315,15 +1370,15 @@ fn write_checkpoint(
 }
 
 /// Collective: puts a checkpoint's state into the freshly assembled problems of a restart and
-/// returns its scalars. The thermal topology is rebuilt from the broken joints, the ghost
+/// returns its scalars. The thermal nodes of `topo` (the set-up's) are split across the
+/// checkpoint's broken joints, the ghost
 /// positions forwarded, and (dynamic) the forces of the state evaluated, which changes
 /// nothing else: no step is taken and no friction increment is added.
 #[allow(clippy::too_many_arguments)]
 fn restore(
     comm: &Comm,
     scene: &Scene,
-    sub: &Subdomain,
-    info: Option<&ModelInfo>,
+    topo: Option<&mut Subdomain>,
     ck: CheckpointState,
     mech: &mut MechanicalProblem,
     thermal: &mut Option<ThermalProblem>,
@@ -1407,19 +1462,12 @@ fn restore(
         nw.set_load_path(ck.newton_load);
     }
     mech.forward_positions(comm);
-    if let (Some(th), Some(corners)) = (thermal.as_mut(), ck.temperature.as_ref()) {
-        let broken = mech.broken_owned();
-        let rebuilt = match comm.any(!broken.is_empty()) {
-            true => Some(rebuild_after_breakage(comm, info, &broken)?),
-            false => None,
-        };
-        *th = thermal_from_corners(
-            comm,
-            scene,
-            rebuilt.as_ref().unwrap_or(sub),
-            corners,
-            s.time,
-        )?;
+    if let (Some(th), Some(corners), Some(topo)) = (thermal.as_mut(), ck.temperature.as_ref(), topo)
+    {
+        if comm.any(mech.state.broken.iter().any(|&b| b)) {
+            split_thermal_nodes(comm, topo, &mech.broken_owned());
+        }
+        *th = thermal_from_corners(comm, scene, topo, corners, s.time)?;
         thermal_load(mech, th, me.reference_temperature);
     }
     if me.coupling == Coupling::Dynamic {
