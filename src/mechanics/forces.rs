@@ -43,7 +43,13 @@ unsafe impl Send for EdgeSlots<'_> {}
 unsafe impl Sync for EdgeSlots<'_> {}
 
 impl<'a> EdgeSlots<'a> {
-    pub fn new(slots: &'a mut [[f64; 4]]) -> Self {
+    /// A shared handle on `slots`.
+    ///
+    /// # Safety
+    /// Whoever uses the handle concurrently must write disjoint slots: run [`joint_pass`] on
+    /// disjoint joint ranges of one `JointGeometry` made by `JointGeometry::new` (which refuses
+    /// two joints on one edge) and not changed since. A serial caller is always safe.
+    pub unsafe fn new(slots: &'a mut [[f64; 4]]) -> Self {
         EdgeSlots {
             ptr: slots.as_mut_ptr(),
             len: slots.len(),

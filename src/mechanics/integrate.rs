@@ -435,7 +435,8 @@ mod tests {
                     0..1,
                     d,
                     b,
-                    EdgeSlots::new(&mut slots),
+                    // SAFETY: one serial caller
+                    unsafe { EdgeSlots::new(&mut slots) },
                     &mut Vec::new(),
                 );
                 let mats = [mat];

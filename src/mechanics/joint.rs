@@ -709,7 +709,8 @@ mod tests {
             0..g.len(),
             &mut st.damage,
             &mut st.broken,
-            EdgeSlots::new(&mut slots),
+            // SAFETY: one serial caller
+            unsafe { EdgeSlots::new(&mut slots) },
             breaks,
         );
         let (mut fx, mut fy) = (vec![0.0; n], vec![0.0; n]);

@@ -1,5 +1,8 @@
-//! Mechanics kernels (issue 4 groundwork): constant-strain triangles with thermal stress and the
-//! Munjiza/Yan joint law. Plain functions over slices; no MPI, no I/O.
+//! Mechanics: constant-strain triangles with thermal stress (`cst`), the Munjiza/Yan joint law
+//! (`joint`), the step's force passes (`forces`), the central-difference update and the stable
+//! step (`integrate`), loads and supports (`conditions`), materials, the subdomain's problem
+//! (`problem`) and its Newton equilibrium (`newton`). Kernels are plain functions over slices;
+//! only `problem` and `newton` reach other ranks, through `comm`.
 
 pub mod conditions;
 pub mod cst;

@@ -554,7 +554,8 @@ impl MechanicalProblem {
                 y: &self.y,
                 frozen_sigma_n: self.frozen_damage.then_some(&self.frozen_sigma_n[..]),
             };
-            let slots = EdgeSlots::new(&mut self.edge_slots);
+            // SAFETY: the ranges below are disjoint and the joints are JointGeometry::new's
+            let slots = unsafe { EdgeSlots::new(&mut self.edge_slots) };
             let per_range: Vec<Vec<JointBreak>> = self
                 .state
                 .damage
