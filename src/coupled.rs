@@ -1166,72 +1166,52 @@ fn heat_and_mechanics(
     let (mut step, mut reaches_target) = step_towards(time, target, dt);
     let heat_start = Instant::now();
     // dynamic coupling with a heat interval: the heat catches up at every `every`-th shared
-    // step (counted over the run, so the heat is current at every 100th) and at output times
+    // step (counted over the run, so the heat is current at every 100th) and at output times,
+    // from where its temperatures are; otherwise it takes this step's (or the controller's)
     let clock = &mut *heat.clock;
+    let sub_cycled = clock.every > 1;
     let t_end = if reaches_target { target } else { time + step };
-    let lagging = !(summary.steps + 1).is_multiple_of(clock.every) && !reaches_target;
-    if let (false, true, Some(th), Some(st)) = (
-        lagging,
-        clock.every > 1,
-        heat.thermal.as_deref_mut(),
-        heat.settings,
-    ) {
-        let h = t_end - clock.from;
+    let due = !sub_cycled || (summary.steps + 1).is_multiple_of(clock.every) || reaches_target;
+    if let (true, Some(th), Some(st)) = (due, heat.thermal.as_deref_mut(), heat.settings) {
+        let (from, h) = match sub_cycled {
+            true => (clock.from, t_end - clock.from),
+            false => (time, step),
+        };
         if heat.theta == 0.0 {
-            th.explicit_step(comm, clock.from, h, heat.ledger);
+            th.explicit_step(comm, from, h, heat.ledger);
         } else {
-            let r = controlled_theta_step(
-                comm,
-                th,
-                None,
-                clock.from,
-                t_end,
-                h,
-                heat.theta,
-                st,
-                heat.ledger,
-                heat.work,
-            )?
-            .2;
-            if !r.converged {
-                return Err(format!(
-                    "CG did not converge at t = {t_end:e} s (relative residual {:.3e})",
-                    r.relative_residual
-                )
-                .into());
-            }
-        }
-        thermal_load(mech, th, heat.t0);
-        clock.from = t_end;
-    } else if let (1, Some(th), Some(st)) =
-        (clock.every, heat.thermal.as_deref_mut(), heat.settings)
-    {
-        if heat.theta == 0.0 {
-            th.explicit_step(comm, time, step, heat.ledger);
-        } else {
+            let (control, until, want) = match sub_cycled {
+                true => (None, t_end, h),
+                false => (heat.control.as_deref_mut(), target, dt),
+            };
             let (s, reaches, r) = controlled_theta_step(
                 comm,
                 th,
-                heat.control.as_deref_mut(),
-                time,
-                target,
-                dt,
+                control,
+                from,
+                until,
+                want,
                 heat.theta,
                 st,
                 heat.ledger,
                 heat.work,
             )?;
-            (step, reaches_target) = (s, reaches);
+            if !sub_cycled {
+                (step, reaches_target) = (s, reaches);
+            }
             summary.heat_matrix_s = r.assembly_s + r.setup_s;
             if !r.converged {
                 return Err(format!(
-                    "CG did not converge at t = {time:e} s (relative residual {:.3e})",
+                    "CG did not converge at t = {from:e} s (relative residual {:.3e})",
                     r.relative_residual
                 )
                 .into());
             }
         }
         thermal_load(mech, th, heat.t0);
+        if sub_cycled {
+            clock.from = t_end;
+        }
     }
     summary.heat_s += heat_start.elapsed().as_secs_f64();
     let time = if reaches_target { target } else { time + step };
