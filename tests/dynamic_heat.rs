@@ -49,14 +49,6 @@ interval = 1e-4
     )
 }
 
-fn json_f64(s: &str, key: &str) -> f64 {
-    s.split(&format!("\"{key}\": "))
-        .nth(1)
-        .and_then(|r| r.split([',', '\n']).next())
-        .and_then(|v| v.trim().parse().ok())
-        .unwrap_or_else(|| panic!("{key} in {s}"))
-}
-
 #[test]
 fn heat_advances_every_hundred_wave_steps() {
     let dir = tempdir();

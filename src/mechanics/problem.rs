@@ -506,12 +506,17 @@ impl MechanicalProblem {
             + self.stress.iter().chain(&self.strain).map(b).sum::<usize>()
     }
 
-    /// Joints this rank owns (those whose side-a triangle it owns; cut joints are held by
-    /// both ranks).
+    /// Whether this rank owns local joint `j`: it owns the joint's side-a triangle (a cut
+    /// joint is held by both ranks, owned by one).
+    #[inline]
+    pub fn owns_joint(&self, j: usize) -> bool {
+        (self.joint_tri[j][0] as usize) < self.n_tri
+    }
+
+    /// Joints this rank owns.
     pub fn owned_joints(&self) -> usize {
-        self.joint_tri
-            .iter()
-            .filter(|t| (t[0] as usize) < self.n_tri)
+        (0..self.joints.len())
+            .filter(|&j| self.owns_joint(j))
             .count()
     }
 
@@ -662,7 +667,7 @@ impl MechanicalProblem {
         let broke = self.step_events.len();
         let step_events = std::mem::take(&mut self.step_events);
         for ev in step_events.iter().copied() {
-            if (self.joint_tri[ev.joint][0] as usize) < n {
+            if self.owns_joint(ev.joint) {
                 let mut ev = ev;
                 ev.at = self.break_context(ev.joint);
                 ev.joint = self.joint_gid[ev.joint] as usize;
@@ -791,9 +796,9 @@ impl MechanicalProblem {
         // owned joints only (cut joints are held by both ranks)
         let je: f64 = jb
             .iter()
-            .zip(&self.joint_tri)
-            .filter(|(_, t)| (t[0] as usize) < n)
-            .map(|(e, _)| e)
+            .enumerate()
+            .filter(|&(j, _)| self.owns_joint(j))
+            .map(|(_, e)| e)
             .sum();
         let ke = kinetic_energy(&self.geom.mass, &self.vx[..3 * n], &self.vy[..3 * n]);
         let mut s = [
@@ -971,7 +976,7 @@ impl MechanicalProblem {
     /// Global ids of broken joints held by this rank (owned ones).
     pub fn broken_owned(&self) -> Vec<u64> {
         (0..self.joints.len())
-            .filter(|&j| self.state.broken[j] && (self.joint_tri[j][0] as usize) < self.n_tri)
+            .filter(|&j| self.state.broken[j] && self.owns_joint(j))
             .map(|j| self.joint_gid[j])
             .collect()
     }

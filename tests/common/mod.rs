@@ -121,6 +121,15 @@ pub fn run_with_summary(n: usize, case: &Path, cwd: &Path) -> (Output, String) {
 
 /// The value of a top-level integer key in a summary JSON.
 pub fn json_int(s: &str, key: &str) -> i64 {
+    json_value(s, key)
+}
+
+/// The value of a top-level number key in a summary JSON.
+pub fn json_f64(s: &str, key: &str) -> f64 {
+    json_value(s, key)
+}
+
+fn json_value<T: std::str::FromStr>(s: &str, key: &str) -> T {
     s.split(&format!("\"{key}\": "))
         .nth(1)
         .and_then(|r| r.split([',', '\n']).next())
