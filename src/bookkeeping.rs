@@ -9,6 +9,7 @@
 
 use crate::comm::exchange::exchange_ids;
 use crate::comm::Comm;
+use crate::stars::VertexStars;
 use crate::subdomain::Subdomain;
 use crate::thermal_lists::thermal_lists;
 use std::time::Instant;
@@ -52,7 +53,12 @@ pub fn split_thermal_nodes(comm: &Comm, sub: &mut Subdomain, broken_owned: &[u64
 /// The owned broken joints (ascending, once each) and, per star neighbour of `sub`, those of
 /// them it must hear of (the ranks that share one of the joint's two stars).
 pub fn addressed(sub: &Subdomain, broken_owned: &[u64]) -> (Vec<u64>, Vec<Vec<u64>>) {
-    let stars = &sub.stars;
+    addressed_in(&sub.stars, broken_owned)
+}
+
+/// As [`addressed`], for any stars of this rank (the mechanical ties' as well as the thermal
+/// binding's).
+pub fn addressed_in(stars: &VertexStars, broken_owned: &[u64]) -> (Vec<u64>, Vec<Vec<u64>>) {
     let mut own: Vec<u64> = broken_owned.to_vec();
     own.sort_unstable();
     own.dedup();

@@ -84,6 +84,9 @@ pub struct Scalars {
     pub wall_s: f64,
     pub has_temperature: bool,
     pub has_newton_load: bool,
+    /// Adaptive joints: the activated joints' offsets are stored (`joint_offset_n`, `_s`).
+    #[serde(default)]
+    pub has_ties: bool,
     /// Times of the adaptive heat step's history (`CheckpointState::heat_history`).
     #[serde(default)]
     pub heat_history_times: Vec<f64>,
@@ -102,6 +105,9 @@ pub struct CheckpointState {
     pub joint_damage: Vec<f64>,
     pub joint_broken: Vec<f64>,
     pub newton_load: Option<Vec<f64>>,
+    /// Adaptive joints: per triangle edge the opening and slip its activated joint's law
+    /// starts from, NaN where the joint is tied (or there is none).
+    pub joint_offset: Option<[Vec<f64>; 2]>,
     /// The adaptive heat step's accepted states (corner temperatures, oldest first).
     pub heat_history: Vec<Vec<f64>>,
     /// The estimates each node is still left out of (corner values), with the history.
@@ -147,6 +153,10 @@ pub fn write(
     }
     if let Some(t) = &state.temperature {
         w.write_node_dataset("temperature", t).map_err(err)?;
+    }
+    if let Some([n, s]) = &state.joint_offset {
+        w.write_node_dataset("joint_offset_n", n).map_err(err)?;
+        w.write_node_dataset("joint_offset_s", s).map_err(err)?;
     }
     if let Some(l) = &state.newton_load {
         w.write_cell_dataset("newton_load", l).map_err(err)?;
@@ -249,6 +259,10 @@ pub fn read(
         },
         joint_damage: node("joint_damage")?,
         joint_broken: node("joint_broken")?,
+        joint_offset: match scalars.has_ties {
+            true => Some([node("joint_offset_n")?, node("joint_offset_s")?]),
+            false => None,
+        },
         newton_load: match scalars.has_newton_load {
             true => Some(r.cell("newton_load").map_err(here)?),
             false => None,

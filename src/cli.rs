@@ -132,6 +132,9 @@ pub struct BenchArgs {
     /// explicit FDEM codes (triangle-steps per second per core, bytes per triangle).
     #[arg(long, conflicts_with_all = ["mechanics", "contact"])]
     pub mechanics_only: bool,
+    /// With --mechanics-only: intact joints as ties (`fracture.joints = "adaptive"`).
+    #[arg(long, requires = "mechanics_only")]
+    pub adaptive: bool,
     /// Benchmark contact instead (detection, pair forces, mechanical step with contact on a
     /// granular and an intact unit square).
     #[arg(long, conflicts_with = "mechanics")]

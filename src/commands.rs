@@ -31,10 +31,14 @@ pub fn dispatch(comm: &Comm, cmd: &Command) -> Result<i32, String> {
             a.json.as_deref(),
         )
         .map(|_| ()),
-        Command::Bench(a) if a.mechanics_only => {
-            fdemtm::bench::run_mechanics_only(comm, a.triangles, a.steps, a.json.as_deref())
-                .map(|_| ())
-        }
+        Command::Bench(a) if a.mechanics_only => fdemtm::bench::run_mechanics_only(
+            comm,
+            a.triangles,
+            a.steps,
+            a.adaptive,
+            a.json.as_deref(),
+        )
+        .map(|_| ()),
         Command::Bench(a) if a.mechanics => {
             fdemtm::bench::run_mechanics(comm, a.triangles, a.steps, a.json.as_deref()).map(|_| ())
         }
@@ -609,6 +613,16 @@ fn run_mechanics(
             s.wall_s
         ),
     );
+    if s.joint_mode == "adaptive" {
+        say(
+            comm,
+            format!(
+                "adaptive joints: intact joints tied (one displacement per vertex, no penalty), \
+                 {} activated ({} of them already at or above their strength when found)",
+                s.activated_joints, s.activated_over_strength
+            ),
+        );
+    }
     if s.equilibrium == "newton" {
         say(
             comm,
@@ -794,6 +808,9 @@ fn write_summary_json(
         "unconverged": s.unconverged_relaxations,
         "unconverged_times": s.unconverged_times,
         "crack_events": s.crack_events.len(),
+        "joint_mode": s.joint_mode,
+        "activated_joints": s.activated_joints,
+        "activated_over_strength": s.activated_over_strength,
         "broken_joints": s.broken_joints,
         "thermal_rebuilds": s.thermal_rebuilds,
         "heat_interval": s.heat_interval,

@@ -102,6 +102,15 @@ pub struct CoupledSummary {
     /// Broken joints the bookkeeping split thermal nodes across (all ranks, each once).
     #[serde(default)]
     pub split_joints: u64,
+    /// How intact joints were modelled: `penalty` or `adaptive` (ties).
+    #[serde(default)]
+    pub joint_mode: String,
+    /// Adaptive joints: joints activated (untied, the law put on them), all ranks, and of
+    /// them those whose traction was already at or above the strength when found.
+    #[serde(default)]
+    pub activated_joints: u64,
+    #[serde(default)]
+    pub activated_over_strength: u64,
     /// Every bookkeeping step, [`BOOKKEEPING_COLUMNS`]: time (s), joints split (all ranks),
     /// and rank 0's seconds in the exchange (waiting for the neighbours included), in its own
     /// work on the stars, in the thermal lists, in the reassembly of the thermal problem, and
@@ -388,6 +397,10 @@ pub fn assemble_mechanics(
         let index = (0..per_joint.len() as u32).collect();
         p.set_joint_materials(per_joint, index);
     }
+    if let crate::case::JointMode::Adaptive { activation } = scene.joints {
+        let penalty_free = me.coupling == Coupling::QuasiStatic || !activation.is_finite();
+        p.enable_ties(comm, &sub.stars, activation, penalty_free);
+    }
     Ok(p)
 }
 
@@ -588,25 +601,30 @@ fn relax(
     mech: &mut MechanicalProblem,
     me: &MechanicsSetup,
     time: f64,
-    dt: f64,
+    dt: &mut f64,
     guard: &mut EnergyGuard,
-    limit: f64,
+    limit: &mut f64,
     broke: &mut usize,
 ) -> Result<(u64, bool), RunFailure> {
     let mut k = 0u64;
     loop {
         *broke += mech.compute_forces(comm, time);
         contact_check(mech, time)?;
+        if mech.take_step_change() {
+            // adaptive joints: the first activated joint's penalty shortens the stable step
+            *limit = mech.stable_time_step(comm);
+            *dt = dt.min(me.safety / 0.85 * *limit);
+        }
         if k.is_multiple_of(10) && mech.relative_residual(comm) <= me.residual_tolerance {
             return Ok((k, true));
         }
         if k as usize >= me.max_relaxation_steps {
             return Ok((k, false));
         }
-        mech.advance(dt);
+        mech.advance(comm, *dt);
         k += 1;
         if k.is_multiple_of(1000) {
-            guard.check(comm, mech, time, dt, limit)?;
+            guard.check(comm, mech, time, *dt, *limit)?;
         }
     }
 }
@@ -656,7 +674,14 @@ impl EquilibriumSolver<'_> {
         }
         if relax_now {
             let (k, ok) = relax(
-                comm, mech, self.me, time, self.dt_m, guard, self.limit, broke,
+                comm,
+                mech,
+                self.me,
+                time,
+                &mut self.dt_m,
+                guard,
+                &mut self.limit,
+                broke,
             )?;
             summary.mechanical_steps += k;
             if !ok {
@@ -666,6 +691,18 @@ impl EquilibriumSolver<'_> {
         }
         summary.equilibrium_s += start.elapsed().as_secs_f64();
         Ok(())
+    }
+}
+
+/// The adaptive joints' activation counts into the summary (collective).
+fn count_activations(comm: &Comm, mech: &MechanicalProblem, summary: &mut CoupledSummary) {
+    summary.joint_mode = match mech.ties {
+        Some(_) => "adaptive".into(),
+        None => "penalty".into(),
+    };
+    if let Some(t) = &mech.ties {
+        summary.activated_joints = comm.sum_u64(t.activated);
+        summary.activated_over_strength = comm.sum_u64(t.over_strength);
     }
 }
 
@@ -961,7 +998,7 @@ pub fn run_coupled(
                     th.temperature.copy_from_slice(prev.last_state());
                 }
                 ctl.retract(prev);
-                mech.restore_snapshot(&snap);
+                mech.restore_snapshot(comm, &snap);
                 if let Some(n) = equilibrium.newton.as_mut() {
                     n.set_load_path(before_load);
                 }
@@ -1050,6 +1087,7 @@ pub fn run_coupled(
                 let t_checkpoint = Instant::now();
                 summary.checkpoints += 1;
                 summary.wall_s = wall_before + start.elapsed().as_secs_f64();
+                count_activations(comm, &mech, &mut summary);
                 summary.adaptive = control.as_ref().map(|c| c.log.clone());
                 let loop_state = LoopState {
                     time,
@@ -1082,6 +1120,7 @@ pub fn run_coupled(
     progress.finish();
     summary.adaptive = control.map(|c| c.log);
     summary.end_time = time;
+    count_activations(comm, &mech, &mut summary);
     summary.energy = mech.energies(comm);
     summary.broken_joints = comm.sum_u64(mech.broken_owned().len() as u64);
     summary.broken_length = comm.sum(
@@ -1220,7 +1259,7 @@ fn heat_and_mechanics(
             equilibrium.solve(comm, mech, time, step, guard, broke, summary)?;
         }
         Coupling::Dynamic => {
-            mech.advance(step);
+            mech.advance(comm, step);
             *broke += mech.compute_forces(comm, time);
             contact_check(mech, time)?;
             summary.mechanical_steps += 1;
@@ -1277,11 +1316,20 @@ fn write_checkpoint(
     let n = mech.n_tri;
     let mut joint_damage = vec![0.0; 3 * n];
     let mut joint_broken = vec![0.0; 3 * n];
+    let mut joint_offset = mech
+        .ties
+        .as_ref()
+        .map(|_| [vec![f64::NAN; 3 * n], vec![f64::NAN; 3 * n]]);
     for (t, edges) in mech.tri_edge_joint.iter().enumerate() {
         for (e, &j) in edges.iter().enumerate() {
             if j != u32::MAX {
                 joint_damage[3 * t + e] = mech.state.damage[j as usize];
                 joint_broken[3 * t + e] = f64::from(u8::from(mech.state.broken[j as usize]));
+                if let (Some([on, os]), Some(ties)) = (joint_offset.as_mut(), &mech.ties) {
+                    if !ties.tied[j as usize] {
+                        [on[3 * t + e], os[3 * t + e]] = ties.offset[j as usize];
+                    }
+                }
             }
         }
     }
@@ -1327,6 +1375,7 @@ fn write_checkpoint(
             wall_s: l.summary.wall_s,
             has_temperature: thermal.is_some(),
             has_newton_load: newton_load.is_some(),
+            has_ties: joint_offset.is_some(),
             heat_history_times: history_times,
             summary: CoupledSummary {
                 event_columns: EVENT_COLUMNS as u64,
@@ -1340,6 +1389,7 @@ fn write_checkpoint(
         temperature: thermal.map(|th| th.corner_temperatures()),
         joint_damage,
         joint_broken,
+        joint_offset,
         newton_load,
         heat_history,
         heat_blind,
@@ -1372,6 +1422,9 @@ fn restore(
     if s.has_temperature != thermal.is_some() {
         return Err("the checkpoint and the case disagree on whether heat runs".into());
     }
+    if s.has_ties != mech.ties.is_some() {
+        return Err("the checkpoint and the case disagree on whether joints are adaptive".into());
+    }
     let n = mech.n_tri;
     mech.x[..3 * n].copy_from_slice(&ck.x);
     mech.y[..3 * n].copy_from_slice(&ck.y);
@@ -1385,6 +1438,26 @@ fn restore(
                 mech.state.broken[j as usize] = ck.joint_broken[3 * t + e] != 0.0;
             }
         }
+    }
+    if let Some([on, os]) = &ck.joint_offset {
+        // the activated joints untied again, with their offsets (a tied joint: NaN)
+        let nj = mech.joints.len();
+        let (mut tied, mut offset) = (vec![true; nj], vec![[0.0; 2]; nj]);
+        for t in 0..n {
+            for e in 0..3 {
+                let j = mech.tri_edge_joint[t][e] as usize;
+                if j == u32::MAX as usize {
+                    continue;
+                }
+                if mech.state.broken[j] || !on[3 * t + e].is_nan() {
+                    tied[j] = false;
+                }
+                if !on[3 * t + e].is_nan() {
+                    offset[j] = [on[3 * t + e], os[3 * t + e]];
+                }
+            }
+        }
+        mech.set_tie_state(comm, &tied, &offset, s.summary.activated_over_strength);
     }
     // the events of owned joints (rows of 8 from earlier checkpoints: the joint's ends from
     // the mesh, the rest unknown)

@@ -140,29 +140,6 @@ fn cracking_fields_are_bitwise_identical_on_1_2_3_ranks() {
     assert_same_fields(&xdmf[0], n, 3, &[&xdmf[1], &xdmf[2]]);
 }
 
-/// Largest difference of a field between two runs' last output step, relative to the field's
-/// largest magnitude (h5py).
-fn relative_difference(a: &Path, b: &Path, field: &str) -> f64 {
-    let script = format!(
-        "import h5py, numpy as np\n\
-         a = h5py.File('{}', 'r'); b = h5py.File('{}', 'r')\n\
-         k = sorted(a['steps'], key=int)[-1]\n\
-         x = a['steps'][k]['{field}'][()]; y = b['steps'][k]['{field}'][()]\n\
-         print(np.max(np.abs(x - y)) / np.max(np.abs(x)))\n",
-        a.display(),
-        b.display()
-    );
-    let o = std::process::Command::new("python3")
-        .args(["-c", &script])
-        .output()
-        .expect("python3");
-    assert!(o.status.success(), "{}", text(&o));
-    String::from_utf8_lossy(&o.stdout)
-        .trim()
-        .parse()
-        .expect("a number")
-}
-
 /// Newton equilibria (PETSc: Krylov + AMG, direct where it fails) are not bitwise rank-count
 /// independent; they agree to the solver tolerance (measured on this plate at a residual
 /// tolerance of 1e-6, 1 vs 2 and 3 ranks: 2e-11 to 2e-9 relative in displacement, stress and

@@ -238,7 +238,7 @@ fields = false
         // settle (granular only), then timed steps
         let settle_steps = if case == "granular" { settle } else { 0 };
         for _ in 0..settle_steps {
-            mech.advance(dt);
+            mech.advance(comm, dt);
             mech.compute_forces(comm, 0.0);
         }
         let before = mech.contact.as_ref().map(|c| c.stats).unwrap_or_default();
@@ -246,7 +246,7 @@ fields = false
         comm.barrier();
         let t0 = Instant::now();
         for k in 0..steps {
-            mech.advance(dt);
+            mech.advance(comm, dt);
             mech.compute_forces(comm, (k + 1) as f64 * dt);
         }
         comm.barrier();

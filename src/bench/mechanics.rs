@@ -24,6 +24,8 @@ pub struct MechPhases {
     pub joints: f64,
     /// Fixed-order sums, residual and reactions.
     pub assembly: f64,
+    /// Adaptive joints: tie-node sums and activation checks (0 without ties).
+    pub ties: f64,
     /// Damped central difference.
     pub integration: f64,
 }
@@ -53,6 +55,8 @@ pub struct MechBenchResult {
     /// peak included: the allocator keeps freed memory).
     pub rss_bytes_per_triangle: f64,
     pub phases_s: MechPhases,
+    /// Mechanical time step (s): half the stable estimate.
+    pub time_step: f64,
 }
 
 /// The coupled step (explicit heat every `heat_interval` steps + thermal load + CST + joints +
@@ -103,10 +107,13 @@ fields = false
 /// of a 1 m square: joints with the full law on every inner edge (fracture on), no heat, no
 /// contact, bottom fixed, top pushed down at 0.01 m/s, dynamic (undamped central difference
 /// at half the stable step). What the serial FDEM codes (Y2D and its kin) run.
+/// `adaptive`: intact joints as ties (`fracture.joints = "adaptive"`), each step checking
+/// every tied joint for activation; the dynamic run keeps the penalty's stable step.
 pub fn run_mechanics_only(
     comm: &Comm,
     triangles: usize,
     steps: usize,
+    adaptive: bool,
     json: Option<&Path>,
 ) -> Result<MechBenchResult, String> {
     let n = ((triangles as f64 / 2.0).sqrt().round() as usize).max(1);
@@ -140,6 +147,10 @@ end = 1.0
 fields = false
 "#
     );
+    let text = match adaptive {
+        true => format!("{text}[fracture]\njoints = \"adaptive\"\n"),
+        false => text,
+    };
     time_steps(comm, "mechanics_only", &text, steps, false, json)
 }
 
@@ -194,7 +205,7 @@ fn time_steps(
             crate::coupled::thermal_load(&mut mech, th, 293.15);
             heat_s += th0.elapsed().as_secs_f64();
         }
-        mech.advance(dt);
+        mech.advance(comm, dt);
         mech.compute_forces(comm, (k + 1) as f64 * dt);
     }
     comm.barrier();
@@ -217,12 +228,14 @@ fn time_steps(
         triangle_steps_per_cpu_s: tri_steps / cpu,
         bytes_per_triangle: comm.max(mech.heap_bytes() as f64 / sub.n_triangles().max(1) as f64),
         rss_bytes_per_triangle: comm.max(rss_bytes() / sub.n_triangles().max(1) as f64),
+        time_step: dt,
         phases_s: MechPhases {
             heat: comm.max(heat_s) / st,
             exchange: comm.max(tm.exchange) / st,
             triangles: comm.max(tm.triangles) / st,
             joints: comm.max(tm.joints) / st,
             assembly: comm.max(tm.assembly) / st,
+            ties: comm.max(tm.ties) / st,
             integration: comm.max(tm.integration) / st,
         },
     };

@@ -12,7 +12,7 @@ mod spans;
 pub use contact::ContactSetup;
 pub use mechanics::{Coupling, Equilibrium, LinearSolver, MechanicsSetup};
 pub use scene::{
-    load, load_str, CaseError, MeshSource, OutputSetup, Scene, Scheme, ThermalSetup,
+    load, load_str, CaseError, JointMode, MeshSource, OutputSetup, Scene, Scheme, ThermalSetup,
     MAX_OUTPUT_STEPS,
 };
 pub use schema::{FractureTable, PatchTable, PreCrackTable, VerifySpec};

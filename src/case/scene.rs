@@ -152,6 +152,16 @@ pub struct OutputSetup {
     pub checkpoint_wall: Option<f64>,
 }
 
+/// How intact joints are modelled.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum JointMode {
+    /// Every joint carries the penalty law from the start (the seed's FDEM).
+    Penalty,
+    /// Intact joints are ties (`mechanics::ties`), activated at `activation` times their
+    /// strength (infinite: never, a scene without fracture).
+    Adaptive { activation: f64 },
+}
+
 /// A validated case.
 #[derive(Clone, Debug)]
 pub struct Scene {
@@ -166,6 +176,8 @@ pub struct Scene {
     pub mechanics: Option<MechanicsSetup>,
     /// Present when joints may break.
     pub fracture: Option<FractureTable>,
+    /// How intact joints are modelled (`fracture.joints`; also without fracture).
+    pub joints: JointMode,
     /// Present when contact runs.
     pub contact: Option<super::contact::ContactSetup>,
     pub end_time: f64,
@@ -247,11 +259,15 @@ pub fn load_str(text: &str, path: &Path) -> Result<Scene, CaseError> {
         }
     }
     let contact = super::contact::setup(&v.table("contact"), &raw, phys.thermal && phys.fracture)?;
-    if raw.fracture.is_some() && !phys.fracture {
-        return Err(v.err(
-            "fracture",
-            "a [fracture] table is given but physics.fracture is off",
-        ));
+    // without fracture a [fracture] table may only say how intact joints are modelled
+    if let (Some(f), false) = (&raw.fracture, phys.fracture) {
+        if f.weibull_modulus.is_some() || !f.pre_cracks.is_empty() || f.activation.is_some() {
+            return Err(v.err(
+                "fracture",
+                "a [fracture] table with strengths, pre-cracks or an activation is given but \
+                 physics.fracture is off (only `joints` applies without fracture)",
+            ));
+        }
     }
 
     let mesh = v.table("mesh").mesh(&raw, dir)?;
@@ -324,6 +340,8 @@ pub fn load_str(text: &str, path: &Path) -> Result<Scene, CaseError> {
                 weibull_modulus: None,
                 seed: 1,
                 pre_cracks: Vec::new(),
+                joints: None,
+                activation: None,
             });
         for (i, c) in f.pre_cracks.iter().enumerate() {
             let v = v.within("fracture.pre_crack", i);
@@ -344,6 +362,33 @@ pub fn load_str(text: &str, path: &Path) -> Result<Scene, CaseError> {
         Some(f)
     } else {
         None
+    };
+    let joints = {
+        let v = v.table("fracture");
+        let f = raw.fracture.as_ref();
+        let activation = f.and_then(|f| f.activation).unwrap_or(0.8);
+        if !(activation > 0.0 && activation <= 1.0) {
+            return Err(v.err(
+                "activation",
+                &format!("the activation fraction must be in (0, 1], got {activation}"),
+            ));
+        }
+        match f.and_then(|f| f.joints.as_deref()) {
+            None | Some("penalty") => JointMode::Penalty,
+            Some("adaptive") => JointMode::Adaptive {
+                activation: if phys.fracture {
+                    activation
+                } else {
+                    f64::INFINITY
+                },
+            },
+            Some(other) => {
+                return Err(v.err(
+                    "joints",
+                    &format!("unknown joint mode '{other}': expected \"penalty\" or \"adaptive\""),
+                ))
+            }
+        }
     };
     let out = &raw.output;
     {
@@ -390,6 +435,7 @@ pub fn load_str(text: &str, path: &Path) -> Result<Scene, CaseError> {
         thermal,
         mechanics,
         fracture,
+        joints,
         contact,
         end_time,
         output,

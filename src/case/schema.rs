@@ -367,6 +367,13 @@ pub struct FractureTable {
     /// (natural fractures, notches, saw cuts).
     #[serde(rename = "pre_crack", default)]
     pub pre_cracks: Vec<PreCrackTable>,
+    /// Intact joints: `"penalty"` (default: every joint carries its penalty law from the
+    /// start) or `"adaptive"` (intact joints are ties, the corners sharing one displacement,
+    /// until the traction across one reaches `activation` times its strength).
+    pub joints: Option<String>,
+    /// Fraction of a joint's strength at which an adaptive joint is activated (default 0.8),
+    /// in (0, 1].
+    pub activation: Option<f64>,
 }
 
 /// A pre-existing crack from `from` to `to` (m): every joint whose edge lies on it starts

@@ -162,6 +162,33 @@ impl Halo {
         self.stats.seconds += t0.elapsed().as_secs_f64();
     }
 
+    /// Reverse phase for several arrays of one value per local contribution (node fx and
+    /// fy, say), in one message per neighbour: `received` gets `fields.len()` values per
+    /// received contribution, interleaved (entry `k` at `k * fields.len()`).
+    pub fn reverse_fields(&mut self, comm: &Comm, fields: &[&[f64]], received: &mut [f64]) {
+        if self.neighbours.is_empty() {
+            return;
+        }
+        let t0 = Instant::now();
+        let nf = fields.len();
+        for (k, nb) in self.neighbours.iter().enumerate() {
+            let buf = &mut self.send[k];
+            buf.clear();
+            for &i in &nb.reverse_send {
+                buf.extend(fields.iter().map(|f| f[i as usize]));
+            }
+            self.recv[k].resize(nb.reverse_recv_len as usize * nf, 0.0);
+        }
+        self.exchange(comm, TAG_REVERSE);
+        for (k, nb) in self.neighbours.iter().enumerate() {
+            let o = nb.reverse_recv_offset as usize * nf;
+            let buf = &self.recv[k];
+            received[o..o + buf.len()].copy_from_slice(buf);
+        }
+        self.stats.reverse_calls += 1;
+        self.stats.seconds += t0.elapsed().as_secs_f64();
+    }
+
     /// Non-blocking exchange of the prepared send buffers with every neighbour: all receives
     /// posted, then all sends, then one wait for all. The request array is kept between calls,
     /// so the exchange allocates nothing.

@@ -264,6 +264,23 @@ pub fn cst_forces(
     forces_of(&cst_state(inv0, mat, xs, ys, dt), inv0, area)
 }
 
+/// The stress of one triangle for criteria (activation of adaptive joints): the Biot stress
+/// rotated to the current frame, `R T R^T` (the Cauchy stress to first order in the strain),
+/// `[sxx, syy, sxy]`, without the forces, the Jacobian or the energy.
+#[inline(always)]
+pub fn cst_rotated_stress(
+    inv0: &[f64; 4],
+    mat: &ElasticConstants,
+    xs: [f64; 3],
+    ys: [f64; 3],
+    dt: f64,
+) -> [f64; 3] {
+    let st = cst_state(inv0, mat, xs, ys, dt);
+    let [t11, t22, t12] = st.t;
+    let (a, b, c) = rotate_sym(st.cs, st.sn, t11, t22, t12);
+    [a, b, c]
+}
+
 /// The response of one triangle: `inv0` and `area` from `CstGeometry`, current corner
 /// coordinates `xs`, `ys`, temperature rise `dt` (K) above the stress-free temperature.
 #[inline]

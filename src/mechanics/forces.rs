@@ -18,8 +18,8 @@
 use super::conditions::NodeConditions;
 use super::cst::{cst_forces, CstGeometry};
 use super::joint::{
-    intact_joint_forces, joint_response, joint_response_frozen, BreakMode, IntactConstants,
-    JointGeometry,
+    intact_joint_forces, joint_response, joint_response_frozen, with_offset, BreakMode,
+    IntactConstants, JointGeometry,
 };
 use super::material::{Assignment, ElasticConstants, JointMaterial};
 use std::marker::PhantomData;
@@ -89,6 +89,9 @@ pub struct JointInputs<'a> {
     /// Newton's frozen law: damage held, shear strength at these compressions (per joint);
     /// `None`: the full law, damage grows, joints break.
     pub frozen_sigma_n: Option<&'a [[f64; 2]]>,
+    /// Adaptive joints (`mechanics::ties`): per joint, tied (no force: its corners move as
+    /// one) and the opening and slip an activated joint's law starts from.
+    pub ties: Option<(&'a [bool], &'a [[f64; 2]])>,
 }
 
 /// Joints `range`: forces into `slots`, damage and breakage into `damage` and `broken` (the
@@ -111,6 +114,11 @@ pub fn joint_pass(
     for (k, j) in range.enumerate() {
         let nd = g.nodes[j];
         let (s0, s3) = (nd[0] as usize, nd[3] as usize);
+        if inp.ties.is_some_and(|(tied, _)| tied[j]) {
+            // a tied joint's slots stay as they were made: zero (a joint is tied only from
+            // the start, and no other joint writes them)
+            continue;
+        }
         if broken[k] {
             slots.write(s0, [0.0; 4]);
             slots.write(s3, [0.0; 4]);
@@ -118,7 +126,10 @@ pub fn joint_pass(
         }
         // (written out: `nd.map` is not always inlined, and a call per joint costs)
         let at = |i: u32| [x[i as usize], y[i as usize]];
-        let p = [at(nd[0]), at(nd[1]), at(nd[2]), at(nd[3])];
+        let mut p = [at(nd[0]), at(nd[1]), at(nd[2]), at(nd[3])];
+        if let Some((_, off)) = inp.ties {
+            p = with_offset(p, g.orient[j], off[j]);
+        }
         if damage[k] == 0.0 && inp.frozen_sigma_n.is_none() {
             // the common case: undamaged and before the peak
             if let Some(f) = intact_joint_forces(inp.intact.get(j), g.h[j], g.orient[j], p) {

@@ -428,6 +428,7 @@ mod tests {
                     x,
                     y,
                     frozen_sigma_n: None,
+                    ties: None,
                 };
                 let (d, b) = (&mut st.damage, &mut st.broken);
                 joint_pass(

@@ -400,6 +400,33 @@ pub fn joint_response_frozen(
     joint_response_with(m, h, orient, d_hist, p, Some(sigma_n))
 }
 
+/// Positions `p` of a joint's nodes with face B moved by `off[0] e_n + off[1] e_t` (the
+/// current frame of face A): the law then sees the opening and slip raised by `off`, the
+/// state an activated tie starts from (`mechanics::ties`). Unchanged where `off` is zero.
+#[inline]
+pub fn with_offset(p: [[f64; 2]; 4], orient: f64, off: [f64; 2]) -> [[f64; 2]; 4] {
+    if off == [0.0; 2] {
+        return p;
+    }
+    let (tx, ty) = (p[1][0] - p[0][0], p[1][1] - p[0][1]);
+    let len = tx.hypot(ty);
+    if len <= 0.0 {
+        return p;
+    }
+    let et = [tx / len, ty / len];
+    let en = [orient * et[1], -orient * et[0]];
+    let d = [
+        off[0] * en[0] + off[1] * et[0],
+        off[0] * en[1] + off[1] * et[1],
+    ];
+    let mut q = p;
+    for k in [2, 3] {
+        q[k][0] += d[0];
+        q[k][1] += d[1];
+    }
+    q
+}
+
 /// The normal compression (Pa, positive in compression, 0 in tension) at the two Gauss points
 /// of a joint at positions `p`: what `joint_response_frozen` holds the shear strength at.
 pub fn joint_compression(m: &JointMaterial, h: f64, orient: f64, p: [[f64; 2]; 4]) -> [f64; 2] {
@@ -703,6 +730,7 @@ mod tests {
             x: pos.x,
             y: pos.y,
             frozen_sigma_n: None,
+            ties: None,
         };
         joint_pass(
             &inp,

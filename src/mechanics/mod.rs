@@ -12,3 +12,4 @@ pub mod joint;
 pub mod material;
 pub mod newton;
 pub mod problem;
+pub mod ties;

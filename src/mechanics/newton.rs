@@ -37,7 +37,9 @@
 //! depend on the partition).
 
 use super::cst::{cst_response, CstGeometry};
-use super::joint::{joint_compression, joint_response_frozen, JointGeometry, JointState, GAUSS_XI};
+use super::joint::{
+    joint_compression, joint_response_frozen, with_offset, JointGeometry, JointState, GAUSS_XI,
+};
 use super::material::{ElasticConstants, JointMaterial};
 use super::problem::MechanicalProblem;
 use crate::comm::Comm;
@@ -126,6 +128,10 @@ pub struct NewtonSolver {
     last_delta_t: Option<Vec<f64>>,
     /// The Krylov solve failed in this equilibrium: its remaining solves are direct.
     direct_now: bool,
+    /// Rows on this rank: 6 per owned triangle, or 2 per owned tie node (adaptive joints).
+    n_rows: usize,
+    /// The tie nodes the system was built for (`Ties::version`).
+    tie_version: u64,
 }
 
 impl NewtonSolver {
@@ -147,6 +153,9 @@ impl NewtonSolver {
         settings: NewtonSettings,
     ) -> Result<NewtonSolver, String> {
         let n = mech.n_tri;
+        if mech.ties.is_some() {
+            return Self::new_tied(comm, mech, settings);
+        }
         let mut d_nnz = vec![6i32; 6 * n];
         let mut o_nnz = vec![0i32; 6 * n];
         for t in 0..n {
@@ -200,14 +209,87 @@ impl NewtonSolver {
             settings,
             last_delta_t: None,
             direct_now: false,
+            n_rows: 6 * n,
+            tie_version: 0,
         })
+    }
+
+    /// The system of the tie nodes (adaptive joints): two rows per owned tie node, a corner's
+    /// rows its tie node's; rows of tie nodes owned elsewhere are sent to their owner by PETSc.
+    /// The pattern is estimated from the member count (a tie node couples with about as many
+    /// others as it has corners; activated joints add their far face).
+    fn new_tied(
+        comm: &Comm,
+        mech: &mut MechanicalProblem,
+        settings: NewtonSettings,
+    ) -> Result<NewtonSolver, String> {
+        let ties = mech.ties.as_mut().expect("ties");
+        let no = ties.n_owned();
+        let nnz: Vec<i32> = (0..no)
+            .flat_map(|k| {
+                let z = 2 * (ties.member_count(k) as i32 + 1) + 8;
+                [z, z]
+            })
+            .collect();
+        let mut system = SparseSystem::new(comm, 2, 2 * no, &nnz, &nnz)?;
+        system.allow_off_process_rows()?;
+        system.use_gmres();
+        system.set_options_prefix("mech_");
+        let first = system.first_row();
+        if first + 2 * no > i32::MAX as usize {
+            return Err(
+                "more than 2^31 mechanical unknowns: PETSc is built with 32-bit indices".into(),
+            );
+        }
+        let own: Vec<f64> = (0..no)
+            .flat_map(|k| {
+                let fixed = ties.fixed(k);
+                [0, 1].map(|d| match fixed[d].is_nan() {
+                    true => (first + 2 * k + d) as f64,
+                    false => -1.0,
+                })
+            })
+            .collect();
+        let rows = ties.spread(comm, &own);
+        let len = mech.x.len();
+        let (mut gx, mut gy) = (vec![-1.0; len], vec![-1.0; len]);
+        for c in 0..3 * mech.n_tri {
+            let k = ties.node_of(c);
+            (gx[c], gy[c]) = (rows[2 * k], rows[2 * k + 1]);
+        }
+        mech.halo.forward_fields(comm, &mut [&mut gx, &mut gy]);
+        Ok(NewtonSolver {
+            system,
+            row: (0..len)
+                .flat_map(|i| [gx[i] as i32, gy[i] as i32])
+                .collect(),
+            settings,
+            last_delta_t: None,
+            direct_now: false,
+            n_rows: 2 * no,
+            tie_version: ties_version(mech),
+        })
+    }
+
+    /// Builds the system again where the tie nodes changed (joints activated) since it was
+    /// built, keeping the settings and the state of the equilibrium (collective: every rank
+    /// sees the same activations).
+    fn follow_ties(&mut self, comm: &Comm, mech: &mut MechanicalProblem) -> Result<(), String> {
+        if mech.ties.is_none() || ties_version(mech) == self.tie_version {
+            return Ok(());
+        }
+        let mut fresh = Self::new_tied(comm, mech, self.settings)?;
+        fresh.last_delta_t = self.last_delta_t.take();
+        fresh.direct_now = self.direct_now;
+        *self = fresh;
+        Ok(())
     }
 
     /// Assembles the tangent `K = -df/dx` at the current positions (collective).
     fn assemble(
         &mut self,
         comm: &Comm,
-        mech: &MechanicalProblem,
+        mech: &mut MechanicalProblem,
         shift: f64,
     ) -> Result<(), String> {
         let n = mech.n_tri;
@@ -226,6 +308,7 @@ impl NewtonSolver {
             joint_mat: mech.joint_materials().1,
             state: &mech.state,
             sigma_n: &mech.frozen_sigma_n,
+            ties: mech.ties.as_ref().map(|t| (&t.tied[..], &t.offset[..])),
             // the floor serves the multigrid only: a direct solve factorises the tangent
             // itself (direct_now is the same on every rank)
             floor: !self.direct_now,
@@ -304,6 +387,10 @@ impl NewtonSolver {
                 self.system.add(&rows, &cols, &kb)?;
             }
         }
+        let floor_now = v.floor && comm.any(floored);
+        if let Some(t) = mech.ties.as_mut() {
+            return self.finish_tied(comm, t, &mech.x, &mech.y, &diag, shift, floor_now);
+        }
         // prescribed components: a unit-scaled diagonal; free ones: the rigid-mode shift
         let scale = diag.iter().fold(0.0f64, |a, &d| a.max(d.abs()));
         for (i, &d) in diag.iter().enumerate() {
@@ -320,10 +407,61 @@ impl NewtonSolver {
             self.system.add(&r, &r, &[v])?;
         }
         let coords: Vec<f64> = (0..3 * n).flat_map(|i| [mech.x[i], mech.y[i]]).collect();
-        self.system
-            .separate_preconditioner(v.floor && comm.any(floored));
+        self.system.separate_preconditioner(floor_now);
         self.system.finish(&coords)
     }
+
+    /// The diagonal of the tie nodes' rows (the corners' diagonal entries summed: prescribed
+    /// rows get it as their unit-scaled diagonal, free ones the rigid-mode shift of it) and
+    /// the end of the assembly, with the tie nodes' coordinates as the near-null space.
+    #[allow(clippy::too_many_arguments)]
+    fn finish_tied(
+        &mut self,
+        comm: &Comm,
+        ties: &mut super::ties::Ties,
+        x: &[f64],
+        y: &[f64],
+        diag: &[f64],
+        shift: f64,
+        floor_now: bool,
+    ) -> Result<(), String> {
+        let nc = diag.len() / 2;
+        let dx: Vec<f64> = (0..nc).map(|i| diag[2 * i]).collect();
+        let dy: Vec<f64> = (0..nc).map(|i| diag[2 * i + 1]).collect();
+        let mut d = Vec::new();
+        ties.sum_fields(comm, &[&dx, &dy], &mut d);
+        let scale = d.iter().fold(0.0f64, |a, &v| a.max(v.abs()));
+        let first = self.system.first_row() as i32;
+        for k in 0..ties.n_owned() {
+            let fixed = ties.fixed(k);
+            for c in 0..2 {
+                let r = [first + (2 * k + c) as i32];
+                let dv = d[2 * k + c];
+                let v = if !fixed[c].is_nan() {
+                    if dv > 0.0 {
+                        dv
+                    } else {
+                        scale.max(1.0)
+                    }
+                } else {
+                    shift * dv.abs().max(1e-3 * scale)
+                };
+                self.system.add(&r, &r, &[v])?;
+            }
+        }
+        let coords: Vec<f64> = (0..ties.n_owned())
+            .flat_map(|k| {
+                let c = ties.representative(k);
+                [x[c], y[c]]
+            })
+            .collect();
+        self.system.separate_preconditioner(floor_now);
+        self.system.finish(&coords)
+    }
+}
+
+fn ties_version(mech: &MechanicalProblem) -> u64 {
+    mech.ties.as_ref().map_or(0, |t| t.version)
 }
 
 /// What the element tangents read (shareable between threads).
@@ -337,6 +475,8 @@ struct TangentView<'a> {
     joint_mat: &'a [u32],
     state: &'a JointState,
     sigma_n: &'a [[f64; 2]],
+    /// Adaptive joints: tied per joint and the activated ones' offsets.
+    ties: Option<(&'a [bool], &'a [[f64; 2]])>,
     /// Compute the preconditioner's secant floor (Krylov solves only).
     floor: bool,
 }
@@ -373,11 +513,13 @@ fn triangle_tangent(mech: &TangentView<'_>, t: usize, x: &[f64], y: &[f64]) -> [
 /// Holds every joint's shear strength at its current compression (the frozen law's).
 fn freeze_compression(mech: &mut MechanicalProblem) {
     let (g, (jm, jmat), x, y) = (&mech.joints, mech.joint_materials(), &mech.x, &mech.y);
+    let offset = mech.ties.as_ref().map(|t| &t.offset[..]);
     let frozen: Vec<[f64; 2]> = (0..g.len())
         .into_par_iter()
         .with_min_len(CHUNK)
         .map(|j| {
             let p = g.nodes[j].map(|i| [x[i as usize], y[i as usize]]);
+            let p = with_offset(p, g.orient[j], offset.map_or([0.0; 2], |o| o[j]));
             joint_compression(&jm[jmat[j] as usize], g.h[j], g.orient[j], p)
         })
         .collect();
@@ -390,12 +532,13 @@ type JointTangent = ([f64; 64], Option<[f64; 64]>);
 
 /// The tangent of intact joint `j` with frozen damage (None when broken).
 fn joint_tangent(mech: &TangentView<'_>, j: usize, x: &[f64], y: &[f64]) -> Option<JointTangent> {
-    if mech.state.broken[j] {
+    if mech.state.broken[j] || mech.ties.is_some_and(|(tied, _)| tied[j]) {
         return None;
     }
     let g = &mech.joints;
     let m = &mech.joint_mats[mech.joint_mat[j] as usize];
     let p0 = g.nodes[j].map(|i| [x[i as usize], y[i as usize]]);
+    let off = mech.ties.map_or([0.0; 2], |(_, o)| o[j]);
     let eps = FD_REL * g.h[j];
     let mut k = [0.0; 64];
     for col in 0..8 {
@@ -403,6 +546,7 @@ fn joint_tangent(mech: &TangentView<'_>, j: usize, x: &[f64], y: &[f64]) -> Opti
             let mut p = p0;
             p[col / 2][col % 2] += s;
             let sn = mech.sigma_n[j];
+            let p = with_offset(p, g.orient[j], off);
             joint_response_frozen(m, g.h[j], g.orient[j], mech.state.damage[j], sn, p).force
         };
         let (fp, fm) = (f(eps), f(-eps));
@@ -413,7 +557,14 @@ fn joint_tangent(mech: &TangentView<'_>, j: usize, x: &[f64], y: &[f64]) -> Opti
     let mut floor = [0.0; 64];
     let floored = mech.floor
         && mech.state.damage[j] == 0.0
-        && secant_floor(&mut floor, m, g.h[j], g.orient[j], mech.sigma_n[j], p0);
+        && secant_floor(
+            &mut floor,
+            m,
+            g.h[j],
+            g.orient[j],
+            mech.sigma_n[j],
+            with_offset(p0, g.orient[j], off),
+        );
     Some((k, floored.then_some(floor)))
 }
 
@@ -487,6 +638,18 @@ fn secant_floor(
 
 /// Global L2 norm of the unbalanced force on free components.
 fn free_norm(comm: &Comm, mech: &MechanicalProblem) -> f64 {
+    if let Some(t) = &mech.ties {
+        let s: f64 = (0..t.n_owned())
+            .map(|k| {
+                let (f, fixed) = (t.force(k), t.fixed(k));
+                (0..2)
+                    .filter(|&d| fixed[d].is_nan())
+                    .map(|d| f[d] * f[d])
+                    .sum::<f64>()
+            })
+            .sum();
+        return comm.sum(s).sqrt();
+    }
     let n = 3 * mech.n_tri;
     let s: f64 = (0..n)
         .map(|i| {
@@ -509,12 +672,13 @@ fn newton_pass(
 ) -> Result<bool, String> {
     let s = solver.settings;
     let n = 3 * mech.n_tri;
+    solver.follow_ties(comm, mech)?;
     mech.forward_positions(comm);
     freeze_compression(mech);
     mech.frozen_damage = true;
     mech.compute_forces(comm, time);
-    let mut rhs = vec![0.0; 2 * n];
-    let mut du = vec![0.0; 2 * n];
+    let mut rhs = vec![0.0; solver.n_rows];
+    let mut du = vec![0.0; solver.n_rows];
     // Levenberg-Marquardt shift: the rigid-mode floor while Newton steps succeed, raised
     // where a step fails to lower the residual (a softened or unsupported region), which
     // turns the step into a damped, diagonally scaled one until Newton takes over again
@@ -531,10 +695,22 @@ fn newton_pass(
         let t0 = Instant::now();
         solver.assemble(comm, mech, shift)?;
         let t1 = Instant::now();
-        for i in 0..n {
-            let fixed = mech.fixed_velocity(i);
-            rhs[2 * i] = if fixed[0].is_nan() { mech.fx[i] } else { 0.0 };
-            rhs[2 * i + 1] = if fixed[1].is_nan() { mech.fy[i] } else { 0.0 };
+        match &mech.ties {
+            Some(t) => {
+                for k in 0..t.n_owned() {
+                    let (f, fixed) = (t.force(k), t.fixed(k));
+                    for d in 0..2 {
+                        rhs[2 * k + d] = if fixed[d].is_nan() { f[d] } else { 0.0 };
+                    }
+                }
+            }
+            None => {
+                for i in 0..n {
+                    let fixed = mech.fixed_velocity(i);
+                    rhs[2 * i] = if fixed[0].is_nan() { mech.fx[i] } else { 0.0 };
+                    rhs[2 * i + 1] = if fixed[1].is_nan() { mech.fy[i] } else { 0.0 };
+                }
+            }
         }
         let mut lin = if solver.direct_now {
             LinearResult::default()
@@ -563,11 +739,21 @@ fn newton_pass(
         stats.linear_s += t1.elapsed().as_secs_f64();
         stats.linear_iterations += lin.iterations as u64;
         stats.newton_iterations += 1;
-        let debug = std::env::var_os("FDEMTM_NEWTON_DEBUG").is_some() && comm.is_root();
+        let debug = std::env::var_os("FDEMTM_NEWTON_DEBUG").is_some();
+        let norms = match debug {
+            true => [
+                comm.sum(rhs.iter().map(|v| v * v).sum::<f64>()).sqrt(),
+                comm.sum(du.iter().map(|v| v * v).sum::<f64>()).sqrt(),
+                comm.sum_u64(solver.n_rows as u64) as f64,
+            ],
+            false => [0.0; 3],
+        };
+        let debug = debug && comm.is_root();
         if debug {
             eprintln!(
-                "newton t = {time:.4e}: residual {rel:.3e}, linear {} its (reason {})",
-                lin.iterations, lin.reason
+                "newton t = {time:.4e}: residual {rel:.3e}, linear {} its (reason {}), |rhs| \
+                 {:.6e}, |du| {:.6e}, {} rows",
+                lin.iterations, lin.reason, norms[0], norms[1], norms[2]
             );
         }
 
@@ -575,15 +761,34 @@ fn newton_pass(
         // in one iteration (a fragment that lost its support must not be thrown away along a
         // regularised rigid mode; the other nodes keep their full Newton step)
         let mut clamped = 0usize;
-        for i in 0..n {
+        let size = |i: usize| match &mech.ties {
+            Some(t) => mech.geom.size[t.representative(i) / 3],
+            None => mech.geom.size[i / 3],
+        };
+        for i in 0..du.len() / 2 {
             let d = du[2 * i].hypot(du[2 * i + 1]);
-            let lim = 2.0 * mech.geom.size[i / 3];
+            let lim = 2.0 * size(i);
             if d > lim {
                 du[2 * i] *= lim / d;
                 du[2 * i + 1] *= lim / d;
                 clamped += 1;
             }
         }
+        // the tie nodes' step onto their corners
+        let du_tied;
+        let du = match mech.ties.as_mut() {
+            Some(t) => {
+                let d = t.spread(comm, &du);
+                du_tied = (0..n)
+                    .flat_map(|c| {
+                        let k = t.node_of(c);
+                        [d[2 * k], d[2 * k + 1]]
+                    })
+                    .collect::<Vec<f64>>();
+                &du_tied
+            }
+            None => &du,
+        };
         let norm0 = free_norm(comm, mech);
         let (x0, y0) = (mech.x[..n].to_vec(), mech.y[..n].to_vec());
         let mut alpha = 1.0;
@@ -722,7 +927,7 @@ pub fn newton_equilibrium(
             *d = a + next * (b - a);
         }
         let (px, py) = (mech.x[..n].to_vec(), mech.y[..n].to_vec());
-        mech.move_supports(dt_load, next - lambda);
+        mech.move_supports(comm, dt_load, next - lambda);
         match settle_damage(comm, mech, solver, time, &mut stats)? {
             Some(b) => {
                 broke_total += b;
@@ -741,7 +946,7 @@ pub fn newton_equilibrium(
                 if step < MIN_LOAD_FRACTION {
                     stats.converged = false;
                     // the caller relaxes from here at the full load
-                    mech.move_supports(dt_load, 1.0 - lambda);
+                    mech.move_supports(comm, dt_load, 1.0 - lambda);
                     break;
                 }
             }
@@ -758,7 +963,22 @@ pub fn newton_equilibrium(
     // work of the loads and supports over the displacement of this equilibrium
     let mut work = 0.0;
     let mut cwork = 0.0;
-    for i in 0..n {
+    if let Some(t) = &mech.ties {
+        for k in 0..t.n_owned() {
+            let c = t.representative(k);
+            let (f, ext, fixed, fc) = (t.force(k), t.external(k), t.fixed(k), t.contact_force(k));
+            let dx = [mech.x[c] - xs[c], mech.y[c] - ys[c]];
+            for d in 0..2 {
+                work += if fixed[d].is_nan() {
+                    ext[d] * dx[d]
+                } else {
+                    (ext[d] - f[d]) * dx[d]
+                };
+                cwork += fc[d] * dx[d];
+            }
+        }
+    }
+    for i in (0..n).filter(|_| mech.ties.is_none()) {
         let (ext, fixed) = (mech.external_force(i), mech.fixed_velocity(i));
         for (dx, f, ext, fixed, fc) in [
             (

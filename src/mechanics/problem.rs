@@ -8,7 +8,8 @@
 
 use super::conditions::NodeConditions;
 use super::cst::{
-    cst_response, triangle_energies, triangle_forces, Coords, CstGeometry, Forces, TriangleFields,
+    cst_response, cst_rotated_stress, triangle_energies, triangle_forces, Coords, CstGeometry,
+    Forces, TriangleFields,
 };
 use super::forces::{
     joint_pass, triangle_pass, EdgeSlots, JointBreak, JointInputs, TriangleInputs,
@@ -19,6 +20,7 @@ use super::integrate::{
 use super::joint::{
     joint_energies, BreakContext, BreakEvent, IntactConstants, JointGeometry, JointState,
 };
+use super::ties::{activation_offset, CornerData, TieState, Ties};
 use rayon::prelude::*;
 use std::time::Instant;
 
@@ -38,6 +40,8 @@ pub struct MechanicalTimers {
     pub contact: f64,
     /// Crack events and support reactions.
     pub assembly: f64,
+    /// Adaptive joints: the tie-node sums and the activation checks.
+    pub ties: f64,
     pub integration: f64,
 }
 use super::material::{Assignment, ElasticConstants, JointMaterial};
@@ -95,6 +99,8 @@ pub struct MechanicalSnapshot {
     heat_step: (u64, f64),
     energy: MechanicalEnergy,
     contact_history: Option<Vec<f64>>,
+    /// The ties' activation state (adaptive joints).
+    ties: Option<TieState>,
 }
 
 /// The assembled mechanical problem of a subdomain.
@@ -179,6 +185,9 @@ pub struct MechanicalProblem {
     /// a mean element, so that a body at rest and unloaded, whose forces are round-off, is in
     /// equilibrium. 0 until the coupled set-up sets it.
     pub force_floor: f64,
+    /// Intact joints as ties (`fracture.joints = "adaptive"`, `mechanics::ties`); None: every
+    /// joint carries its penalty law.
+    pub ties: Option<Ties>,
 }
 
 impl MechanicalProblem {
@@ -303,6 +312,7 @@ impl MechanicalProblem {
             frozen_damage: false,
             frozen_sigma_n: Vec::new(),
             force_floor: 0.0,
+            ties: None,
         };
         // gravity
         for (e, &m) in ext.iter_mut().zip(&mass) {
@@ -385,11 +395,15 @@ impl MechanicalProblem {
 
     /// The stable step for a given contact penalty (0: as without contact), global minimum.
     pub fn stable_time_step_for(&self, comm: &Comm, contact_penalty: f64) -> f64 {
-        let penalty = self
-            .joint_mats
-            .iter()
-            .map(|m| m.normal_penalty.max(m.tangential_penalty))
-            .fold(0.0, f64::max);
+        // tied joints carry no penalty: only activated ones stiffen the nodes
+        let penalty = match &self.ties {
+            Some(t) if !t.any_active && t.penalty_free_step => 0.0,
+            _ => self
+                .joint_mats
+                .iter()
+                .map(|m| m.normal_penalty.max(m.tangential_penalty))
+                .fold(0.0, f64::max),
+        };
         // the element's and the joints' stiffness add at a node: sqrt((M + p) / rho)
         // (measured: 0.73-0.90 of the true limit 2 / omega_max on the verification meshes);
         // a contact is about three times stiffer than a joint of the same penalty (the
@@ -410,8 +424,19 @@ impl MechanicalProblem {
         comm.min(dt)
     }
 
+    /// Whether the stable step changed since the last call (adaptive joints: the first
+    /// activation brings the joint penalty into it).
+    pub fn take_step_change(&mut self) -> bool {
+        self.ties.as_mut().is_some_and(|t| t.take_step_change())
+    }
+
     /// Moves every prescribed component by its velocity times `dt * fraction`.
-    pub fn move_supports(&mut self, dt: f64, fraction: f64) {
+    pub fn move_supports(&mut self, comm: &Comm, dt: f64, fraction: f64) {
+        if let Some(t) = self.ties.as_mut() {
+            let n = 3 * self.n_tri;
+            t.move_supports(comm, &mut self.x[..n], &mut self.y[..n], dt, fraction);
+            return;
+        }
         for &i in &self.supported {
             let i = i as usize;
             let fixed = self.conditions.fixed(i);
@@ -558,6 +583,7 @@ impl MechanicalProblem {
                 x: &self.x,
                 y: &self.y,
                 frozen_sigma_n: self.frozen_damage.then_some(&self.frozen_sigma_n[..]),
+                ties: self.ties.as_ref().map(|t| (&t.tied[..], &t.offset[..])),
             };
             // SAFETY: the ranges below are disjoint and the joints are JointGeometry::new's
             let slots = unsafe { EdgeSlots::new(&mut self.edge_slots) };
@@ -664,6 +690,20 @@ impl MechanicalProblem {
         };
         let t_asm = Instant::now();
         self.timers.triangles += (t_asm - t_tri).as_secs_f64();
+        // ties: the corner forces summed per tie node, whose balance is the residual
+        let t_ties = Instant::now();
+        let rmax = match self.ties.as_mut() {
+            Some(t) => {
+                let contact = self
+                    .contact
+                    .is_some()
+                    .then_some((&self.cfx[..], &self.cfy[..]));
+                t.sum_forces(comm, &self.fx, &self.fy, contact)
+            }
+            None => rmax,
+        };
+        self.timers.ties += t_ties.elapsed().as_secs_f64();
+        let t_asm = Instant::now();
         let broke = self.step_events.len();
         let step_events = std::mem::take(&mut self.step_events);
         for ev in step_events.iter().copied() {
@@ -681,7 +721,10 @@ impl MechanicalProblem {
         for r in self.reaction.iter_mut() {
             *r = [0.0; 2];
         }
-        for &i in &self.supported {
+        if let Some(t) = &self.ties {
+            t.add_reactions(&mut self.reaction);
+        }
+        for &i in self.supported.iter().filter(|_| self.ties.is_none()) {
             let i = i as usize;
             let (fxv, fyv) = (self.fx[i], self.fy[i]);
             let row = self
@@ -700,12 +743,229 @@ impl MechanicalProblem {
         }
         self.residual = [rmax, fmax];
         self.timers.assembly += t_asm.elapsed().as_secs_f64();
+        // ties whose traction reached the activation threshold are untied, and the forces
+        // evaluated again with their joints (the sums above were over the old tie nodes)
+        let t_act = Instant::now();
+        let activated = !self.frozen_damage && self.activate_ties(comm);
+        self.timers.ties += t_act.elapsed().as_secs_f64();
+        if activated {
+            return broke + self.compute_forces(comm, time);
+        }
         broke
+    }
+
+    /// Per owned corner: mass, external force, prescribed velocity and support boundary
+    /// (what the tie nodes sum).
+    fn corner_conditions(&self) -> CornerData {
+        let n = 3 * self.n_tri;
+        CornerData {
+            mass: (0..n).map(|i| self.node_mass(i)).collect(),
+            ext: (0..n).map(|i| self.external_force(i)).collect(),
+            fixed: (0..n).map(|i| self.fixed_velocity(i)).collect(),
+            boundary: (0..n)
+                .map(|i| {
+                    self.conditions
+                        .of_triangle(i / 3)
+                        .map_or(u32::MAX, |r| r.boundary[i % 3])
+                })
+                .collect(),
+        }
+    }
+
+    /// Goes back to an activation state of the ties (collective).
+    fn reset_ties(&mut self, comm: &Comm, saved: &TieState) {
+        let corners = self.corner_conditions();
+        let owned: Vec<bool> = (0..self.joints.len()).map(|j| self.owns_joint(j)).collect();
+        if let Some(t) = self.ties.as_mut() {
+            t.reset(comm, saved, &owned, &corners.view());
+        }
+        self.clear_tied_slots();
+    }
+
+    /// Sets the ties to a restart's state: `tied` and `offset` per local joint (broken joints
+    /// untied), `over_strength` the run's count so far (kept on rank 0). Collective.
+    pub fn set_tie_state(
+        &mut self,
+        comm: &Comm,
+        tied: &[bool],
+        offset: &[[f64; 2]],
+        over_strength: u64,
+    ) {
+        let Some(t) = self.ties.as_ref() else {
+            return;
+        };
+        let activated = (0..tied.len()).filter(|&j| !tied[j] && t.tied[j]).count();
+        let any = comm.any(activated > 0);
+        let over = if comm.is_root() { over_strength } else { 0 };
+        self.reset_ties(
+            comm,
+            &TieState {
+                tied: tied.to_vec(),
+                offset: offset.to_vec(),
+                activated: 0,
+                over_strength: over,
+                any_active: any,
+            },
+        );
+        if let Some(t) = self.ties.as_mut() {
+            t.activated = (0..tied.len())
+                .filter(|&j| {
+                    t.tied_at_start(j) && !tied[j] && (self.joint_tri[j][0] as usize) < self.n_tri
+                })
+                .count() as u64;
+        }
+    }
+
+    /// Zeroes the edge slots of tied joints (the joint pass leaves them alone).
+    fn clear_tied_slots(&mut self) {
+        if let Some(t) = &self.ties {
+            for j in (0..self.joints.len()).filter(|&j| t.tied[j]) {
+                let nd = self.joints.nodes[j];
+                self.edge_slots[nd[0] as usize] = [0.0; 4];
+                self.edge_slots[nd[3] as usize] = [0.0; 4];
+            }
+        }
+    }
+
+    /// Turns the intact joints into ties (adaptive joints), activated at `fraction` of their
+    /// strength (infinite: never, a scene without fracture). Collective.
+    pub fn enable_ties(
+        &mut self,
+        comm: &Comm,
+        stars: &crate::stars::VertexStars,
+        fraction: f64,
+        penalty_free_step: bool,
+    ) {
+        let corners = self.corner_conditions();
+        let corners = corners.view();
+        self.ties = Some(Ties::new(
+            comm,
+            stars,
+            &self.joint_gid,
+            &self.state.broken,
+            fraction,
+            &corners,
+        ));
+        if let Some(t) = self.ties.as_mut() {
+            t.penalty_free_step = penalty_free_step;
+        }
+        self.clear_tied_slots();
+        // tied corners of one tie node start together (coincident corners, one velocity)
+        let n = 3 * self.n_tri;
+        if let Some(t) = self.ties.as_mut() {
+            let mut state = vec![0.0; 2 * t.n_owned()];
+            for k in 0..t.n_owned() {
+                let c = t.representative(k);
+                state[2 * k] = self.vx[c];
+                state[2 * k + 1] = self.vy[c];
+            }
+            let v = t.spread(comm, &state);
+            for c in 0..n {
+                let k = t.node_of(c);
+                self.vx[c] = v[2 * k];
+                self.vy[c] = v[2 * k + 1];
+            }
+        }
+    }
+
+    /// The traction the continuum carries across every local joint: the mean Cauchy stress
+    /// of its two triangles on the joint's current normal (outward of side a) and tangent,
+    /// `[sigma_n, tau]` (tension positive; NaN where face A has collapsed). Collective: the
+    /// stresses of ghost triangles come from their owners (forward phase), so every rank
+    /// holding a joint gets the same numbers.
+    pub fn continuum_tractions(&mut self, comm: &Comm) -> Vec<[f64; 2]> {
+        let s = self.triangle_stresses(comm);
+        (0..self.joints.len())
+            .map(|j| traction_at(&self.joints, &self.x, &self.y, &s, j))
+            .collect()
+    }
+
+    /// The stress of every owned and joint-ghost triangle (`cst_rotated_stress`), on its
+    /// corners' entries of three node arrays (sxx, syy, sxy); ghosts' from their owners
+    /// (forward phase, collective: it moves the nodes a joint needs, those of the ghost's
+    /// joint edge, so every corner carries its triangle's stress).
+    fn triangle_stresses(&mut self, comm: &Comm) -> [Vec<f64>; 3] {
+        let n = self.n_tri;
+        let len = self.x.len();
+        let mut s = [vec![0.0; len], vec![0.0; len], vec![0.0; len]];
+        {
+            let [a, b, c] = &mut s;
+            a[..3 * n]
+                .par_chunks_mut(3 * CHUNK)
+                .zip(b[..3 * n].par_chunks_mut(3 * CHUNK))
+                .zip(c[..3 * n].par_chunks_mut(3 * CHUNK))
+                .enumerate()
+                .for_each(|(ci, ((a, b), c))| {
+                    for k in 0..a.len() / 3 {
+                        let t = ci * CHUNK + k;
+                        let xs = [self.x[3 * t], self.x[3 * t + 1], self.x[3 * t + 2]];
+                        let ys = [self.y[3 * t], self.y[3 * t + 1], self.y[3 * t + 2]];
+                        let m = &self.mats[self.tri_mat[t] as usize];
+                        let st = cst_rotated_stress(&self.geom.inv0[t], m, xs, ys, self.delta_t[t]);
+                        a[3 * k..3 * k + 3].fill(st[0]);
+                        b[3 * k..3 * k + 3].fill(st[1]);
+                        c[3 * k..3 * k + 3].fill(st[2]);
+                    }
+                });
+            self.halo.forward_fields(comm, &mut [a, b, c]);
+        }
+        s
+    }
+
+    /// The continuum traction across every tied joint (the mean stress of its two
+    /// triangles on the joint's current normal and tangent); joints at or above the
+    /// activation threshold are untied on every rank that holds them. Returns whether any
+    /// joint anywhere was activated. Collective where ties exist.
+    fn activate_ties(&mut self, comm: &Comm) -> bool {
+        let Some(fraction) = self.ties.as_ref().map(|t| t.fraction) else {
+            return false;
+        };
+        if !fraction.is_finite() {
+            return false;
+        }
+        let s = self.triangle_stresses(comm);
+        let tied = &self.ties.as_ref().expect("ties").tied[..];
+        let nj = self.joints.len();
+        let (jt, jg, x, y) = (&self.joint_tri, &self.joints, &self.x, &self.y);
+        let (mats, intact, jmat) = (&self.joint_mats, &self.joint_intact, &self.joint_mat);
+        let n = self.n_tri;
+        let found: Vec<(usize, [f64; 2], bool, bool)> = (0..nj.div_ceil(CHUNK))
+            .into_par_iter()
+            .flat_map_iter(|ci| {
+                let mut out = Vec::new();
+                for j in ci * CHUNK..((ci + 1) * CHUNK).min(nj) {
+                    if !tied[j] {
+                        continue;
+                    }
+                    let [sn, tau] = traction_at(jg, x, y, &s, j);
+                    if sn.is_nan() {
+                        continue;
+                    }
+                    let k = jmat[j] as usize;
+                    let (m, tan_phi) = (&mats[k], intact[k].tan_phi);
+                    if let Some((off, over)) =
+                        activation_offset(m, tan_phi, jg.h[j], sn, tau, fraction)
+                    {
+                        out.push((j, off, over, (jt[j][0] as usize) < n));
+                    }
+                }
+                out
+            })
+            .collect();
+        if !comm.any(!found.is_empty()) {
+            return false;
+        }
+        let corners = self.corner_conditions();
+        let corners = corners.view();
+        if let Some(t) = self.ties.as_mut() {
+            t.activate(comm, &found, &corners);
+        }
+        true
     }
 
     /// One damped central-difference step of `dt` with the forces of `compute_forces`:
     /// `v += (f - mu v) dt / m`, `x += v dt`; prescribed components move at their velocity.
-    pub fn advance(&mut self, dt: f64) {
+    pub fn advance(&mut self, comm: &Comm, dt: f64) {
         let t0 = Instant::now();
         self.steps += 1;
         self.last_dt = dt;
@@ -715,6 +975,24 @@ impl MechanicalProblem {
             .contact
             .is_some()
             .then_some((&self.cfx[..], &self.cfy[..]));
+        if let Some(t) = self.ties.as_mut() {
+            let w = t.update(
+                comm,
+                [
+                    &mut self.x[..n3],
+                    &mut self.y[..n3],
+                    &mut self.vx[..n3],
+                    &mut self.vy[..n3],
+                ],
+                mu,
+                dt,
+            );
+            self.energy.external_work += w[0];
+            self.energy.damping += w[1];
+            self.energy.contact_work += w[2];
+            self.timers.integration += t0.elapsed().as_secs_f64();
+            return;
+        }
         let (fx, fy, tri_mass, conditions) =
             (&self.fx, &self.fy, &self.geom.mass, &self.conditions);
         // node ranges of CHUNK triangles in parallel; their works summed in range order (the
@@ -951,13 +1229,17 @@ impl MechanicalProblem {
             heat_step: (self.heat_step, self.heat_step_time),
             energy: self.energy,
             contact_history: self.contact.as_ref().map(|c| c.history_rows()),
+            ties: self.ties.as_ref().map(|t| t.state()),
         }
     }
 
     /// Goes back to `s` (taken from this problem): positions, velocities, joint damage and
     /// breakage, crack events, counters, energies and contact friction history (the contact
     /// participants and candidates are rebuilt at the next evaluation).
-    pub fn restore_snapshot(&mut self, s: &MechanicalSnapshot) {
+    pub fn restore_snapshot(&mut self, comm: &Comm, s: &MechanicalSnapshot) {
+        if let Some(state) = &s.ties {
+            self.reset_ties(comm, state);
+        }
         let n = s.x.len();
         self.x[..n].copy_from_slice(&s.x);
         self.y[..n].copy_from_slice(&s.y);
@@ -980,4 +1262,33 @@ impl MechanicalProblem {
             .map(|j| self.joint_gid[j])
             .collect()
     }
+}
+
+/// `[sigma_n, tau]` across local joint `j` from the triangle stresses `s` (see
+/// `continuum_tractions`).
+#[inline]
+fn traction_at(
+    joints: &JointGeometry,
+    x: &[f64],
+    y: &[f64],
+    s: &[Vec<f64>; 3],
+    j: usize,
+) -> [f64; 2] {
+    // the stresses on the joint's own corners (those a ghost triangle's forward phase moves)
+    let nd = joints.nodes[j];
+    let (ta, tb) = (nd[0] as usize, nd[3] as usize);
+    let sxx = 0.5 * (s[0][ta] + s[0][tb]);
+    let syy = 0.5 * (s[1][ta] + s[1][tb]);
+    let sxy = 0.5 * (s[2][ta] + s[2][tb]);
+    let (n0, n1) = (nd[0] as usize, nd[1] as usize);
+    let (dx, dy) = (x[n1] - x[n0], y[n1] - y[n0]);
+    let l = dx.hypot(dy);
+    if l <= 0.0 {
+        return [f64::NAN; 2];
+    }
+    let o = joints.orient[j];
+    let (tx, ty) = (dx / l, dy / l);
+    let (nx, ny) = (o * ty, -o * tx);
+    let (fx, fy) = (sxx * nx + sxy * ny, sxy * nx + syy * ny);
+    [fx * nx + fy * ny, fx * tx + fy * ty]
 }

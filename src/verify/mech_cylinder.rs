@@ -28,7 +28,7 @@ use super::VerifyOptions;
 use crate::case::{Coupling, MeshSource, Scene, Scheme, VerifySpec};
 use crate::comm::Comm;
 use crate::io::{plot_profiles, Series, SeriesStyle};
-use crate::mechanics::joint::{joint_response, BreakMode};
+use crate::mechanics::joint::{joint_response, with_offset, BreakMode};
 use crate::mechanics::material::Assignment;
 use crate::mechanics::problem::MechanicalProblem;
 use crate::mesh::generate::Shape;
@@ -434,8 +434,12 @@ const STOP: &str = "\u{0}stop after the first breakage";
 /// The most loaded joint before the peak: the largest utilisation `sigma / f_t = g(o / o_t)`
 /// (`g(u) = 2u - u^2`, the pre-peak branch of the law) over the Gauss points of the intact,
 /// undamaged joints, global (ties: lowest joint id). Returns (utilisation, joint id, x, y).
-fn most_loaded_joint(comm: &Comm, mech: &MechanicalProblem) -> (f64, u64, f64, f64) {
+fn most_loaded_joint(comm: &Comm, mech: &mut MechanicalProblem) -> (f64, u64, f64, f64) {
     const XI: [f64; 2] = [0.211_324_865_405_187_1, 0.788_675_134_594_812_9];
+    // adaptive joints: a tied joint's utilisation is the continuum's normal traction over
+    // the strength (what activates it); an activated one starts from its offset
+    let tractions = mech.ties.is_some().then(|| mech.continuum_tractions(comm));
+    let mech = &*mech;
     let mats = Assignment::indexed(mech.joint_materials().0, mech.joint_materials().1)
         .expect("joint materials");
     let mut best = (0.0f64, u64::MAX, 0.0, 0.0);
@@ -449,11 +453,20 @@ fn most_loaded_joint(comm: &Comm, mech: &MechanicalProblem) -> (f64, u64, f64, f
         let p = mech.joints.nodes[j].map(|i| [mech.x[i as usize], mech.y[i as usize]]);
         let m = mats.get(j);
         let h = mech.joints.h[j];
-        let r = joint_response(m, h, mech.joints.orient[j], 0.0, p);
+        let (tied, off) = match &mech.ties {
+            Some(t) => (t.tied[j], t.offset[j]),
+            None => (false, [0.0; 2]),
+        };
+        let q = with_offset(p, mech.joints.orient[j], off);
+        let r = joint_response(m, h, mech.joints.orient[j], 0.0, q);
         let ot = m.peak_opening(h);
         for xi in XI {
             let u = ((1.0 - xi) * r.opening[0] + xi * r.opening[1]) / ot;
-            let g = if u >= 1.0 { 1.0 } else { u * (2.0 - u) };
+            let g = match (tied, &tractions) {
+                (true, Some(tr)) => (tr[j][0] / m.tensile_strength).clamp(0.0, 1.0),
+                _ if u >= 1.0 => 1.0,
+                _ => u * (2.0 - u),
+            };
             let gid = mech.joint_gid[j];
             if g > best.0 || (g == best.0 && gid < best.1) {
                 let x = 0.25 * p.iter().map(|q| q[0]).sum::<f64>();
@@ -818,7 +831,7 @@ mod diag {
             if (k.is_multiple_of(10) && mech.relative_residual(&comm) <= tol) || k >= 200_000 {
                 return k;
             }
-            mech.advance(dt);
+            mech.advance(&comm, dt);
             k += 1;
         }
     }

@@ -330,3 +330,26 @@ pub fn check_with_paraview(xdmf: &Path, steps: usize) {
         .unwrap();
     assert!(o.status.success(), "{pv}: {}", text(&o));
 }
+
+/// Largest difference of a field between two runs' last output step, relative to the field's
+/// largest magnitude (h5py).
+pub fn relative_difference(a: &Path, b: &Path, field: &str) -> f64 {
+    let script = format!(
+        "import h5py, numpy as np\n\
+         a = h5py.File('{}', 'r'); b = h5py.File('{}', 'r')\n\
+         k = sorted(a['steps'], key=int)[-1]\n\
+         x = a['steps'][k]['{field}'][()]; y = b['steps'][k]['{field}'][()]\n\
+         print(np.max(np.abs(x - y)) / np.max(np.abs(x)))\n",
+        a.display(),
+        b.display()
+    );
+    let o = std::process::Command::new("python3")
+        .args(["-c", &script])
+        .output()
+        .expect("python3");
+    assert!(o.status.success(), "{}", text(&o));
+    String::from_utf8_lossy(&o.stdout)
+        .trim()
+        .parse()
+        .expect("a number")
+}
