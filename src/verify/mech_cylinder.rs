@@ -387,7 +387,7 @@ fn hollow_cylinder_stress(
     ));
     if let Some(sizes) = &spec.convergence_sizes {
         let t1 = Instant::now();
-        let (mut hs, mut es) = (Vec::new(), Vec::new());
+        let (mut hs, mut es, mut bands) = (Vec::new(), Vec::new(), Vec::new());
         for &h in sizes {
             let r = if (h - c.h).abs() <= 1e-12 * c.h {
                 r0.clone()
@@ -401,6 +401,13 @@ fn hollow_cylinder_stress(
             };
             hs.push(r.h);
             es.push(r.l2);
+            // the largest band error (hoop or radial, any band) of this mesh
+            bands.push(
+                r.bands
+                    .iter()
+                    .flat_map(|b| [b.0.abs(), b.1.abs()])
+                    .fold(0.0f64, f64::max),
+            );
         }
         if trace() && comm.is_root() {
             for (h, e) in hs.iter().zip(&es) {
@@ -421,6 +428,29 @@ fn hollow_cylinder_stress(
             Check::AtLeast,
             t1.elapsed().as_secs_f64(),
         ));
+        // no floor: the errors at the finest mesh themselves (`finest_band`, `finest_l2` in
+        // [verify.params]): the largest band error, and the L2 error (first order in h: the
+        // CST's own error, 1.3% of the peak at h = 2.5 mm)
+        let finest = (0..hs.len()).min_by(|&a, &b| hs[a].total_cmp(&hs[b]));
+        for (key, what, values) in [
+            ("finest_band", "largest band stress error", &bands),
+            ("finest_l2", "L2 stress error", &es),
+        ] {
+            let tol = param_f64(spec, key, f64::NAN)?;
+            if let (false, Some(k)) = (tol.is_nan(), finest) {
+                rows.push(Row::new(
+                    &scene.name,
+                    &format!(
+                        "{what} / peak hoop at the finest mesh (h = {:.2e} m)",
+                        hs[k]
+                    ),
+                    values[k],
+                    tol,
+                    Check::AtMost,
+                    t1.elapsed().as_secs_f64(),
+                ));
+            }
+        }
     }
     Ok(rows)
 }
