@@ -11,12 +11,21 @@
 //! on the chord and are then moved onto the circle (unless that would invert a triangle).
 //! Triangles are then ordered along a Hilbert curve of their centroids and vertices by first
 //! use (memory locality); boundary edges are tagged by geometry.
+//!
+//! Features (`MeshFeatures`: a grain structure, a fracture network) add their segments as
+//! constraint edges, split where they cross each other (spade's `add_constraint_and_split`), so
+//! that no triangle crosses a grain boundary or a fracture; with grains, every triangle's
+//! region is its grain's mineral.
 
+use super::grains::Grains;
+use super::network::FractureNetwork;
 use super::quality::sorted_edges;
+use super::segments::{Polygons, Segment};
 use super::{Boundary, Mesh, MeshError};
 use spade::{
     AngleLimit, ConstrainedDelaunayTriangulation, Point2, RefinementParameters, Triangulation,
 };
+use std::collections::HashSet;
 use std::f64::consts::PI;
 
 /// A generated shape. Lengths in m.
@@ -49,6 +58,22 @@ pub const MAX_TRIANGLES: f64 = 5e7;
 /// Most (estimated) triangles a case may ask the generator for without `mesh.allow_large =
 /// true` (an estimate of 5e7 took 2.2 GB in meshing alone).
 pub const DEFAULT_MAX_TRIANGLES: f64 = 2e7;
+
+/// Grains and fractures a generated mesh follows (default: none).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct MeshFeatures {
+    pub grains: Option<Grains>,
+    pub fractures: Option<FractureNetwork>,
+}
+
+impl MeshFeatures {
+    /// Every segment the mesh's edges must follow: grain boundaries, then fractures.
+    pub fn constraints(&self) -> Vec<Segment> {
+        let g = self.grains.iter().flat_map(|g| g.boundaries.iter());
+        let f = self.fractures.iter().flat_map(|f| f.segments.iter());
+        g.chain(f).copied().collect()
+    }
+}
 
 /// Fewest segments on a circle, whatever `h`.
 const MIN_CIRCLE_SEGMENTS: usize = 8;
@@ -273,6 +298,61 @@ impl Shape {
     }
 }
 
+impl Shape {
+    /// The boundary loops the generator starts from for element size `h`: points and the
+    /// loops' edges (index pairs).
+    pub fn loops(&self, h: f64) -> (Vec<[f64; 2]>, Vec<[usize; 2]>) {
+        let (pts, edges) = self.boundary_loops(h);
+        (pts.iter().map(|p| [p.x, p.y]).collect(), edges)
+    }
+
+    /// The boundary (index into `boundary_names`) that point `p` lies on, within `tol` of the
+    /// loops of `loops(h)`.
+    pub fn boundary_at(&self, domain: &Polygons<'_>, p: [f64; 2], tol: f64) -> Option<usize> {
+        let e = domain.edge_near(p, tol)?;
+        let [a, b] = domain.edges[e].map(|i| domain.points[i]);
+        Some(nearest_curve(
+            &self.curves(),
+            0.5 * (a[0] + b[0]),
+            0.5 * (a[1] + b[1]),
+        ))
+    }
+
+    /// Whether `p` lies in the (exact, not discretised) domain, or within `tol` of it.
+    pub fn contains(&self, p: [f64; 2], tol: f64) -> bool {
+        let r = p[0].hypot(p[1]);
+        let in_box = |x0: f64, y0: f64, w: f64, hh: f64| {
+            p[0] >= x0 - tol && p[0] <= x0 + w + tol && p[1] >= y0 - tol && p[1] <= y0 + hh + tol
+        };
+        match *self {
+            Shape::Rectangle { width, height } | Shape::Block { width, height } => {
+                in_box(0.0, 0.0, width, height)
+            }
+            Shape::Disk { radius } => r <= radius + tol,
+            Shape::Annulus {
+                inner_radius,
+                outer_radius,
+            } => r >= inner_radius - tol && r <= outer_radius + tol,
+            Shape::PlateWithHole {
+                width,
+                height,
+                radius,
+            } => in_box(-0.5 * width, -0.5 * height, width, height) && r >= radius - tol,
+        }
+    }
+
+    /// The pairs of boundaries that a percolating fracture network joins: opposite sides of
+    /// a rectangle, and the hole or inner circle with the outer boundary.
+    pub fn percolation_pairs(&self) -> Vec<(usize, usize)> {
+        match self {
+            Shape::Rectangle { .. } | Shape::Block { .. } => vec![(0, 1), (2, 3)],
+            Shape::PlateWithHole { .. } => vec![(0, 1), (2, 3), (4, 0), (4, 1), (4, 2), (4, 3)],
+            Shape::Annulus { .. } => vec![(0, 1)],
+            Shape::Disk { .. } => Vec::new(),
+        }
+    }
+}
+
 /// Segments on a circle of radius `r` for element size `h`.
 fn circle_segments(r: f64, h: f64) -> usize {
     ((2.0 * PI * r / h).ceil() as usize).max(MIN_CIRCLE_SEGMENTS)
@@ -283,12 +363,38 @@ fn circle_segments(r: f64, h: f64) -> usize {
 /// The result is deterministic (same input, same mesh), has one region `"rock"`, and the
 /// boundaries of `Shape::boundary_names` (in that order), each edge oriented as in its triangle.
 pub fn generate(shape: &Shape, h: f64) -> Result<Mesh, MeshError> {
+    generate_with(shape, h, &MeshFeatures::default())
+}
+
+/// [`generate`] with edges along every segment of `features` and, with grains, the
+/// triangles' regions their grains' minerals (the regions named after the minerals).
+pub fn generate_with(shape: &Shape, h: f64, features: &MeshFeatures) -> Result<Mesh, MeshError> {
     shape.validate(h)?;
+    let constraints = features.constraints();
+    if !constraints.is_empty() && matches!(shape, Shape::Block { .. }) {
+        return Err(MeshError::Invalid(
+            "mesh generator: the structured block cannot follow grains or fractures: use the \
+             rectangle generator"
+                .into(),
+        ));
+    }
     let (vx, vy, tris) = match *shape {
         Shape::Block { width, height } => block_cells_triangulated(width, height, h),
-        _ => refined_triangulation(shape, h)?,
+        _ => refined_triangulation(shape, h, &constraints)?,
     };
-    finish(shape, vx, vy, tris)
+    // segment ends on a circle's chord stay there (the fracture's joints end there)
+    let pinned: HashSet<[u64; 2]> = constraints
+        .iter()
+        .flat_map(|s| [s.a, s.b])
+        .map(|p| p.map(f64::to_bits))
+        .collect();
+    let mut mesh = finish(shape, vx, vy, tris, &pinned)?;
+    if let Some(g) = &features.grains {
+        let grain = super::grains::triangle_grains(&mesh, g).map_err(MeshError::Invalid)?;
+        mesh.triangle_region = grain.iter().map(|&k| g.mineral[k as usize]).collect();
+        mesh.regions = g.spec.minerals.clone();
+    }
+    Ok(mesh)
 }
 
 /// Cells of the structured block in x and y.
@@ -329,16 +435,42 @@ fn block_cells_triangulated(
 fn refined_triangulation(
     shape: &Shape,
     h: f64,
+    constraints: &[Segment],
 ) -> Result<(Vec<f64>, Vec<f64>, Vec<[u32; 3]>), MeshError> {
     let (pts, edges) = shape.boundary_loops(h);
-    let n_boundary_points = pts.len();
+    let n_boundary_points = pts.len() + 2 * constraints.len();
+    let failed = |e| MeshError::Invalid(format!("mesh generator: triangulation failed: {e:?}"));
     let mut cdt = ConstrainedDelaunayTriangulation::<Point2<f64>>::bulk_load_cdt(pts, edges)
-        .map_err(|e| MeshError::Invalid(format!("mesh generator: triangulation failed: {e:?}")))?;
+        .map_err(failed)?;
+    for s in constraints {
+        let a = cdt.insert(Point2::new(s.a[0], s.a[1])).map_err(failed)?;
+        let b = cdt.insert(Point2::new(s.b[0], s.b[1])).map_err(failed)?;
+        if a != b {
+            cdt.add_constraint_and_split(a, b, |p| p);
+        }
+    }
 
-    let estimate = shape.estimated_triangles(h);
+    // spade excludes faces by the parity of the constraint edges crossed from outside, which
+    // grain boundaries and fractures would upset: with them, the whole hull is refined (holes
+    // too) and the faces outside the loops are dropped by their centroids below
+    let own_exclusion = !constraints.is_empty();
+    let (lo, hi) = cdt
+        .vertices()
+        .fold(([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]), |b, v| {
+            let p = v.position();
+            (
+                [b.0[0].min(p.x), b.0[1].min(p.y)],
+                [b.1[0].max(p.x), b.1[1].max(p.y)],
+            )
+        });
+    let hull_area = (hi[0] - lo[0]) * (hi[1] - lo[1]);
+    let estimate = match own_exclusion {
+        true => shape.estimated_triangles(h) * (hull_area / shape.area()).max(1.0),
+        false => shape.estimated_triangles(h),
+    };
     let budget = (2.0 * estimate) as usize + 20 * n_boundary_points + 1000;
     let params = RefinementParameters::<f64>::new()
-        .exclude_outer_faces(true)
+        .exclude_outer_faces(!own_exclusion)
         .with_angle_limit(AngleLimit::from_deg(30.0))
         .with_max_allowed_area(0.25 * 3f64.sqrt() * h * h)
         .with_max_additional_vertices(budget);
@@ -355,6 +487,24 @@ fn refined_triangulation(
     let mut excluded = vec![false; cdt.num_all_faces()];
     for f in &result.excluded_faces {
         excluded[f.index()] = true;
+    }
+    if own_exclusion {
+        let (points, edges) = shape.loops(h);
+        let domain = Polygons {
+            points: &points,
+            edges: &edges,
+        };
+        // the outer loops are convex (their hull is the domain's): only a hole has faces to drop
+        let hole = match *shape {
+            Shape::Annulus { inner_radius, .. } => inner_radius,
+            Shape::PlateWithHole { radius, .. } => radius,
+            _ => 0.0,
+        };
+        for f in cdt.inner_faces() {
+            let [a, b, c] = f.vertices().map(|v| v.position());
+            let m = [(a.x + b.x + c.x) / 3.0, (a.y + b.y + c.y) / 3.0];
+            excluded[f.fix().index()] = m[0].hypot(m[1]) < hole && !domain.contains(m);
+        }
     }
     let nv = cdt.num_vertices();
     let mut vx = Vec::with_capacity(nv);
@@ -383,6 +533,7 @@ fn finish(
     vx: Vec<f64>,
     vy: Vec<f64>,
     tris: Vec<[u32; 3]>,
+    pinned: &HashSet<[u64; 2]>,
 ) -> Result<Mesh, MeshError> {
     let nv = vx.len();
     if tris.is_empty() {
@@ -467,7 +618,7 @@ fn finish(
     drop(sorted);
 
     // Move points that refinement put on a chord of a circle onto the circle.
-    project_onto_circles(&curves, &boundaries, &triangles, &mut x, &mut y);
+    project_onto_circles(&curves, &boundaries, &triangles, &mut x, &mut y, pinned);
 
     let n = triangles.len();
     Ok(Mesh {
@@ -513,6 +664,7 @@ fn project_onto_circles(
     triangles: &[[u32; 3]],
     x: &mut [f64],
     y: &mut [f64],
+    pinned: &HashSet<[u64; 2]>,
 ) {
     let mut moved: Vec<(u32, f64, f64)> = Vec::new();
     let mut is_moved = vec![false; x.len()];
@@ -521,7 +673,7 @@ fn project_onto_circles(
         for e in &b.edges {
             for &v in e {
                 let vi = v as usize;
-                if is_moved[vi] {
+                if is_moved[vi] || pinned.contains(&[x[vi].to_bits(), y[vi].to_bits()]) {
                     continue;
                 }
                 let rho = x[vi].hypot(y[vi]);

@@ -3,10 +3,15 @@
 //! every shared edge). Pure data and kernels: no MPI, no file output.
 
 pub mod fdem;
+pub mod feature_report;
 pub mod generate;
 pub mod gmsh;
+pub mod grains;
 mod msh_scan;
+pub mod network;
 pub mod quality;
+pub mod random;
+pub mod segments;
 
 pub use fdem::{BoundaryEdge, FdemMesh, Joint};
 
