@@ -315,6 +315,18 @@ fn mesh(comm: &Comm, a: &MeshArgs) -> Result<(), String> {
             g.fdem.region_names.join(", ")
         ),
     );
+    if let case::MeshSource::Generated {
+        shape,
+        element_size,
+        features,
+    } = &scene.mesh
+    {
+        let text = fdemtm::mesh::feature_report::report(shape, *element_size, features, &g.mesh)
+            .map_err(|e| format!("{}: mesh: {e}", scene.file.display()))?;
+        if !text.is_empty() {
+            say(comm, text.trim_end());
+        }
+    }
     if let Some(path) = &a.write {
         let world = comm.mpi().ok_or("mesh --write needs MPI")?;
         let n = g.fdem.n_triangles();

@@ -349,12 +349,35 @@ pub fn assemble_mechanics(
     p.reference_temperature = me.reference_temperature;
     let e_max = bound.elastic.iter().map(|m| m.young).fold(0.0, f64::max);
     p.force_floor = 1e-9 * e_max * h;
-    // pre-existing cracks: their joints start broken (no crack event)
-    if let Some(f) = &scene.fracture {
+    // grain boundaries: their joints take [fracture.grain_boundary] (after the regions')
+    if let Some((index, gb)) = crate::joint_sets::grain_boundaries(scene) {
+        let (table, of_joint) = p.joint_materials();
+        let n = table.len() as u32;
+        let mut all = table.to_vec();
+        for m in table {
+            let g = crate::joint_sets::grain_boundary_material(m, gb);
+            g.validate()
+                .map_err(|e| format!("{}: fracture.grain_boundary: {e}", scene.file.display()))?;
+            all.push(g);
+        }
+        let at = |i: u32| [p.x0[i as usize], p.y0[i as usize]];
+        let of_joint: Vec<u32> = (0..p.joints.len())
+            .map(|j| {
+                let nd = p.joints.nodes[j];
+                match index.covering(at(nd[0]), at(nd[1])) {
+                    Some(_) => of_joint[j] + n,
+                    None => of_joint[j],
+                }
+            })
+            .collect();
+        p.set_joint_materials(all, of_joint);
+    }
+    // pre-existing cracks and fracture networks: their joints start broken (no crack event)
+    if let Some(cracks) = crate::joint_sets::initial_cracks(scene) {
         for j in 0..p.joints.len() {
             let nd = p.joints.nodes[j];
             let at = |i: u32| [p.x0[i as usize], p.y0[i as usize]];
-            if f.pre_cracks.iter().any(|c| c.covers(at(nd[0]), at(nd[1]))) {
+            if cracks.index.covering(at(nd[0]), at(nd[1])).is_some() {
                 p.state.broken[j] = true;
             }
         }

@@ -11,6 +11,7 @@ pub mod contact;
 pub mod coupled;
 pub mod guard;
 pub mod io;
+pub mod joint_sets;
 pub mod mechanics;
 pub mod mesh;
 pub mod model;

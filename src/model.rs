@@ -40,7 +40,8 @@ pub fn build_mesh(scene: &Scene) -> Result<GlobalMesh, String> {
         MeshSource::Generated {
             shape,
             element_size,
-        } => generate::generate(shape, *element_size)
+            features,
+        } => generate::generate_with(shape, *element_size, features)
             .map_err(|e| format!("{}: mesh: {e}", scene.file.display()))?,
         MeshSource::Gmsh(p) => gmsh::read_msh(p).map_err(|e| e.to_string())?,
     };
@@ -119,32 +120,28 @@ pub fn read_partition(path: &Path, fdem: &FdemMesh, n_parts: u32) -> Result<Vec<
     Ok(part)
 }
 
-/// The joints that start broken: those on a pre-crack of the scene. A pre-crack that lies on
-/// no joint is an error (it must follow mesh edges).
+/// The joints that start broken: those on a pre-crack or a fracture of the network. A
+/// segment that lies on no joint is an error (it must follow mesh edges).
 pub fn pre_broken_joints(scene: &Scene, fdem: &FdemMesh) -> Result<Vec<bool>, String> {
-    let cracks: &[crate::case::PreCrackTable] =
-        scene.fracture.as_ref().map_or(&[], |f| &f.pre_cracks);
     let mut broken = vec![false; fdem.joints.len()];
-    for (k, c) in cracks.iter().enumerate() {
-        let mut hit = false;
-        for (j, joint) in fdem.joints.iter().enumerate() {
-            let [a0, a1, _, _] = joint.nodes();
-            let p = |i: u32| [fdem.node_x[i as usize], fdem.node_y[i as usize]];
-            if c.covers(p(a0), p(a1)) {
-                broken[j] = true;
-                hit = true;
-            }
+    let Some(cracks) = crate::joint_sets::initial_cracks(scene) else {
+        return Ok(broken);
+    };
+    let mut hit = vec![false; cracks.labels.len()];
+    for (j, joint) in fdem.joints.iter().enumerate() {
+        let [a0, a1, _, _] = joint.nodes();
+        let p = |i: u32| [fdem.node_x[i as usize], fdem.node_y[i as usize]];
+        for k in cracks.index.covering_all(p(a0), p(a1)) {
+            broken[j] = true;
+            hit[k] = true;
         }
-        if !hit {
-            return Err(format!(
-                "{}: fracture.pre_crack {} (from {:?} to {:?}) lies on no joint: a pre-crack must \
-                 run along interior mesh edges",
-                scene.file.display(),
-                k + 1,
-                c.from,
-                c.to
-            ));
-        }
+    }
+    if let Some(k) = hit.iter().position(|h| !h) {
+        return Err(format!(
+            "{}: {} lies on no joint: a pre-crack must run along interior mesh edges",
+            scene.file.display(),
+            cracks.labels[k]
+        ));
     }
     Ok(broken)
 }

@@ -4,6 +4,7 @@
 //! line, and the key. SI units throughout (see `UNITS.md`). No solving and no output here.
 
 mod contact;
+mod features;
 mod mechanics;
 mod scene;
 mod schema;
@@ -15,4 +16,4 @@ pub use scene::{
     load, load_str, CaseError, MeshSource, OutputSetup, Scene, Scheme, ThermalSetup,
     MAX_OUTPUT_STEPS,
 };
-pub use schema::{FractureTable, PatchTable, PreCrackTable, VerifySpec};
+pub use schema::{FractureTable, GrainBoundaryTable, PatchTable, PreCrackTable, VerifySpec};

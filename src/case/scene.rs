@@ -90,7 +90,12 @@ impl std::error::Error for CaseError {}
 /// Where the mesh comes from.
 #[derive(Clone, Debug, PartialEq)]
 pub enum MeshSource {
-    Generated { shape: Shape, element_size: f64 },
+    Generated {
+        shape: Shape,
+        element_size: f64,
+        /// Grains and fractures the mesh follows (`[mesh.grains]`, `[mesh.fractures]`).
+        features: Box<crate::mesh::generate::MeshFeatures>,
+    },
     Gmsh(PathBuf),
 }
 
@@ -324,6 +329,7 @@ pub fn load_str(text: &str, path: &Path) -> Result<Scene, CaseError> {
                 weibull_modulus: None,
                 seed: 1,
                 pre_cracks: Vec::new(),
+                grain_boundary: None,
             });
         for (i, c) in f.pre_cracks.iter().enumerate() {
             let v = v.within("fracture.pre_crack", i);
@@ -936,6 +942,12 @@ impl<'a> Validator<'a> {
             }
             (None, None) => Err(self.err("mesh", "missing `generator` or `file`")),
             (None, Some(f)) => {
+                if m.grains.is_some() || m.fractures.is_some() {
+                    return Err(self.err(
+                        "file",
+                        "[mesh.grains] and [mesh.fractures] need a generator, not a mesh file",
+                    ));
+                }
                 let p = dir.join(f);
                 if !p.is_file() {
                     return Err(self.err(
@@ -994,9 +1006,11 @@ impl<'a> Validator<'a> {
                         ),
                     ));
                 }
+                let features = super::features::realise(self, raw, &shape, h, dir)?;
                 Ok(MeshSource::Generated {
                     shape,
                     element_size: h,
+                    features: Box::new(features),
                 })
             }
         }

@@ -61,6 +61,71 @@ pub struct MeshTable {
     /// triangles (default false).
     #[serde(default)]
     pub allow_large: bool,
+    /// A Voronoi grain structure (rectangle generator): regions are its minerals.
+    pub grains: Option<GrainsTable>,
+    /// A pre-existing fracture network the mesh follows; its joints start broken.
+    pub fractures: Option<FracturesTable>,
+}
+
+/// `[mesh.grains]`: Poisson seeds, Lloyd-relaxed, their Voronoi cells the grains.
+#[derive(Deserialize, Debug, Clone, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct GrainsTable {
+    /// Target grain size (m): diameter of the circle of the mean grain area.
+    pub grain_size: f64,
+    /// Lloyd relaxation steps (default 5; 0: Poisson-Voronoi, the widest size spread).
+    #[serde(default = "five")]
+    pub lloyd_iterations: u64,
+    /// Seed of the grain seeds and of the mineral order (default 1).
+    #[serde(default = "one")]
+    pub seed: u64,
+    #[serde(rename = "mineral", default)]
+    pub minerals: Vec<MineralTable>,
+}
+
+/// `[[mesh.grains.mineral]]`: a mineral (a region of the mesh) and its area fraction.
+#[derive(Deserialize, Debug, Clone, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct MineralTable {
+    pub name: String,
+    pub fraction: f64,
+}
+
+/// `[mesh.fractures]`: segments from a CSV file and/or stochastic sets.
+#[derive(Deserialize, Debug, Clone, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct FracturesTable {
+    /// CSV of segments `x0,y0,x1,y1` (m), relative to the case file.
+    pub file: Option<String>,
+    /// Seed of the sets (default 1).
+    #[serde(default = "one")]
+    pub seed: u64,
+    #[serde(rename = "set", default)]
+    pub sets: Vec<FractureSetTable>,
+}
+
+/// `[[mesh.fractures.set]]`: one fracture set.
+#[derive(Deserialize, Debug, Clone, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct FractureSetTable {
+    /// Exactly one of: a fixed number, fractures per m^2 (Poisson), or a target P21 (1/m).
+    pub count: Option<u64>,
+    pub density: Option<f64>,
+    pub p21: Option<f64>,
+    /// `uniform` (default) or `fisher` (von Mises: `mean_angle`, `kappa`).
+    pub orientation: Option<String>,
+    /// Mean direction (degrees counter-clockwise from +x).
+    pub mean_angle: Option<f64>,
+    /// Concentration of the von Mises distribution (> 0).
+    pub kappa: Option<f64>,
+    /// Lengths: density `~ l^-length_exponent` on `[length_min, length_max]` (m).
+    pub length_min: f64,
+    pub length_max: f64,
+    pub length_exponent: f64,
+}
+
+fn five() -> u64 {
+    5
 }
 
 /// A new named boundary made of the edges of boundary `from` whose midpoints lie in a box
@@ -367,6 +432,20 @@ pub struct FractureTable {
     /// (natural fractures, notches, saw cuts).
     #[serde(rename = "pre_crack", default)]
     pub pre_cracks: Vec<PreCrackTable>,
+    /// Joint properties on grain boundaries (`[mesh.grains]`); absent keys: the region's.
+    pub grain_boundary: Option<GrainBoundaryTable>,
+}
+
+/// `[fracture.grain_boundary]`: the strength and fracture energies of joints between grains.
+#[derive(Deserialize, Debug, Clone, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct GrainBoundaryTable {
+    pub tensile_strength: Option<f64>,
+    pub cohesion: Option<f64>,
+    /// Degrees.
+    pub friction_angle: Option<f64>,
+    pub fracture_energy_mode1: Option<f64>,
+    pub fracture_energy_mode2: Option<f64>,
 }
 
 /// A pre-existing crack from `from` to `to` (m): every joint whose edge lies on it starts
@@ -383,15 +462,11 @@ pub struct PreCrackTable {
 impl PreCrackTable {
     /// Whether the edge `a`-`b` lies on the segment (within 1e-9 of its length).
     pub fn covers(&self, a: [f64; 2], b: [f64; 2]) -> bool {
-        let (dx, dy) = (self.to[0] - self.from[0], self.to[1] - self.from[1]);
-        let l2 = dx * dx + dy * dy;
-        let tol = 1e-9 * l2.sqrt();
-        [a, b].iter().all(|p| {
-            let (px, py) = (p[0] - self.from[0], p[1] - self.from[1]);
-            let along = (px * dx + py * dy) / l2;
-            let off = (px * dy - py * dx).abs() / l2.sqrt();
-            off <= tol && (-1e-9..=1.0 + 1e-9).contains(&along)
-        })
+        self.segment().covers(a, b)
+    }
+
+    pub fn segment(&self) -> crate::mesh::segments::Segment {
+        crate::mesh::segments::Segment::new(self.from, self.to)
     }
 }
 
