@@ -90,7 +90,12 @@ impl std::error::Error for CaseError {}
 /// Where the mesh comes from.
 #[derive(Clone, Debug, PartialEq)]
 pub enum MeshSource {
-    Generated { shape: Shape, element_size: f64 },
+    Generated {
+        shape: Shape,
+        element_size: f64,
+        /// Grains and fractures the mesh follows (`[mesh.grains]`, `[mesh.fractures]`).
+        features: Box<crate::mesh::generate::MeshFeatures>,
+    },
     Gmsh(PathBuf),
 }
 
@@ -261,7 +266,11 @@ pub fn load_str(text: &str, path: &Path) -> Result<Scene, CaseError> {
     let contact = super::contact::setup(&v.table("contact"), &raw, phys.thermal && phys.fracture)?;
     // without fracture a [fracture] table may only say how intact joints are modelled
     if let (Some(f), false) = (&raw.fracture, phys.fracture) {
-        if f.weibull_modulus.is_some() || !f.pre_cracks.is_empty() || f.activation.is_some() {
+        if f.weibull_modulus.is_some()
+            || !f.pre_cracks.is_empty()
+            || f.activation.is_some()
+            || f.grain_boundary.is_some()
+        {
             return Err(v.err(
                 "fracture",
                 "a [fracture] table with strengths, pre-cracks or an activation is given but \
@@ -342,6 +351,7 @@ pub fn load_str(text: &str, path: &Path) -> Result<Scene, CaseError> {
                 pre_cracks: Vec::new(),
                 joints: None,
                 activation: None,
+                grain_boundary: None,
             });
         for (i, c) in f.pre_cracks.iter().enumerate() {
             let v = v.within("fracture.pre_crack", i);
@@ -982,6 +992,12 @@ impl<'a> Validator<'a> {
             }
             (None, None) => Err(self.err("mesh", "missing `generator` or `file`")),
             (None, Some(f)) => {
+                if m.grains.is_some() || m.fractures.is_some() {
+                    return Err(self.err(
+                        "file",
+                        "[mesh.grains] and [mesh.fractures] need a generator, not a mesh file",
+                    ));
+                }
                 let p = dir.join(f);
                 if !p.is_file() {
                     return Err(self.err(
@@ -1040,9 +1056,11 @@ impl<'a> Validator<'a> {
                         ),
                     ));
                 }
+                let features = super::features::realise(self, raw, &shape, h, dir)?;
                 Ok(MeshSource::Generated {
                     shape,
                     element_size: h,
+                    features: Box::new(features),
                 })
             }
         }
