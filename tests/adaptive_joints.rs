@@ -150,3 +150,33 @@ fn bad_joint_settings_name_the_key() {
         assert!(t.contains(key) && t.contains(what), "{t}");
     }
 }
+
+/// Dynamic coupling (undamped central difference, the heat every 100 steps): a thermal shock
+/// activates and breaks joints within 2e-5 s; 1 and 2 ranks are bitwise the same.
+#[test]
+fn adaptive_dynamic_run_is_bitwise_identical_on_1_and_2_ranks() {
+    let d = tempdir();
+    let mut xdmf = Vec::new();
+    let mut counts = Vec::new();
+    for n in 1..=2 {
+        let out = format!("dyn_{n}");
+        let case = cracking_case(&out)
+            .replace(
+                "equilibrium = \"relaxation\"\nmax_relaxation_steps = 4000",
+                "coupling = \"dynamic\"\ndamping = 0.0",
+            )
+            .replace("end = 1.0", "end = 2e-5")
+            .replace("interval = 0.5", "interval = 1e-5");
+        assert!(case.contains("dynamic"));
+        let case = write(d.path(), &format!("dyn_{n}.toml"), &adaptive(&case));
+        let s = summary(n, &case, d.path());
+        counts.push((
+            json_int(&s, "activated_joints"),
+            json_int(&s, "crack_events"),
+        ));
+        xdmf.push(d.path().join(out).join("crack.xdmf"));
+    }
+    assert!(counts[0].0 > 0 && counts[0].1 > 0, "{counts:?}");
+    assert_eq!(counts[0], counts[1]);
+    assert_same_fields(&xdmf[0], 144, 3, &[&xdmf[1]]);
+}
