@@ -731,10 +731,15 @@ fn count_activations(comm: &Comm, mech: &MechanicalProblem, summary: &mut Couple
 
 /// Whether Newton solves every linear step directly: `auto` up to `DIRECT_LIMIT` unknowns
 /// (six per triangle).
-fn direct_linear_solves(choice: LinearSolver, triangles: u64) -> bool {
+/// With adaptive joints (`tied`) `auto` takes GMRES + GAMG at any size: on the CST
+/// continuum of the tie nodes the multigrid needs 10-12 iterations per Newton step and beats
+/// MUMPS from 14k triangles on (thermoelastic cylinder: 0.18 s against 0.19 s at 14k, 3.0 s
+/// against 5.2 s at 218k; BENCHMARKS.md).
+fn direct_linear_solves(choice: LinearSolver, triangles: u64, tied: bool) -> bool {
     match choice {
         LinearSolver::Direct => true,
         LinearSolver::Krylov => false,
+        LinearSolver::Auto if tied => false,
         LinearSolver::Auto => 6 * triangles <= crate::mechanics::newton::DIRECT_LIMIT as u64,
     }
 }
@@ -777,6 +782,7 @@ pub fn run_coupled(
     };
     // the thermal topology the bookkeeping splits as joints break (mechanics keeps `sub`)
     let mut topo = thermal.as_ref().map(|_| sub.clone());
+    let tied = mech.ties.is_some();
     let newton = match (me.coupling, me.equilibrium) {
         (Coupling::QuasiStatic, Equilibrium::Newton) => Some(NewtonSolver::new(
             comm,
@@ -785,7 +791,7 @@ pub fn run_coupled(
                 tolerance: me.residual_tolerance,
                 max_iterations: me.max_newton_iterations,
                 damage_tolerance: me.damage_tolerance,
-                direct: direct_linear_solves(me.linear_solver, sub.n_triangles_global),
+                direct: direct_linear_solves(me.linear_solver, sub.n_triangles_global, tied),
                 ..Default::default()
             },
         )?),

@@ -529,6 +529,7 @@ impl MechanicalProblem {
         .iter()
         .sum::<usize>()
             + self.stress.iter().chain(&self.strain).map(b).sum::<usize>()
+            + self.ties.as_ref().map_or(0, |t| t.heap_bytes())
     }
 
     /// Whether this rank owns local joint `j`: it owns the joint's side-a triangle (a cut
