@@ -91,7 +91,8 @@ fn adaptive_restart_on_2_ranks_continues_bitwise() {
 
 /// Newton on the tie nodes (two unknowns per vertex group): 1, 2 and 3 ranks agree to the
 /// equilibrium tolerance (1e-6 of the largest force), with joints activated and damaged
-/// (measured: 1e-11 to 3e-10 relative in displacement, stress and damage).
+/// (measured with GMRES + GAMG, the adaptive joints' default: 2e-9 to 9e-8 relative in
+/// displacement, stress and damage; 1e-11 to 3e-10 with MUMPS).
 #[test]
 fn adaptive_newton_agrees_on_1_2_3_ranks() {
     let d = tempdir();
