@@ -2,9 +2,13 @@
 //! joint constants, boundary conditions, and one damped central-difference step. Forces on an
 //! owned node are summed in a fixed order (its triangle's CST force, then the joints on the
 //! triangle's edges 0, 1, 2), so they do not depend on the partition. Joints on cut edges are
-//! evaluated by both ranks from the same forwarded positions; each keeps its own side.
+//! evaluated by both ranks from the same forwarded positions; each keeps its own side. With
+//! adaptive joints (`ties`) the forces are summed per tie node and the update runs per tie
+//! node; tied joints are checked for activation after every force evaluation that may change
+//! damage.
 //!
-//! Reaches other ranks only through `comm::Halo` (forward positions) and `Comm` reductions.
+//! Reaches other ranks only through `comm::Halo` (forward positions and stresses), the ties'
+//! halo and exchange, and `Comm` reductions.
 
 use super::conditions::NodeConditions;
 use super::cst::{
