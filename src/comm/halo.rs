@@ -152,14 +152,7 @@ impl Halo {
             }
             self.recv[k].resize(nb.reverse_recv_len as usize * width, 0.0);
         }
-        self.exchange(comm, TAG_REVERSE);
-        for (k, nb) in self.neighbours.iter().enumerate() {
-            let o = nb.reverse_recv_offset as usize * width;
-            let buf = &self.recv[k];
-            received[o..o + buf.len()].copy_from_slice(buf);
-        }
-        self.stats.reverse_calls += 1;
-        self.stats.seconds += t0.elapsed().as_secs_f64();
+        self.finish_reverse(comm, received, width, t0);
     }
 
     /// Reverse phase for several arrays of one value per local contribution (node fx and
@@ -179,9 +172,15 @@ impl Halo {
             }
             self.recv[k].resize(nb.reverse_recv_len as usize * nf, 0.0);
         }
+        self.finish_reverse(comm, received, nf, t0);
+    }
+
+    /// The reverse phase's exchange of the prepared buffers and their copy into `received`
+    /// (`width` values per contribution, laid out by `reverse_recv_offset`).
+    fn finish_reverse(&mut self, comm: &Comm, received: &mut [f64], width: usize, t0: Instant) {
         self.exchange(comm, TAG_REVERSE);
         for (k, nb) in self.neighbours.iter().enumerate() {
-            let o = nb.reverse_recv_offset as usize * nf;
+            let o = nb.reverse_recv_offset as usize * width;
             let buf = &self.recv[k];
             received[o..o + buf.len()].copy_from_slice(buf);
         }
