@@ -893,7 +893,12 @@ pub fn run_coupled(
         } else {
             0
         },
-    );
+    )
+    // quasi-static steps are equilibria, long and collective: check the clock at every one
+    .with_wall_check_every(match me.coupling {
+        Coupling::QuasiStatic => 1,
+        Coupling::Dynamic => 16,
+    });
     let settings = scene.thermal.as_ref().map(|t| SolverSettings {
         tolerance: t.tolerance,
         max_iterations: t.max_iterations,

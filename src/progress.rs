@@ -34,6 +34,8 @@ pub struct Progress {
     mode: Mode,
     end_time: f64,
     steps_since_check: u64,
+    /// Steps between two agreements on the wall clock.
+    wall_check_steps: u64,
 }
 
 impl Progress {
@@ -77,7 +79,16 @@ impl Progress {
             mode,
             end_time,
             steps_since_check: 0,
+            wall_check_steps: WALL_CHECK_STEPS,
         }
+    }
+
+    /// Agree on the wall clock every `steps` steps instead of every 16: 1 where a step is
+    /// long and collective anyway (a quasi-static equilibrium), so that a run whose steps take
+    /// minutes still prints a line every 60 s or so.
+    pub fn with_wall_check_every(mut self, steps: u64) -> Progress {
+        self.wall_check_steps = steps.max(1);
+        self
     }
 
     /// After step `step` (counted from 1) that reached `time`. `local_cracks`: the crack
@@ -86,7 +97,7 @@ impl Progress {
     pub fn tick(&mut self, comm: &Comm, time: f64, step: u64, local_cracks: Option<u64>) -> bool {
         let end = self.end_time;
         self.steps_since_check += 1;
-        let check_wall = self.steps_since_check >= WALL_CHECK_STEPS;
+        let check_wall = self.steps_since_check >= self.wall_check_steps;
         match &mut self.mode {
             Mode::Silent => false,
             Mode::Bar(b) => {
