@@ -395,15 +395,7 @@ impl NewtonSolver {
         let scale = diag.iter().fold(0.0f64, |a, &d| a.max(d.abs()));
         for (i, &d) in diag.iter().enumerate() {
             let r = [first + i as i32];
-            let v = if self.row[i] < 0 {
-                if d > 0.0 {
-                    d
-                } else {
-                    scale.max(1.0)
-                }
-            } else {
-                shift * d.abs().max(1e-3 * scale)
-            };
+            let v = diagonal_entry(self.row[i] < 0, d, scale, shift);
             self.system.add(&r, &r, &[v])?;
         }
         let coords: Vec<f64> = (0..3 * n).flat_map(|i| [mech.x[i], mech.y[i]]).collect();
@@ -437,15 +429,7 @@ impl NewtonSolver {
             for c in 0..2 {
                 let r = [first + (2 * k + c) as i32];
                 let dv = d[2 * k + c];
-                let v = if !fixed[c].is_nan() {
-                    if dv > 0.0 {
-                        dv
-                    } else {
-                        scale.max(1.0)
-                    }
-                } else {
-                    shift * dv.abs().max(1e-3 * scale)
-                };
+                let v = diagonal_entry(!fixed[c].is_nan(), dv, scale, shift);
                 self.system.add(&r, &r, &[v])?;
             }
         }
@@ -457,6 +441,28 @@ impl NewtonSolver {
             .collect();
         self.system.separate_preconditioner(floor_now);
         self.system.finish(&coords)
+    }
+}
+
+/// The diagonal entry added to a row whose assembled diagonal is `d` (`scale`: the largest
+/// magnitude of the diagonal): a prescribed component gets a unit-scaled diagonal (its own,
+/// else the scale), a free one the rigid-mode shift of it.
+fn diagonal_entry(prescribed: bool, d: f64, scale: f64, shift: f64) -> f64 {
+    match prescribed {
+        true if d > 0.0 => d,
+        true => scale.max(1.0),
+        false => shift * d.abs().max(1e-3 * scale),
+    }
+}
+
+/// The work of the loads over a displacement `dx` of one node component with net force `f`,
+/// external force `ext` and prescribed velocity `fixed` (NaN: free): a free component does the
+/// load's work, a prescribed one also the support's.
+fn load_work(dx: f64, f: f64, ext: f64, fixed: f64) -> f64 {
+    if fixed.is_nan() {
+        ext * dx
+    } else {
+        (ext - f) * dx
     }
 }
 
@@ -969,11 +975,7 @@ pub fn newton_equilibrium(
             let (f, ext, fixed, fc) = (t.force(k), t.external(k), t.fixed(k), t.contact_force(k));
             let dx = [mech.x[c] - xs[c], mech.y[c] - ys[c]];
             for d in 0..2 {
-                work += if fixed[d].is_nan() {
-                    ext[d] * dx[d]
-                } else {
-                    (ext[d] - f[d]) * dx[d]
-                };
+                work += load_work(dx[d], f[d], ext[d], fixed[d]);
                 cwork += fc[d] * dx[d];
             }
         }
@@ -996,11 +998,7 @@ pub fn newton_equilibrium(
                 mech.cfy.get(i).copied().unwrap_or(0.0),
             ),
         ] {
-            work += if fixed.is_nan() {
-                ext * dx
-            } else {
-                (ext - f) * dx
-            };
+            work += load_work(dx, f, ext, fixed);
             cwork += fc * dx;
         }
     }

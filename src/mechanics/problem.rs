@@ -192,6 +192,9 @@ pub struct MechanicalProblem {
     /// Intact joints as ties (`fracture.joints = "adaptive"`, `mechanics::ties`); None: every
     /// joint carries its penalty law.
     pub ties: Option<Ties>,
+    /// The triangle stresses of the activation check (`triangle_stresses`), kept between
+    /// steps (empty until adaptive joints check).
+    stress_buf: [Vec<f64>; 3],
 }
 
 impl MechanicalProblem {
@@ -317,6 +320,7 @@ impl MechanicalProblem {
             frozen_sigma_n: Vec::new(),
             force_floor: 0.0,
             ties: None,
+            stress_buf: Default::default(),
         };
         // gravity
         for (e, &m) in ext.iter_mut().zip(&mass) {
@@ -534,6 +538,7 @@ impl MechanicalProblem {
         .sum::<usize>()
             + self.stress.iter().chain(&self.strain).map(b).sum::<usize>()
             + self.ties.as_ref().map_or(0, |t| t.heap_bytes())
+            + self.stress_buf.iter().map(b).sum::<usize>()
     }
 
     /// Whether this rank owns local joint `j`: it owns the joint's side-a triangle (a cut
@@ -879,20 +884,26 @@ impl MechanicalProblem {
     /// stresses of ghost triangles come from their owners (forward phase), so every rank
     /// holding a joint gets the same numbers.
     pub fn continuum_tractions(&mut self, comm: &Comm) -> Vec<[f64; 2]> {
-        let s = self.triangle_stresses(comm);
+        self.triangle_stresses(comm);
+        let s = &self.stress_buf;
         (0..self.joints.len())
-            .map(|j| traction_at(&self.joints, &self.x, &self.y, &s, j))
+            .map(|j| traction_at(&self.joints, &self.x, &self.y, s, j))
             .collect()
     }
 
-    /// The stress of every owned and joint-ghost triangle (`cst_rotated_stress`), on its
-    /// corners' entries of three node arrays (sxx, syy, sxy); ghosts' from their owners
+    /// The stress of every owned and joint-ghost triangle (`cst_rotated_stress`), into
+    /// `stress_buf` on its corners' entries of three node arrays (sxx, syy, sxy); ghosts' from their owners
     /// (forward phase, collective: it moves the nodes a joint needs, those of the ghost's
     /// joint edge, so every corner carries its triangle's stress).
-    fn triangle_stresses(&mut self, comm: &Comm) -> [Vec<f64>; 3] {
+    fn triangle_stresses(&mut self, comm: &Comm) {
         let n = self.n_tri;
         let len = self.x.len();
-        let mut s = [vec![0.0; len], vec![0.0; len], vec![0.0; len]];
+        // the buffer of the last check (every entry a joint reads is written below or
+        // forwarded, so none needs clearing)
+        let mut s = std::mem::take(&mut self.stress_buf);
+        for v in s.iter_mut() {
+            v.resize(len, 0.0);
+        }
         {
             let [a, b, c] = &mut s;
             a[..3 * n]
@@ -914,7 +925,7 @@ impl MechanicalProblem {
                 });
             self.halo.forward_fields(comm, &mut [a, b, c]);
         }
-        s
+        self.stress_buf = s;
     }
 
     /// The continuum traction across every tied joint (the mean stress of its two
@@ -928,7 +939,8 @@ impl MechanicalProblem {
         if !fraction.is_finite() {
             return false;
         }
-        let s = self.triangle_stresses(comm);
+        self.triangle_stresses(comm);
+        let s = &self.stress_buf;
         let tied = &self.ties.as_ref().expect("ties").tied[..];
         let nj = self.joints.len();
         let (jt, jg, x, y) = (&self.joint_tri, &self.joints, &self.x, &self.y);
@@ -942,7 +954,7 @@ impl MechanicalProblem {
                     if !tied[j] {
                         continue;
                     }
-                    let [sn, tau] = traction_at(jg, x, y, &s, j);
+                    let [sn, tau] = traction_at(jg, x, y, s, j);
                     if sn.is_nan() {
                         continue;
                     }
@@ -1191,16 +1203,10 @@ impl MechanicalProblem {
             self.delta_t[t],
         );
         let (dx, dy) = (self.x[nd[1]] - self.x[nd[0]], self.y[nd[1]] - self.y[nd[0]]);
-        let len = dx.hypot(dy);
-        let (sigma_n, tau) = if len > 0.0 {
-            let (tx, ty) = (dx / len, dy / len);
-            let (nx, ny) = (ty, -tx);
-            let [sxx, syy, sxy, _] = r.stress;
-            let (fx, fy) = (sxx * nx + sxy * ny, sxy * nx + syy * ny);
-            (fx * nx + fy * ny, (fx * tx + fy * ty).abs())
-        } else {
-            (f64::NAN, f64::NAN)
-        };
+        let [sxx, syy, sxy, _] = r.stress;
+        // counter-clockwise triangles: the outward normal of face A is (ty, -tx)
+        let [sigma_n, tau] = resolve_on_edge([sxx, syy, sxy], dx, dy, 1.0);
+        let tau = tau.abs();
         BreakContext {
             heat_step: self.heat_step,
             end0: [self.x0[nd[0]], self.y0[nd[0]]],
@@ -1287,13 +1293,21 @@ fn traction_at(
     let sxy = 0.5 * (s[2][ta] + s[2][tb]);
     let (n0, n1) = (nd[0] as usize, nd[1] as usize);
     let (dx, dy) = (x[n1] - x[n0], y[n1] - y[n0]);
+    resolve_on_edge([sxx, syy, sxy], dx, dy, joints.orient[j])
+}
+
+/// The stress `[sxx, syy, sxy]` resolved on an edge along `(dx, dy)` (face A of a joint, whose
+/// outward normal is `orient (ty, -tx)`): `[sigma_n, tau]`, tension positive, `tau` along the
+/// edge; NaN for an edge of no length.
+#[inline]
+fn resolve_on_edge(s: [f64; 3], dx: f64, dy: f64, orient: f64) -> [f64; 2] {
+    let [sxx, syy, sxy] = s;
     let l = dx.hypot(dy);
     if l <= 0.0 {
         return [f64::NAN; 2];
     }
-    let o = joints.orient[j];
     let (tx, ty) = (dx / l, dy / l);
-    let (nx, ny) = (o * ty, -o * tx);
+    let (nx, ny) = (orient * ty, -orient * tx);
     let (fx, fy) = (sxx * nx + sxy * ny, sxy * nx + syy * ny);
     [fx * nx + fy * ny, fx * tx + fy * ty]
 }

@@ -182,11 +182,6 @@ impl Ties {
         }
     }
 
-    /// Global id of local tie node `k` (its lowest corner's).
-    pub fn gid(&self, k: usize) -> u64 {
-        self.lists.tnode_gid[k]
-    }
-
     /// Owned tie nodes.
     pub fn n_owned(&self) -> usize {
         self.lists.n_owned_tnodes
