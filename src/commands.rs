@@ -640,7 +640,8 @@ fn run_mechanics(
             comm,
             format!(
                 "equilibrium: Newton ({}, PETSc): {} equilibria, {} damage passes, \
-                 {} Newton iterations ({:.1} per equilibrium), {} linear iterations ({:.1} per \
+                 {} Newton iterations ({:.1} per equilibrium; {} tangents assembled), {} linear \
+                 iterations ({:.1} per \
                  Newton iteration; {} direct solves), {} fallbacks \
                  to relaxation; rigid-body modes regularised by a \
                  {:.0e} relative diagonal shift of the tangent\n\
@@ -655,6 +656,7 @@ fn run_mechanics(
                 s.damage_passes,
                 s.newton_iterations,
                 s.newton_iterations as f64 / s.equilibria.max(1) as f64,
+                s.tangent_assemblies,
                 s.linear_iterations,
                 s.linear_iterations as f64 / s.newton_iterations.max(1) as f64,
                 s.direct_solves,
@@ -813,6 +815,7 @@ fn write_summary_json(
         "newton_iterations": s.newton_iterations,
         "linear_iterations": s.linear_iterations,
         "direct_solves": s.direct_solves,
+        "tangent_assemblies": s.tangent_assemblies,
         "linear_solver": s.linear_solver,
         "explicit_steps": s.mechanical_steps,
         "fallbacks": s.fallbacks,

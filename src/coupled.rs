@@ -51,6 +51,9 @@ pub struct CoupledSummary {
     /// Linear solves by the direct factorisation (every one with `linear_solver = direct`,
     /// else those after a Krylov failure).
     pub direct_solves: u64,
+    /// Newton: tangent assemblies (the other iterations reused an earlier iterate's tangent).
+    #[serde(default)]
+    pub tangent_assemblies: u64,
     pub fallbacks: u64,
     pub fallback_times: Vec<f64>,
     /// Equilibria solved (quasi-static), the t = 0 one included.
@@ -686,6 +689,7 @@ impl EquilibriumSolver<'_> {
             summary.linear_iterations += st.linear_iterations;
             summary.damage_passes += st.passes;
             summary.direct_solves += st.direct_solves;
+            summary.tangent_assemblies += st.assemblies;
             summary.assembly_s += st.assembly_s;
             summary.linear_s += st.linear_s;
             contact_check(mech, time)?;
@@ -791,6 +795,7 @@ pub fn run_coupled(
                 tolerance: me.residual_tolerance,
                 max_iterations: me.max_newton_iterations,
                 damage_tolerance: me.damage_tolerance,
+                lag: me.reuse_tangent,
                 direct: direct_linear_solves(me.linear_solver, sub.n_triangles_global, tied),
                 ..Default::default()
             },

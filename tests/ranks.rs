@@ -229,3 +229,49 @@ fn newton_direct_and_krylov_linear_steps_agree() {
         assert!(r < 1e-6, "{field}: relative difference {r:.3e}");
     }
 }
+
+/// `mechanics.reuse_tangent`: Newton steps with an earlier iterate's tangent (its
+/// factorisation reused) reach the equilibria of the fresh-tangent path to the solver
+/// tolerance on 1 and 2 ranks, with fewer assemblies than iterations. Without fracture (the
+/// joints harden towards their strength, none softens): with damage the passes stop where
+/// the growth falls below `damage_tolerance`, and which iterates they stop at depends on the
+/// path (measured on this plate with fracture: 7.9e-3 in displacement against the fresh
+/// path, the reason the option is off by default).
+#[test]
+fn newton_with_a_reused_tangent_reaches_the_same_equilibria() {
+    let d = tempdir();
+    let mut h5 = Vec::new();
+    for (n, reuse) in [(1, false), (1, true), (2, true)] {
+        let out = format!("out_{n}_{reuse}");
+        let case = damaging_case_newton(&out)
+            .replace("fracture = true", "fracture = false")
+            .replace(
+                "residual_tolerance = 1e-6\n",
+                &format!("residual_tolerance = 1e-6\nreuse_tangent = {reuse}\n"),
+            );
+        let case = write(d.path(), &format!("{out}.toml"), &case);
+        let (_, s) = run_with_summary(n, &case, d.path());
+        assert_eq!(json_int(&s, "fallbacks"), 0, "{s}");
+        assert_eq!(json_int(&s, "unconverged"), 0, "{s}");
+        let (its, assembled) = (
+            json_int(&s, "newton_iterations"),
+            json_int(&s, "tangent_assemblies"),
+        );
+        assert!(its > 0, "{s}");
+        eprintln!("{n} rank(s), reuse {reuse}: {its} iterations, {assembled} assemblies");
+        match reuse {
+            false => assert_eq!(assembled, its, "{s}"),
+            // measured: 1 assembly for 21 iterations (the fresh path: 14 of 14), on 1 and 2
+            // ranks; fields 1.1e-8 (displacement) and 6e-9 (stress) from the fresh path's
+            true => assert!(2 * assembled <= its, "{s}"),
+        }
+        h5.push(d.path().join(out).join("crack.h5"));
+    }
+    for other in &h5[1..] {
+        for field in ["displacement", "stress_xx"] {
+            let r = relative_difference(&h5[0], other, field);
+            eprintln!("{field}: fresh vs reused tangent {r:.3e}");
+            assert!(r < 1e-5, "{field}: relative difference {r:.3e}");
+        }
+    }
+}

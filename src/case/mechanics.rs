@@ -54,6 +54,8 @@ pub struct MechanicsSetup {
     pub linear_solver: LinearSolver,
     pub max_newton_iterations: usize,
     pub damage_tolerance: f64,
+    /// Newton: modified Newton steps with an earlier iterate's tangent (`reuse_tangent`).
+    pub reuse_tangent: bool,
     pub gravity: [f64; 2],
     pub initial_stress: [f64; 3],
     pub check_time_step: bool,
@@ -244,6 +246,7 @@ pub(super) fn setup(
         linear_solver,
         max_newton_iterations: m.max_newton_iterations,
         damage_tolerance: m.damage_tolerance,
+        reuse_tangent: m.reuse_tangent,
         gravity: m.gravity.unwrap_or([0.0, 0.0]),
         initial_stress: m.initial_stress.unwrap_or([0.0; 3]),
         check_time_step: m.check_time_step,

@@ -370,6 +370,10 @@ pub struct MechanicsTable {
     /// 0.01) and none broke.
     #[serde(default = "damage_tol")]
     pub damage_tolerance: f64,
+    /// Newton: solve with the tangent of an earlier iterate (its factorisation or multigrid
+    /// reused) while that lowers the residual by half per iteration (default false).
+    #[serde(default)]
+    pub reuse_tangent: bool,
     /// Gravity (m/s^2), default none.
     #[serde(default, deserialize_with = "exact_opt::<_, 2>")]
     pub gravity: Option<[f64; 2]>,

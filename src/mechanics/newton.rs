@@ -29,6 +29,10 @@
 //! not lower the residual) and a per-node trust region; the residual stays exact, so a
 //! converged state is a true equilibrium.
 //!
+//! With `NewtonSettings::lag` (`mechanics.reuse_tangent`) an iteration may solve with the
+//! tangent assembled last (its factorisation or multigrid reused: modified Newton) while each
+//! such step halves the residual; otherwise, and after a rejected step, it assembles afresh.
+//!
 //! `FDEMTM_NEWTON_DEBUG=1` in the environment traces every iteration and pass on rank 0.
 //!
 //! Cost per Newton iteration: one residual, one assembly (O(N) element work) and one solve;
@@ -57,6 +61,10 @@ use std::time::Instant;
 /// triangles) is where Krylov takes over.
 pub const DIRECT_LIMIT: usize = 2_000_000;
 
+/// A Newton step solved with an earlier iterate's tangent keeps it for the next step where it
+/// lowered the residual at least by this factor.
+const LAG_RATE: f64 = 0.5;
+
 /// Relative diagonal shift of the tangent that pins rigid-body modes weakly.
 pub const RIGID_SHIFT: f64 = 1e-8;
 
@@ -79,6 +87,9 @@ pub struct NewtonSettings {
     pub max_passes: usize,
     /// Every linear step by the direct factorisation (MUMPS), no Krylov attempt.
     pub direct: bool,
+    /// Newton iterations may solve with the tangent of an earlier iterate (its factorisation
+    /// or multigrid reused) while that lowers the residual by `LAG_RATE` per step.
+    pub lag: bool,
 }
 
 impl Default for NewtonSettings {
@@ -93,6 +104,7 @@ impl Default for NewtonSettings {
             damage_tolerance: 1e-2,
             max_passes: 60,
             direct: false,
+            lag: false,
         }
     }
 }
@@ -108,6 +120,9 @@ pub struct EquilibriumStats {
     /// Linear solves by the direct factorisation (all of them with `direct`, else those after
     /// a Krylov failure).
     pub direct_solves: u64,
+    /// Tangent assemblies (each with its factorisation or multigrid set-up): Newton iterations
+    /// minus those that solved with an earlier iterate's tangent.
+    pub assemblies: u64,
     pub converged: bool,
     /// Relative residual at the end.
     pub residual: f64,
@@ -132,6 +147,10 @@ pub struct NewtonSolver {
     n_rows: usize,
     /// The tie nodes the system was built for (`Ties::version`).
     tie_version: u64,
+    /// The shift and linear path the assembled tangent (and its factorisation or multigrid)
+    /// was built with; None before the first assembly. A Newton iteration may solve with it
+    /// again (`NewtonSettings::lag`).
+    tangent: Option<(f64, bool)>,
 }
 
 impl NewtonSolver {
@@ -211,6 +230,7 @@ impl NewtonSolver {
             direct_now: false,
             n_rows: 6 * n,
             tie_version: 0,
+            tangent: None,
         })
     }
 
@@ -268,6 +288,7 @@ impl NewtonSolver {
             direct_now: false,
             n_rows: 2 * no,
             tie_version: ties_version(mech),
+            tangent: None,
         })
     }
 
@@ -545,33 +566,34 @@ fn joint_tangent(mech: &TangentView<'_>, j: usize, x: &[f64], y: &[f64]) -> Opti
     let m = &mech.joint_mats[mech.joint_mat[j] as usize];
     let p0 = g.nodes[j].map(|i| [x[i as usize], y[i as usize]]);
     let off = mech.ties.map_or([0.0; 2], |(_, o)| o[j]);
-    let eps = FD_REL * g.h[j];
+    let (d, sn, h, orient) = (mech.state.damage[j], mech.sigma_n[j], g.h[j], g.orient[j]);
+    let k = fd_tangent(p0, h, |p| {
+        joint_response_frozen(m, h, orient, d, sn, with_offset(p, orient, off)).force
+    });
+    let mut floor = [0.0; 64];
+    let floored = mech.floor
+        && d == 0.0
+        && secant_floor(&mut floor, m, h, orient, sn, with_offset(p0, orient, off));
+    Some((k, floored.then_some(floor)))
+}
+
+/// `-df/dx` of a joint's 8 node forces `force(p)` at positions `p0`, by central differences
+/// (step `FD_REL` of the joint's size `h`).
+fn fd_tangent(p0: [[f64; 2]; 4], h: f64, force: impl Fn([[f64; 2]; 4]) -> [f64; 8]) -> [f64; 64] {
+    let eps = FD_REL * h;
     let mut k = [0.0; 64];
     for col in 0..8 {
         let f = |s: f64| {
             let mut p = p0;
             p[col / 2][col % 2] += s;
-            let sn = mech.sigma_n[j];
-            let p = with_offset(p, g.orient[j], off);
-            joint_response_frozen(m, g.h[j], g.orient[j], mech.state.damage[j], sn, p).force
+            force(p)
         };
         let (fp, fm) = (f(eps), f(-eps));
         for row in 0..8 {
             k[8 * row + col] = -(fp[row] - fm[row]) / (2.0 * eps);
         }
     }
-    let mut floor = [0.0; 64];
-    let floored = mech.floor
-        && mech.state.damage[j] == 0.0
-        && secant_floor(
-            &mut floor,
-            m,
-            g.h[j],
-            g.orient[j],
-            mech.sigma_n[j],
-            with_offset(p0, g.orient[j], off),
-        );
-    Some((k, floored.then_some(floor)))
+    k
 }
 
 /// Opening (slip) over its peak value above which the preconditioner gets the secant floor.
@@ -683,12 +705,13 @@ fn newton_pass(
     freeze_compression(mech);
     mech.frozen_damage = true;
     mech.compute_forces(comm, time);
-    let mut rhs = vec![0.0; solver.n_rows];
-    let mut du = vec![0.0; solver.n_rows];
     // Levenberg-Marquardt shift: the rigid-mode floor while Newton steps succeed, raised
     // where a step fails to lower the residual (a softened or unsupported region), which
     // turns the step into a damped, diagonally scaled one until Newton takes over again
     let mut shift = RIGID_SHIFT;
+    // solve with the tangent assembled last (a pass starts from it: damage and contact
+    // changed little since)
+    let mut lag = s.lag;
     for _ in 0..s.max_iterations {
         let rel = mech.relative_residual(comm);
         stats.residual = rel;
@@ -698,113 +721,27 @@ fn newton_pass(
         if !rel.is_finite() {
             return Ok(false);
         }
-        let t0 = Instant::now();
-        solver.assemble(comm, mech, shift)?;
-        let t1 = Instant::now();
-        match &mech.ties {
-            Some(t) => {
-                for k in 0..t.n_owned() {
-                    let (f, fixed) = (t.force(k), t.fixed(k));
-                    for d in 0..2 {
-                        rhs[2 * k + d] = if fixed[d].is_nan() { f[d] } else { 0.0 };
-                    }
-                }
-            }
-            None => {
-                for i in 0..n {
-                    let fixed = mech.fixed_velocity(i);
-                    rhs[2 * i] = if fixed[0].is_nan() { mech.fx[i] } else { 0.0 };
-                    rhs[2 * i + 1] = if fixed[1].is_nan() { mech.fy[i] } else { 0.0 };
-                }
-            }
-        }
-        let mut lin = if solver.direct_now {
-            LinearResult::default()
-        } else {
-            solver.system.solve(&rhs, &mut du, s.linear)?
-        };
-        if !lin.converged {
-            let debug = std::env::var_os("FDEMTM_NEWTON_DEBUG").is_some() && comm.is_root();
-            if debug && !solver.direct_now {
-                eprintln!(
-                    "newton t = {time:.4e}: Krylov failed after {} its (reason {})",
-                    lin.iterations, lin.reason
-                );
-            }
-            // from here to the end of this equilibrium the tangent stays hard: direct
-            solver.direct_now = true;
-            // the Krylov solve missed its tolerance: a direct factorisation of this tangent
-            stats.linear_iterations += lin.iterations as u64;
-            stats.direct_solves += 1;
-            lin = solver.system.solve_direct(&rhs, &mut du)?;
-            if !lin.converged {
-                return Ok(false);
-            }
-        }
-        stats.assembly_s += (t1 - t0).as_secs_f64();
-        stats.linear_s += t1.elapsed().as_secs_f64();
-        stats.linear_iterations += lin.iterations as u64;
-        stats.newton_iterations += 1;
-        let debug = std::env::var_os("FDEMTM_NEWTON_DEBUG").is_some();
-        let norms = match debug {
-            true => [
-                comm.sum(rhs.iter().map(|v| v * v).sum::<f64>()).sqrt(),
-                comm.sum(du.iter().map(|v| v * v).sum::<f64>()).sqrt(),
-                comm.sum_u64(solver.n_rows as u64) as f64,
-            ],
-            false => [0.0; 3],
-        };
-        let debug = debug && comm.is_root();
-        if debug {
-            eprintln!(
-                "newton t = {time:.4e}: residual {rel:.3e}, linear {} its (reason {}), |rhs| \
-                 {:.6e}, |du| {:.6e}, {} rows",
-                lin.iterations, lin.reason, norms[0], norms[1], norms[2]
-            );
-        }
-
-        // trust region per node: no node moves more than twice its triangle's size
-        // in one iteration (a fragment that lost its support must not be thrown away along a
-        // regularised rigid mode; the other nodes keep their full Newton step)
-        let mut clamped = 0usize;
-        let size = |i: usize| match &mech.ties {
-            Some(t) => mech.geom.size[t.representative(i) / 3],
-            None => mech.geom.size[i / 3],
-        };
-        for i in 0..du.len() / 2 {
-            let d = du[2 * i].hypot(du[2 * i + 1]);
-            let lim = 2.0 * size(i);
-            if d > lim {
-                du[2 * i] *= lim / d;
-                du[2 * i + 1] *= lim / d;
-                clamped += 1;
-            }
-        }
-        // the tie nodes' step onto their corners
-        let du_tied;
-        let du = match mech.ties.as_mut() {
-            Some(t) => {
-                let d = t.spread(comm, &du);
-                du_tied = (0..n)
-                    .flat_map(|c| {
-                        let k = t.node_of(c);
-                        [d[2 * k], d[2 * k + 1]]
-                    })
-                    .collect::<Vec<f64>>();
-                &du_tied
-            }
-            None => &du,
+        let opts = (time, rel, shift);
+        let Some(Direction {
+            du,
+            lin,
+            clamped,
+            lagged,
+        }) = newton_direction(comm, mech, solver, opts, lag, stats)?
+        else {
+            return Ok(false);
         };
         let norm0 = free_norm(comm, mech);
         let (x0, y0) = (mech.x[..n].to_vec(), mech.y[..n].to_vec());
         let mut alpha = 1.0;
+        let mut norm;
         let accepted = loop {
             for i in 0..n {
                 mech.x[i] = x0[i] + alpha * du[2 * i];
                 mech.y[i] = y0[i] + alpha * du[2 * i + 1];
             }
             mech.compute_forces(comm, time);
-            let norm = free_norm(comm, mech);
+            norm = free_norm(comm, mech);
             if norm.is_finite() && norm < (1.0 - 1e-4 * alpha) * norm0 {
                 break true;
             }
@@ -818,22 +755,165 @@ fn newton_pass(
             mech.x[..n].copy_from_slice(&x0);
             mech.y[..n].copy_from_slice(&y0);
             mech.compute_forces(comm, time);
+            if lagged {
+                // the earlier iterate's tangent found no descent: this iterate's next
+                lag = false;
+                continue;
+            }
             shift = (shift * 100.0).min(1e2);
         } else if alpha == 1.0 && lin.converged {
             shift = (shift * 0.1).max(RIGID_SHIFT);
         } else if !lin.converged {
             shift = (shift * 10.0).min(1e2);
         }
-        if debug {
+        // the tangent is kept while it lowers the residual fast enough
+        lag = solver.settings.lag && accepted && norm <= LAG_RATE * norm0;
+        if std::env::var_os("FDEMTM_NEWTON_DEBUG").is_some() && comm.is_root() {
             eprintln!(
                 "newton t = {time:.4e}: step {alpha} accepted {accepted}, shift {shift:.1e}, \
-                 {clamped} nodes clamped"
+                 {clamped} nodes clamped, lagged {lagged}"
             );
         }
     }
     let rel = mech.relative_residual(comm);
     stats.residual = rel;
     Ok(rel <= s.tolerance)
+}
+
+/// One Newton direction at the current positions (collective): assembles the tangent with
+/// the diagonal shift, solves it for the unbalanced forces (GMRES + GAMG, or direct: where the
+/// Krylov solve fails, the rest of the equilibrium is direct), limits every node's move to
+/// twice its triangle's size (a fragment that lost its support must not be thrown away along
+/// a regularised rigid mode; the other nodes keep their full step) and returns the move per
+/// corner (`2 c + d`), the linear result and the nodes clamped. None where even the direct
+/// solve failed. `rel`: the relative residual, for the trace. With `lag`, the tangent
+/// assembled last is used again where it was built with the same options (no assembly; the
+/// direct factorisation or the multigrid is reused by PETSc): a modified Newton step.
+fn newton_direction(
+    comm: &Comm,
+    mech: &mut MechanicalProblem,
+    solver: &mut NewtonSolver,
+    (time, rel, shift): (f64, f64, f64),
+    lag: bool,
+    stats: &mut EquilibriumStats,
+) -> Result<Option<Direction>, String> {
+    let n = 3 * mech.n_tri;
+    let mut rhs = vec![0.0; solver.n_rows];
+    let mut du = vec![0.0; solver.n_rows];
+    let t0 = Instant::now();
+    let key = (shift, solver.direct_now);
+    let lagged = lag && solver.tangent == Some(key);
+    if !lagged {
+        solver.assemble(comm, mech, shift)?;
+        solver.tangent = Some(key);
+        stats.assemblies += 1;
+    }
+    let t1 = Instant::now();
+    match &mech.ties {
+        Some(t) => {
+            for k in 0..t.n_owned() {
+                let (f, fixed) = (t.force(k), t.fixed(k));
+                for d in 0..2 {
+                    rhs[2 * k + d] = if fixed[d].is_nan() { f[d] } else { 0.0 };
+                }
+            }
+        }
+        None => {
+            for i in 0..n {
+                let fixed = mech.fixed_velocity(i);
+                rhs[2 * i] = if fixed[0].is_nan() { mech.fx[i] } else { 0.0 };
+                rhs[2 * i + 1] = if fixed[1].is_nan() { mech.fy[i] } else { 0.0 };
+            }
+        }
+    }
+    let debug = std::env::var_os("FDEMTM_NEWTON_DEBUG").is_some();
+    let mut lin = if solver.direct_now {
+        LinearResult::default()
+    } else {
+        solver.system.solve(&rhs, &mut du, solver.settings.linear)?
+    };
+    if !lin.converged {
+        if debug && comm.is_root() && !solver.direct_now {
+            eprintln!(
+                "newton t = {time:.4e}: Krylov failed after {} its (reason {})",
+                lin.iterations, lin.reason
+            );
+        }
+        // from here to the end of this equilibrium the tangent stays hard: direct
+        solver.direct_now = true;
+        // the Krylov solve missed its tolerance: a direct factorisation of this tangent
+        stats.linear_iterations += lin.iterations as u64;
+        stats.direct_solves += 1;
+        lin = solver.system.solve_direct(&rhs, &mut du)?;
+        if !lin.converged {
+            return Ok(None);
+        }
+    }
+    stats.assembly_s += (t1 - t0).as_secs_f64();
+    stats.linear_s += t1.elapsed().as_secs_f64();
+    stats.linear_iterations += lin.iterations as u64;
+    stats.newton_iterations += 1;
+    if debug {
+        let norms = [
+            comm.sum(rhs.iter().map(|v| v * v).sum::<f64>()).sqrt(),
+            comm.sum(du.iter().map(|v| v * v).sum::<f64>()).sqrt(),
+            comm.sum_u64(solver.n_rows as u64) as f64,
+        ];
+        if comm.is_root() {
+            eprintln!(
+                "newton t = {time:.4e}: residual {rel:.3e}, linear {} its (reason {}, set-up \
+                 {:.3} s, solve {:.3} s), |rhs| {:.6e}, |du| {:.6e}, {} rows",
+                lin.iterations,
+                lin.reason,
+                lin.setup_s,
+                t1.elapsed().as_secs_f64(),
+                norms[0],
+                norms[1],
+                norms[2]
+            );
+        }
+    }
+    // trust region per node
+    let mut clamped = 0usize;
+    let size = |i: usize| match &mech.ties {
+        Some(t) => mech.geom.size[t.representative(i) / 3],
+        None => mech.geom.size[i / 3],
+    };
+    for i in 0..du.len() / 2 {
+        let d = du[2 * i].hypot(du[2 * i + 1]);
+        let lim = 2.0 * size(i);
+        if d > lim {
+            du[2 * i] *= lim / d;
+            du[2 * i + 1] *= lim / d;
+            clamped += 1;
+        }
+    }
+    // the tie nodes' step onto their corners
+    if let Some(t) = mech.ties.as_mut() {
+        let d = t.spread(comm, &du);
+        du = (0..n)
+            .flat_map(|c| {
+                let k = t.node_of(c);
+                [d[2 * k], d[2 * k + 1]]
+            })
+            .collect();
+    }
+    Ok(Some(Direction {
+        du,
+        lin,
+        clamped,
+        lagged,
+    }))
+}
+
+/// A Newton direction (`newton_direction`): the move per corner, the linear solve's result,
+/// the nodes the trust region clamped, and whether it was solved with the tangent of an
+/// earlier iterate.
+struct Direction {
+    du: Vec<f64>,
+    lin: LinearResult,
+    clamped: usize,
+    lagged: bool,
 }
 
 /// Damage passes at the current load from the current positions: returns `Some(broken)`
