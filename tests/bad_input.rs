@@ -188,6 +188,11 @@ fn bad_mechanical_materials_are_refused_before_any_step() {
             "plane = \"stress\"\nlinear_solver = \"cholesky\"",
             vec!["`linear_solver`", "expected auto, direct or krylov"],
         ),
+        (
+            "plane = \"stress\"",
+            "plane = \"stress\"\nreuse_tangent = \"sometimes\"",
+            vec!["`reuse_tangent`", "expected intact, always or never"],
+        ),
     ] {
         let t = mech_case().replace(from, to);
         assert_ne!(t, mech_case(), "replacement of {from:?} did not apply");

@@ -241,13 +241,13 @@ fn newton_direct_and_krylov_linear_steps_agree() {
 fn newton_with_a_reused_tangent_reaches_the_same_equilibria() {
     let d = tempdir();
     let mut h5 = Vec::new();
-    for (n, reuse) in [(1, false), (1, true), (2, true)] {
+    for (n, reuse) in [(1, "never"), (1, "always"), (2, "always"), (2, "intact")] {
         let out = format!("out_{n}_{reuse}");
         let case = damaging_case_newton(&out)
             .replace("fracture = true", "fracture = false")
             .replace(
                 "residual_tolerance = 1e-6\n",
-                &format!("residual_tolerance = 1e-6\nreuse_tangent = {reuse}\n"),
+                &format!("residual_tolerance = 1e-6\nreuse_tangent = \"{reuse}\"\n"),
             );
         let case = write(d.path(), &format!("{out}.toml"), &case);
         let (_, s) = run_with_summary(n, &case, d.path());
@@ -260,10 +260,10 @@ fn newton_with_a_reused_tangent_reaches_the_same_equilibria() {
         assert!(its > 0, "{s}");
         eprintln!("{n} rank(s), reuse {reuse}: {its} iterations, {assembled} assemblies");
         match reuse {
-            false => assert_eq!(assembled, its, "{s}"),
+            "never" => assert_eq!(assembled, its, "{s}"),
             // measured: 1 assembly for 21 iterations (the fresh path: 14 of 14), on 1 and 2
             // ranks; fields 1.1e-8 (displacement) and 6e-9 (stress) from the fresh path's
-            true => assert!(2 * assembled <= its, "{s}"),
+            _ => assert!(2 * assembled <= its, "{s}"),
         }
         h5.push(d.path().join(out).join("crack.h5"));
     }

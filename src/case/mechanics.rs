@@ -36,6 +36,8 @@ pub enum Equilibrium {
     Relaxation,
 }
 
+pub use crate::mechanics::newton::TangentReuse;
+
 /// The validated mechanics set-up.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MechanicsSetup {
@@ -54,8 +56,8 @@ pub struct MechanicsSetup {
     pub linear_solver: LinearSolver,
     pub max_newton_iterations: usize,
     pub damage_tolerance: f64,
-    /// Newton: modified Newton steps with an earlier iterate's tangent (`reuse_tangent`).
-    pub reuse_tangent: bool,
+    /// Newton: when iterations may solve with an earlier iterate's tangent (`reuse_tangent`).
+    pub reuse_tangent: TangentReuse,
     pub gravity: [f64; 2],
     pub initial_stress: [f64; 3],
     pub check_time_step: bool,
@@ -208,6 +210,17 @@ pub(super) fn setup(
     if !(m.damage_tolerance > 0.0 && m.damage_tolerance < 1.0) {
         return Err(v.err("damage_tolerance", "must be in (0, 1)"));
     }
+    let reuse_tangent = match m.reuse_tangent.as_deref() {
+        None | Some("intact") => TangentReuse::Intact,
+        Some("always") => TangentReuse::Always,
+        Some("never") => TangentReuse::Never,
+        Some(other) => {
+            return Err(v.err(
+                "reuse_tangent",
+                &format!("unknown reuse_tangent '{other}': expected intact, always or never"),
+            ))
+        }
+    };
     if let Some(t) = m.reference_temperature {
         v.temperature("reference_temperature", t)?;
     }
@@ -246,7 +259,7 @@ pub(super) fn setup(
         linear_solver,
         max_newton_iterations: m.max_newton_iterations,
         damage_tolerance: m.damage_tolerance,
-        reuse_tangent: m.reuse_tangent,
+        reuse_tangent,
         gravity: m.gravity.unwrap_or([0.0, 0.0]),
         initial_stress: m.initial_stress.unwrap_or([0.0; 3]),
         check_time_step: m.check_time_step,

@@ -371,9 +371,9 @@ pub struct MechanicsTable {
     #[serde(default = "damage_tol")]
     pub damage_tolerance: f64,
     /// Newton: solve with the tangent of an earlier iterate (its factorisation or multigrid
-    /// reused) while that lowers the residual by half per iteration (default false).
-    #[serde(default)]
-    pub reuse_tangent: bool,
+    /// reused) while that lowers the residual by half per iteration: `intact` (default: while
+    /// no joint is damaged), `always` or `never`.
+    pub reuse_tangent: Option<String>,
     /// Gravity (m/s^2), default none.
     #[serde(default, deserialize_with = "exact_opt::<_, 2>")]
     pub gravity: Option<[f64; 2]>,

@@ -29,9 +29,10 @@
 //! not lower the residual) and a per-node trust region; the residual stays exact, so a
 //! converged state is a true equilibrium.
 //!
-//! With `NewtonSettings::lag` (`mechanics.reuse_tangent`) an iteration may solve with the
-//! tangent assembled last (its factorisation or multigrid reused: modified Newton) while each
-//! such step halves the residual; otherwise, and after a rejected step, it assembles afresh.
+//! Where `NewtonSettings::lag` (`mechanics.reuse_tangent`: by default while no joint is
+//! damaged) allows it, an iteration solves with the tangent assembled last (its factorisation
+//! or multigrid reused: modified Newton) while each such step halves the residual; otherwise,
+//! and after a rejected step, it assembles afresh.
 //!
 //! `FDEMTM_NEWTON_DEBUG=1` in the environment traces every iteration and pass on rank 0.
 //!
@@ -87,9 +88,10 @@ pub struct NewtonSettings {
     pub max_passes: usize,
     /// Every linear step by the direct factorisation (MUMPS), no Krylov attempt.
     pub direct: bool,
-    /// Newton iterations may solve with the tangent of an earlier iterate (its factorisation
-    /// or multigrid reused) while that lowers the residual by `LAG_RATE` per step.
-    pub lag: bool,
+    /// When Newton iterations may solve with the tangent of an earlier iterate (its
+    /// factorisation or multigrid reused) while that lowers the residual by `LAG_RATE` per
+    /// step.
+    pub lag: TangentReuse,
 }
 
 impl Default for NewtonSettings {
@@ -104,9 +106,21 @@ impl Default for NewtonSettings {
             damage_tolerance: 1e-2,
             max_passes: 60,
             direct: false,
-            lag: false,
+            lag: TangentReuse::Never,
         }
     }
+}
+
+/// When a Newton iteration may solve with the tangent assembled last (modified Newton).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TangentReuse {
+    /// While no joint is damaged (the passes then reach the same equilibria as with fresh
+    /// tangents, to the tolerance); fresh from the first damage on.
+    Intact,
+    /// Always (with damage the passes may stop at another iterate within
+    /// `damage_tolerance`).
+    Always,
+    Never,
 }
 
 /// What one equilibrium did (global counts, the same on every rank).
@@ -710,8 +724,13 @@ fn newton_pass(
     // turns the step into a damped, diagonally scaled one until Newton takes over again
     let mut shift = RIGID_SHIFT;
     // solve with the tangent assembled last (a pass starts from it: damage and contact
-    // changed little since)
-    let mut lag = s.lag;
+    // changed little since), where the settings allow it here
+    let allowed = match s.lag {
+        TangentReuse::Always => true,
+        TangentReuse::Never => false,
+        TangentReuse::Intact => !comm.any(mech.state.damage.iter().any(|&d| d > 0.0)),
+    };
+    let mut lag = allowed;
     for _ in 0..s.max_iterations {
         let rel = mech.relative_residual(comm);
         stats.residual = rel;
@@ -767,7 +786,7 @@ fn newton_pass(
             shift = (shift * 10.0).min(1e2);
         }
         // the tangent is kept while it lowers the residual fast enough
-        lag = solver.settings.lag && accepted && norm <= LAG_RATE * norm0;
+        lag = allowed && accepted && norm <= LAG_RATE * norm0;
         if std::env::var_os("FDEMTM_NEWTON_DEBUG").is_some() && comm.is_root() {
             eprintln!(
                 "newton t = {time:.4e}: step {alpha} accepted {accepted}, shift {shift:.1e}, \
