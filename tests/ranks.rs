@@ -235,8 +235,8 @@ fn newton_direct_and_krylov_linear_steps_agree() {
 /// tolerance on 1 and 2 ranks, with fewer assemblies than iterations. Without fracture (the
 /// joints harden towards their strength, none softens): with damage the passes stop where
 /// the growth falls below `damage_tolerance`, and which iterates they stop at depends on the
-/// path (measured on this plate with fracture: 7.9e-3 in displacement against the fresh
-/// path, the reason the option is off by default).
+/// path (measured on this plate with fracture and `always`: 7.9e-3 in displacement against
+/// the fresh path, the reason the default `intact` assembles afresh once a joint is damaged).
 #[test]
 fn newton_with_a_reused_tangent_reaches_the_same_equilibria() {
     let d = tempdir();
