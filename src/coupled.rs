@@ -795,7 +795,7 @@ pub fn run_coupled(
                 tolerance: me.residual_tolerance,
                 max_iterations: me.max_newton_iterations,
                 damage_tolerance: me.damage_tolerance,
-                lag: me.reuse_tangent,
+                reuse_tangent: me.reuse_tangent,
                 direct: direct_linear_solves(me.linear_solver, sub.n_triangles_global, tied),
                 ..Default::default()
             },

@@ -29,10 +29,10 @@
 //! not lower the residual) and a per-node trust region; the residual stays exact, so a
 //! converged state is a true equilibrium.
 //!
-//! Where `NewtonSettings::lag` (`mechanics.reuse_tangent`: by default while no joint is
-//! damaged) allows it, an iteration solves with the tangent assembled last (its factorisation
-//! or multigrid reused: modified Newton) while each such step halves the residual; otherwise,
-//! and after a rejected step, it assembles afresh.
+//! Where `NewtonSettings::reuse_tangent` (`mechanics.reuse_tangent`: by default while no
+//! joint is damaged) allows it, an iteration solves with the tangent assembled last (its
+//! factorisation or multigrid reused: modified Newton) while each such step halves the
+//! residual; otherwise, and after a rejected step, it assembles afresh.
 //!
 //! `FDEMTM_NEWTON_DEBUG=1` in the environment traces every iteration and pass on rank 0.
 //!
@@ -91,7 +91,7 @@ pub struct NewtonSettings {
     /// When Newton iterations may solve with the tangent of an earlier iterate (its
     /// factorisation or multigrid reused) while that lowers the residual by `LAG_RATE` per
     /// step.
-    pub lag: TangentReuse,
+    pub reuse_tangent: TangentReuse,
 }
 
 impl Default for NewtonSettings {
@@ -106,7 +106,7 @@ impl Default for NewtonSettings {
             damage_tolerance: 1e-2,
             max_passes: 60,
             direct: false,
-            lag: TangentReuse::Never,
+            reuse_tangent: TangentReuse::Never,
         }
     }
 }
@@ -163,7 +163,7 @@ pub struct NewtonSolver {
     tie_version: u64,
     /// The shift and linear path the assembled tangent (and its factorisation or multigrid)
     /// was built with; None before the first assembly. A Newton iteration may solve with it
-    /// again (`NewtonSettings::lag`).
+    /// again (`NewtonSettings::reuse_tangent`).
     tangent: Option<(f64, bool)>,
 }
 
@@ -725,7 +725,7 @@ fn newton_pass(
     let mut shift = RIGID_SHIFT;
     // solve with the tangent assembled last (a pass starts from it: damage and contact
     // changed little since), where the settings allow it here
-    let allowed = match s.lag {
+    let allowed = match s.reuse_tangent {
         TangentReuse::Always => true,
         TangentReuse::Never => false,
         TangentReuse::Intact => !comm.any(mech.state.damage.iter().any(|&d| d > 0.0)),

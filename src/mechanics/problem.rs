@@ -892,9 +892,9 @@ impl MechanicalProblem {
     }
 
     /// The stress of every owned and joint-ghost triangle (`cst_rotated_stress`), into
-    /// `stress_buf` on its corners' entries of three node arrays (sxx, syy, sxy); ghosts' from their owners
-    /// (forward phase, collective: it moves the nodes a joint needs, those of the ghost's
-    /// joint edge, so every corner carries its triangle's stress).
+    /// `stress_buf` on its corners' entries of three node arrays (sxx, syy, sxy); ghosts' from
+    /// their owners (forward phase, collective: it moves the nodes a joint needs, those of the
+    /// ghost's joint edge, so every corner carries its triangle's stress).
     fn triangle_stresses(&mut self, comm: &Comm) {
         let n = self.n_tri;
         let len = self.x.len();
