@@ -639,11 +639,12 @@ fn run_mechanics(
         say(
             comm,
             format!(
-                "equilibrium: Newton ({}, PETSc): {} equilibria, {} damage passes, \
+                "equilibrium: Newton ({}, PETSc): {} equilibria, {} damage passes ({} more \
+                 rounds in crack cascades), \
                  {} Newton iterations ({:.1} per equilibrium; {} tangents assembled), {} linear \
                  iterations ({:.1} per \
                  Newton iteration; {} direct solves), {} fallbacks \
-                 to relaxation; rigid-body modes regularised by a \
+                 to relaxation ({} handed back to Newton once the cracks arrested); rigid-body modes regularised by a \
                  {:.0e} relative diagonal shift of the tangent\n\
                  seconds: heat {:.3}, equilibrium {:.3} (assembly {:.3}, linear solves {:.3}), \
                  fracture bookkeeping {:.3} ({} thermal rebuilds)",
@@ -654,6 +655,7 @@ fn run_mechanics(
                 },
                 s.equilibria,
                 s.damage_passes,
+                s.cascade_rounds,
                 s.newton_iterations,
                 s.newton_iterations as f64 / s.equilibria.max(1) as f64,
                 s.tangent_assemblies,
@@ -661,6 +663,7 @@ fn run_mechanics(
                 s.linear_iterations as f64 / s.newton_iterations.max(1) as f64,
                 s.direct_solves,
                 s.fallbacks,
+                s.handbacks,
                 fdemtm::mechanics::newton::RIGID_SHIFT,
                 s.heat_s,
                 s.equilibrium_s,
@@ -764,11 +767,14 @@ fn warn_unconverged(comm: &Comm, s: &fdemtm::coupled::CoupledSummary) {
     };
     if s.fallbacks > 0 {
         eprintln!(
-            "warning: {} of {} Newton equilibria did not converge and fell back to the damped \
-                 relaxation, at t = {} s",
+            "warning: {} of {} Newton equilibria fell back to the damped relaxation (a crack \
+                 cascade Newton's damage passes did not settle, or a load step without an \
+                 equilibrium), at t = {} s; {} of them handed back to Newton, which converged, \
+                 once the cracks had arrested",
             s.fallbacks,
             s.equilibria,
-            times(&s.fallback_times)
+            times(&s.fallback_times),
+            s.handbacks
         );
     }
     if s.unconverged_relaxations > 0 {
@@ -816,6 +822,8 @@ fn write_summary_json(
         "linear_iterations": s.linear_iterations,
         "direct_solves": s.direct_solves,
         "tangent_assemblies": s.tangent_assemblies,
+        "cascade_rounds": s.cascade_rounds,
+        "handbacks": s.handbacks,
         "linear_solver": s.linear_solver,
         "explicit_steps": s.mechanical_steps,
         "fallbacks": s.fallbacks,

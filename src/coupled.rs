@@ -13,7 +13,9 @@ use crate::contact::narrow::ContactLaw;
 use crate::contact::set::ContactSettings;
 use crate::mechanics::joint::{BreakContext, BreakEvent, BreakMode};
 use crate::mechanics::material::{ElasticConstants, JointMaterial};
-use crate::mechanics::newton::{newton_equilibrium, NewtonSettings, NewtonSolver};
+use crate::mechanics::newton::{
+    newton_equilibrium, EquilibriumStats, NewtonSettings, NewtonSolver,
+};
 use crate::mechanics::problem::{MechanicalEnergy, MechanicalProblem, MechanicalSettings};
 use crate::solver::{
     assemble, controlled_theta_step, output_times, step_controller, step_towards,
@@ -54,6 +56,13 @@ pub struct CoupledSummary {
     /// Newton: tangent assemblies (the other iterations reused an earlier iterate's tangent).
     #[serde(default)]
     pub tangent_assemblies: u64,
+    /// Newton: further rounds of damage passes that crack cascades took at one load level.
+    #[serde(default)]
+    pub cascade_rounds: u64,
+    /// Fallbacks whose relaxation handed back to Newton once the cascade had arrested, and
+    /// Newton then converged (the others relaxed to the tolerance).
+    #[serde(default)]
+    pub handbacks: u64,
     pub fallbacks: u64,
     pub fallback_times: Vec<f64>,
     /// Equilibria solved (quasi-static), the t = 0 one included.
@@ -136,6 +145,20 @@ pub struct CoupledSummary {
     /// The stop signal that ended this segment early (after a checkpoint), if any.
     #[serde(skip)]
     pub interrupted: Option<i32>,
+}
+
+impl CoupledSummary {
+    /// Counts one Newton equilibrium in.
+    fn add_newton(&mut self, st: &EquilibriumStats) {
+        self.newton_iterations += st.newton_iterations;
+        self.linear_iterations += st.linear_iterations;
+        self.damage_passes += st.passes;
+        self.direct_solves += st.direct_solves;
+        self.tangent_assemblies += st.assemblies;
+        self.cascade_rounds += st.cascade_rounds;
+        self.assembly_s += st.assembly_s;
+        self.linear_s += st.linear_s;
+    }
 }
 
 /// Checkpoints and restart of a run (none by default).
@@ -619,8 +642,16 @@ fn check_step_cost(
     Ok(())
 }
 
-/// Damped explicit steps until the global relative residual is below the tolerance. Returns
-/// the steps taken and whether it converged; counts the joints that broke into `broke`.
+/// Damped explicit steps a crack cascade's relaxation takes, at least, before it hands the
+/// equilibrium back to Newton, and the steps over which no joint's damage may have grown.
+const HANDBACK_STEPS: u64 = 2000;
+
+/// Damped explicit steps until the global relative residual is below the tolerance, at most
+/// `max_steps`. Returns the steps taken and whether it converged; counts the joints that
+/// broke into `broke`.
+/// With `handback`, it stops (not converged) as soon as no joint's damage grew by more than
+/// `damage_tolerance` (nor broke) over the last `HANDBACK_STEPS` steps: the cascade it was
+/// called for has arrested, and Newton finishes the equilibrium.
 #[allow(clippy::too_many_arguments)]
 fn relax(
     comm: &Comm,
@@ -631,9 +662,37 @@ fn relax(
     guard: &mut EnergyGuard,
     limit: &mut f64,
     broke: &mut usize,
+    (handback, max_steps): (bool, usize),
 ) -> Result<(u64, bool), RunFailure> {
     let mut k = 0u64;
+    // the damage at the start of the quiet window, and the step it started
+    let mut damage = mech.state.damage.clone();
+    let mut quiet_since = 0u64;
     loop {
+        if handback && k > 0 && k.is_multiple_of(100) {
+            let tol = me.damage_tolerance;
+            let grew = mech
+                .state
+                .damage
+                .iter()
+                .zip(&damage)
+                .any(|(a, b)| a - b > tol);
+            if k.is_multiple_of(2000) && std::env::var_os("FDEMTM_NEWTON_DEBUG").is_some() {
+                let r = mech.relative_residual(comm);
+                if comm.is_root() {
+                    eprintln!(
+                        "relax t = {time:.4e}: step {k}, residual {r:.3e}, quiet since {quiet_since}"
+                    );
+                }
+            }
+            if comm.any(grew) {
+                damage.copy_from_slice(&mech.state.damage);
+                quiet_since = k;
+            } else if k - quiet_since >= HANDBACK_STEPS {
+                *broke += mech.compute_forces(comm, time);
+                return Ok((k, false));
+            }
+        }
         *broke += mech.compute_forces(comm, time);
         contact_check(mech, time)?;
         if mech.take_step_change() {
@@ -644,7 +703,7 @@ fn relax(
         if k.is_multiple_of(10) && mech.relative_residual(comm) <= me.residual_tolerance {
             return Ok((k, true));
         }
-        if k as usize >= me.max_relaxation_steps {
+        if k as usize >= max_steps {
             return Ok((k, false));
         }
         mech.advance(comm, *dt);
@@ -685,13 +744,7 @@ impl EquilibriumSolver<'_> {
         if let Some(ns) = self.newton.as_mut() {
             let (st, b) = newton_equilibrium(comm, mech, ns, time, dt_load)?;
             *broke += b;
-            summary.newton_iterations += st.newton_iterations;
-            summary.linear_iterations += st.linear_iterations;
-            summary.damage_passes += st.passes;
-            summary.direct_solves += st.direct_solves;
-            summary.tangent_assemblies += st.assemblies;
-            summary.assembly_s += st.assembly_s;
-            summary.linear_s += st.linear_s;
+            summary.add_newton(&st);
             contact_check(mech, time)?;
             if !st.converged {
                 summary.fallbacks += 1;
@@ -699,7 +752,13 @@ impl EquilibriumSolver<'_> {
                 relax_now = true;
             }
         }
-        if relax_now {
+        // the relaxation: after a Newton fallback first until the crack cascade arrests, then
+        // Newton again at the same load; to its tolerance where Newton fails from there too,
+        // or without Newton. Its step limit holds for the whole equilibrium.
+        let mut relaxed = 0usize;
+        let mut handback = self.newton.is_some();
+        while relax_now {
+            let budget = self.me.max_relaxation_steps.saturating_sub(relaxed);
             let (k, ok) = relax(
                 comm,
                 mech,
@@ -709,11 +768,28 @@ impl EquilibriumSolver<'_> {
                 guard,
                 &mut self.limit,
                 broke,
+                (handback, budget),
             )?;
             summary.mechanical_steps += k;
-            if !ok {
-                summary.unconverged_relaxations += 1;
-                summary.unconverged_times.push(time);
+            relaxed += k as usize;
+            relax_now = false;
+            match (ok, handback, self.newton.as_mut()) {
+                (true, ..) => {}
+                (false, true, Some(ns)) => {
+                    handback = false;
+                    let (st, b) = newton_equilibrium(comm, mech, ns, time, 0.0)?;
+                    *broke += b;
+                    summary.add_newton(&st);
+                    contact_check(mech, time)?;
+                    relax_now = !st.converged;
+                    if st.converged {
+                        summary.handbacks += 1;
+                    }
+                }
+                _ => {
+                    summary.unconverged_relaxations += 1;
+                    summary.unconverged_times.push(time);
+                }
             }
         }
         summary.equilibrium_s += start.elapsed().as_secs_f64();
@@ -795,6 +871,7 @@ pub fn run_coupled(
                 tolerance: me.residual_tolerance,
                 max_iterations: me.max_newton_iterations,
                 damage_tolerance: me.damage_tolerance,
+                max_passes: me.max_damage_passes,
                 reuse_tangent: me.reuse_tangent,
                 direct: direct_linear_solves(me.linear_solver, sub.n_triangles_global, tied),
                 ..Default::default()

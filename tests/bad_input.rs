@@ -193,6 +193,11 @@ fn bad_mechanical_materials_are_refused_before_any_step() {
             "plane = \"stress\"\nreuse_tangent = \"sometimes\"",
             vec!["`reuse_tangent`", "expected intact, always or never"],
         ),
+        (
+            "plane = \"stress\"",
+            "plane = \"stress\"\nmax_damage_passes = 0",
+            vec!["`max_damage_passes`", "must be at least 1"],
+        ),
     ] {
         let t = mech_case().replace(from, to);
         assert_ne!(t, mech_case(), "replacement of {from:?} did not apply");

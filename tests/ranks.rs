@@ -275,3 +275,50 @@ fn newton_with_a_reused_tangent_reaches_the_same_equilibria() {
         }
     }
 }
+
+/// A crack cascade that Newton's damage passes do not settle (forced here by one pass per
+/// round, `mechanics.max_damage_passes = 1`: five rounds, then the fallback) is carried on by
+/// the damped relaxation until no damage grows, handed back to Newton, and relaxed on to the
+/// tolerance where Newton does not converge from there (on this plate it does not: the
+/// relaxation's damaged joints unload along the full law, Newton's passes along the secant):
+/// counted as a fallback, no unconverged equilibrium, on 1 and 2 ranks, which agree to the
+/// relaxation's tolerance (its stop, tested every 10 steps, falls on another step where the
+/// Newton states before it differ by the solver tolerance; measured 2.1e-5 in displacement,
+/// 1.8e-5 in stress, 7.0e-5 in damage).
+#[test]
+fn an_unsettled_cascade_falls_back_to_the_relaxation_and_is_counted() {
+    let d = tempdir();
+    let mut h5 = Vec::new();
+    for n in [1, 2] {
+        let out = format!("out_{n}");
+        let case = damaging_case_newton(&out)
+            .replace(
+                "residual_tolerance = 1e-6\n",
+                "residual_tolerance = 1e-6\nmax_damage_passes = 1\n",
+            )
+            .replace(
+                "max_relaxation_steps = 4000",
+                "max_relaxation_steps = 200000",
+            );
+        let case = write(d.path(), &format!("{out}.toml"), &case);
+        let (o, s) = run_with_summary(n, &case, d.path());
+        assert_eq!(json_int(&s, "unconverged"), 0, "{s}");
+        let fallbacks = json_int(&s, "fallbacks");
+        assert!(fallbacks >= 1, "{s}");
+        assert!(json_int(&s, "handbacks") <= fallbacks, "{s}");
+        assert!(json_int(&s, "cascade_rounds") >= 4 * fallbacks, "{s}");
+        // at least the quiet window before the handback
+        assert!(json_int(&s, "explicit_steps") >= 2000, "{s}");
+        assert!(
+            text(&o).contains("fell back to the damped relaxation"),
+            "{}",
+            text(&o)
+        );
+        h5.push(d.path().join(out).join("crack.h5"));
+    }
+    for field in ["displacement", "stress_xx", "damage"] {
+        let r = relative_difference(&h5[0], &h5[1], field);
+        eprintln!("{field}: 1 vs 2 ranks {r:.3e}");
+        assert!(r < 5e-4, "{field}: relative difference {r:.3e}");
+    }
+}

@@ -56,6 +56,7 @@ pub struct MechanicsSetup {
     pub linear_solver: LinearSolver,
     pub max_newton_iterations: usize,
     pub damage_tolerance: f64,
+    pub max_damage_passes: usize,
     /// Newton: when iterations may solve with an earlier iterate's tangent (`reuse_tangent`).
     pub reuse_tangent: TangentReuse,
     pub gravity: [f64; 2],
@@ -207,6 +208,9 @@ pub(super) fn setup(
     if m.max_newton_iterations == 0 {
         return Err(v.err("max_newton_iterations", "must be at least 1"));
     }
+    if m.max_damage_passes == 0 {
+        return Err(v.err("max_damage_passes", "must be at least 1"));
+    }
     if !(m.damage_tolerance > 0.0 && m.damage_tolerance < 1.0) {
         return Err(v.err("damage_tolerance", "must be in (0, 1)"));
     }
@@ -259,6 +263,7 @@ pub(super) fn setup(
         linear_solver,
         max_newton_iterations: m.max_newton_iterations,
         damage_tolerance: m.damage_tolerance,
+        max_damage_passes: m.max_damage_passes,
         reuse_tangent,
         gravity: m.gravity.unwrap_or([0.0, 0.0]),
         initial_stress: m.initial_stress.unwrap_or([0.0; 3]),

@@ -370,6 +370,10 @@ pub struct MechanicsTable {
     /// 0.01) and none broke.
     #[serde(default = "damage_tol")]
     pub damage_tolerance: f64,
+    /// Newton: damage passes per round at one load level (default 60); a crack cascade may
+    /// take 8 rounds before the relaxation carries it on.
+    #[serde(default = "max_passes")]
+    pub max_damage_passes: usize,
     /// Newton: solve with the tangent of an earlier iterate (its factorisation or multigrid
     /// reused) while that lowers the residual by half per iteration: `intact` (default: while
     /// no joint is damaged), `always` or `never`.
@@ -399,6 +403,9 @@ fn max_relax() -> usize {
 }
 fn max_newton() -> usize {
     50
+}
+fn max_passes() -> usize {
+    60
 }
 fn damage_tol() -> f64 {
     1e-2

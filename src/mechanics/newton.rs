@@ -11,9 +11,14 @@
 //! positions (growth, breakage, crack events, as the explicit path does at every step). Passes
 //! repeat until none breaks a joint nor grows a damage by more than `damage_tolerance` (a
 //! staggered fixed point, monotonic because damage never decreases); a last solve then makes
-//! the state an equilibrium with the damage it reports. A pass that fails at 1/1024 of the load
-//! step means no quasi-static path (unstable growth): `converged = false`, and the caller falls
-//! back to the damped explicit relaxation.
+//! the state an equilibrium with the damage it reports. A crack cascade (unstable growth: the
+//! passes keep breaking joints at a constant load) goes on from where its passes are, in up
+//! to `CASCADE_ROUNDS` rounds of `max_passes`. A pass that finds no equilibrium (Newton
+//! giving up after `STALL_ITERATIONS` without progress, on the frozen law's kinks) is
+//! retried at a fraction of the load step (load sub-steps). A pass that fails at 1/1024 of
+//! the load step, or a cascade that does not settle, mean no quasi-static path from here:
+//! `converged = false`, and the caller carries the cascade on by the damped explicit
+//! relaxation, handing back to Newton once no damage grows.
 //!
 //! The tangent is the central difference of the same kernels the residual uses
 //! (`cst_response`, `joint_response_frozen`, the contact pair kernel through
@@ -65,6 +70,12 @@ pub const DIRECT_LIMIT: usize = 2_000_000;
 /// A Newton step solved with an earlier iterate's tangent keeps it for the next step where it
 /// lowered the residual at least by this factor.
 const LAG_RATE: f64 = 0.5;
+
+/// Newton iterations in a row that may fail to lower a pass's smallest residual by 10% before
+/// the pass gives up (measured in crack cascades: such passes stagnate at ~1e-3 on the frozen
+/// law's kinks, rejected steps repeating the same residual, for all their remaining
+/// iterations; slow but steady convergence near a kink is left alone).
+const STALL_ITERATIONS: usize = 12;
 
 /// Relative diagonal shift of the tangent that pins rigid-body modes weakly.
 pub const RIGID_SHIFT: f64 = 1e-8;
@@ -129,6 +140,8 @@ pub struct EquilibriumStats {
     pub newton_iterations: u64,
     pub linear_iterations: u64,
     pub passes: u64,
+    /// Further rounds of `max_passes` passes that crack cascades took at one load level.
+    pub cascade_rounds: u64,
     /// Load sub-steps accepted.
     pub load_steps: u64,
     /// Linear solves by the direct factorisation (all of them with `direct`, else those after
@@ -731,6 +744,8 @@ fn newton_pass(
         TangentReuse::Intact => !comm.any(mech.state.damage.iter().any(|&d| d > 0.0)),
     };
     let mut lag = allowed;
+    // the smallest residual so far and the iterations since it last fell by 10%
+    let (mut best, mut stalled) = (f64::INFINITY, 0usize);
     for _ in 0..s.max_iterations {
         let rel = mech.relative_residual(comm);
         stats.residual = rel;
@@ -739,6 +754,15 @@ fn newton_pass(
         }
         if !rel.is_finite() {
             return Ok(false);
+        }
+        if rel <= 0.9 * best {
+            (best, stalled) = (rel, 0);
+        } else {
+            stalled += 1;
+            if stalled > STALL_ITERATIONS {
+                // stagnating (the frozen law's kinks): no equilibrium from here
+                return Ok(false);
+            }
         }
         let opts = (time, rel, shift);
         let Some(Direction {
@@ -935,16 +959,27 @@ struct Direction {
     lagged: bool,
 }
 
-/// Damage passes at the current load from the current positions: returns `Some(broken)`
-/// when the damage settled, `None` when a pass found no equilibrium or the passes ran out
-/// (positions then back at the failing pass's start; damage of converged passes is kept).
+/// How the damage passes at one load level ended (`settle_damage`), with the joints they broke.
+enum Settle {
+    /// The damage settled: the state is an equilibrium with the damage it reports.
+    Settled(usize),
+    /// Every pass converged but the damage still grew (a crack cascade under way): the
+    /// positions are the last pass's equilibrium, the damage is committed.
+    RanOut(usize),
+    /// A pass found no equilibrium: positions back at that pass's start (the damage of the
+    /// converged passes before it is kept).
+    Failed(usize),
+}
+
+/// Damage passes at the current load from the current positions, at most
+/// `NewtonSettings::max_passes`.
 fn settle_damage(
     comm: &Comm,
     mech: &mut MechanicalProblem,
     solver: &mut NewtonSolver,
     time: f64,
     stats: &mut EquilibriumStats,
-) -> Result<Option<usize>, String> {
+) -> Result<Settle, String> {
     let n = 3 * mech.n_tri;
     let nj = mech.joints.len();
     let mut broke_total = 0usize;
@@ -957,7 +992,7 @@ fn settle_damage(
             // state that is not an equilibrium
             mech.x[..n].copy_from_slice(&px);
             mech.y[..n].copy_from_slice(&py);
-            return Ok(None);
+            return Ok(Settle::Failed(broke_total));
         }
         // the damage update from the converged positions (growth and breakage)
         let before = mech.state.damage.clone();
@@ -991,14 +1026,19 @@ fn settle_damage(
                 mech.compute_forces(comm, time);
             }
             mech.frozen_damage = false;
-            return Ok(Some(broke_total));
+            return Ok(Settle::Settled(broke_total));
         }
     }
-    Ok(None)
+    Ok(Settle::RanOut(broke_total))
 }
 
 /// Smallest load sub-step (fraction of the step's load change) before Newton gives up.
 const MIN_LOAD_FRACTION: f64 = 1.0 / 1024.0;
+
+/// Rounds of `max_passes` damage passes a crack cascade may take at one load level before
+/// the relaxation takes over (measured at 5,522 triangles: the cascades of the main scene
+/// settled in 118 and 152 passes; one at 1,382 triangles had not in 480).
+const CASCADE_ROUNDS: u32 = 5;
 
 /// Brings the subdomain to equilibrium at `time` after the loads changed (collective): the
 /// temperature rise moves from the last equilibrium's to the current one, and prescribed
@@ -1023,6 +1063,8 @@ pub fn newton_equilibrium(
         .last_delta_t
         .take()
         .unwrap_or_else(|| vec![0.0; target.len()]);
+    // no load change (an equilibrium handed back by the relaxation): no sub-steps to take
+    let constant_load = dt_load == 0.0 && !comm.any(from != target);
     let mut stats = EquilibriumStats::default();
     let mut broke_total = 0usize;
     let (mut lambda, mut step) = (0.0f64, 1.0f64);
@@ -1033,8 +1075,28 @@ pub fn newton_equilibrium(
         }
         let (px, py) = (mech.x[..n].to_vec(), mech.y[..n].to_vec());
         mech.move_supports(comm, dt_load, next - lambda);
-        match settle_damage(comm, mech, solver, time, &mut stats)? {
-            Some(b) => {
+        let mut outcome = settle_damage(comm, mech, solver, time, &mut stats)?;
+        // a crack cascade at this load: its passes go on from where they are (a shorter load
+        // step from the positions before would meet the grown damage far from equilibrium)
+        let mut rounds = 1;
+        while let Settle::RanOut(b) = outcome {
+            if rounds == CASCADE_ROUNDS {
+                break;
+            }
+            broke_total += b;
+            rounds += 1;
+            stats.cascade_rounds += 1;
+            outcome = settle_damage(comm, mech, solver, time, &mut stats)?;
+        }
+        match outcome {
+            Settle::RanOut(b) => {
+                // the cascade did not settle: the relaxation takes over from here
+                broke_total += b;
+                stats.converged = false;
+                mech.move_supports(comm, dt_load, 1.0 - next);
+                break;
+            }
+            Settle::Settled(b) => {
                 broke_total += b;
                 stats.load_steps += 1;
                 lambda = next;
@@ -1044,11 +1106,12 @@ pub fn newton_equilibrium(
                 }
                 step = (2.0 * step).min(1.0);
             }
-            None => {
+            Settle::Failed(b) => {
+                broke_total += b;
                 mech.x[..n].copy_from_slice(&px);
                 mech.y[..n].copy_from_slice(&py);
                 step *= 0.25;
-                if step < MIN_LOAD_FRACTION {
+                if step < MIN_LOAD_FRACTION || constant_load {
                     stats.converged = false;
                     // the caller relaxes from here at the full load
                     mech.move_supports(comm, dt_load, 1.0 - lambda);
