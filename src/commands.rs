@@ -643,8 +643,8 @@ fn run_mechanics(
                  rounds in crack cascades), \
                  {} Newton iterations ({:.1} per equilibrium; {} tangents assembled), {} linear \
                  iterations ({:.1} per \
-                 Newton iteration; {} direct solves), {} fallbacks \
-                 to relaxation ({} handed back to Newton once the cracks arrested); rigid-body modes regularised by a \
+                 Newton iteration; {} direct solves), {} fallbacks to relaxation ({} handed \
+                 back to Newton once the cracks arrested); rigid-body modes regularised by a \
                  {:.0e} relative diagonal shift of the tangent\n\
                  seconds: heat {:.3}, equilibrium {:.3} (assembly {:.3}, linear solves {:.3}), \
                  fracture bookkeeping {:.3} ({} thermal rebuilds)",

@@ -681,7 +681,8 @@ fn relax(
                 let r = mech.relative_residual(comm);
                 if comm.is_root() {
                     eprintln!(
-                        "relax t = {time:.4e}: step {k}, residual {r:.3e}, quiet since {quiet_since}"
+                        "relax t = {time:.4e}: step {k}, residual {r:.3e}, quiet since step \
+                         {quiet_since}"
                     );
                 }
             }

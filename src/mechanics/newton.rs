@@ -967,7 +967,8 @@ enum Settle {
     /// positions are the last pass's equilibrium, the damage is committed.
     RanOut(usize),
     /// A pass found no equilibrium: positions back at that pass's start (the damage of the
-    /// converged passes before it is kept).
+    /// converged passes before it is kept); the caller puts them back at the load step's
+    /// start.
     Failed(usize),
 }
 
