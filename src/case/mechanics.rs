@@ -146,18 +146,18 @@ pub(super) fn setup(
             ))
         }
     };
-    let coupling = match m.coupling.as_deref() {
-        None if thermal.is_some() => Coupling::QuasiStatic,
-        None => Coupling::Dynamic,
-        Some("quasi_static") => Coupling::QuasiStatic,
-        Some("dynamic") => Coupling::Dynamic,
-        Some(other) => {
-            return Err(v.err(
-                "coupling",
-                &format!("unknown coupling '{other}': expected quasi_static or dynamic"),
-            ))
-        }
-    };
+    let coupling = v.keyword(
+        "coupling",
+        m.coupling.as_deref(),
+        match thermal {
+            Some(_) => Coupling::QuasiStatic,
+            None => Coupling::Dynamic,
+        },
+        &[
+            ("quasi_static", Coupling::QuasiStatic),
+            ("dynamic", Coupling::Dynamic),
+        ],
+    )?;
     if coupling == Coupling::QuasiStatic && thermal.is_none() {
         return Err(v.err(
             "coupling",
@@ -181,50 +181,41 @@ pub(super) fn setup(
         return Err(v.err("safety", "must be in (0, 1]"));
     }
     v.fraction("residual_tolerance", m.residual_tolerance)?;
-    if m.max_relaxation_steps == 0 {
-        return Err(v.err("max_relaxation_steps", "must be at least 1"));
-    }
-    let equilibrium = match m.equilibrium.as_deref() {
-        None | Some("newton") => Equilibrium::Newton,
-        Some("relaxation") => Equilibrium::Relaxation,
-        Some(other) => {
-            return Err(v.err(
-                "equilibrium",
-                &format!("unknown equilibrium '{other}': expected newton or relaxation"),
-            ))
-        }
-    };
-    let linear_solver = match m.linear_solver.as_deref() {
-        None | Some("auto") => LinearSolver::Auto,
-        Some("direct") => LinearSolver::Direct,
-        Some("krylov") => LinearSolver::Krylov,
-        Some(other) => {
-            return Err(v.err(
-                "linear_solver",
-                &format!("unknown linear_solver '{other}': expected auto, direct or krylov"),
-            ))
-        }
-    };
-    if m.max_newton_iterations == 0 {
-        return Err(v.err("max_newton_iterations", "must be at least 1"));
-    }
-    if m.max_damage_passes == 0 {
-        return Err(v.err("max_damage_passes", "must be at least 1"));
-    }
+    v.at_least_one("max_relaxation_steps", m.max_relaxation_steps as u64)?;
+    let equilibrium = v.keyword(
+        "equilibrium",
+        m.equilibrium.as_deref(),
+        Equilibrium::Newton,
+        &[
+            ("newton", Equilibrium::Newton),
+            ("relaxation", Equilibrium::Relaxation),
+        ],
+    )?;
+    let linear_solver = v.keyword(
+        "linear_solver",
+        m.linear_solver.as_deref(),
+        LinearSolver::Auto,
+        &[
+            ("auto", LinearSolver::Auto),
+            ("direct", LinearSolver::Direct),
+            ("krylov", LinearSolver::Krylov),
+        ],
+    )?;
+    v.at_least_one("max_newton_iterations", m.max_newton_iterations as u64)?;
+    v.at_least_one("max_damage_passes", m.max_damage_passes as u64)?;
     if !(m.damage_tolerance > 0.0 && m.damage_tolerance < 1.0) {
         return Err(v.err("damage_tolerance", "must be in (0, 1)"));
     }
-    let reuse_tangent = match m.reuse_tangent.as_deref() {
-        None | Some("intact") => TangentReuse::Intact,
-        Some("always") => TangentReuse::Always,
-        Some("never") => TangentReuse::Never,
-        Some(other) => {
-            return Err(v.err(
-                "reuse_tangent",
-                &format!("unknown reuse_tangent '{other}': expected intact, always or never"),
-            ))
-        }
-    };
+    let reuse_tangent = v.keyword(
+        "reuse_tangent",
+        m.reuse_tangent.as_deref(),
+        TangentReuse::Intact,
+        &[
+            ("intact", TangentReuse::Intact),
+            ("always", TangentReuse::Always),
+            ("never", TangentReuse::Never),
+        ],
+    )?;
     if let Some(t) = m.reference_temperature {
         v.temperature("reference_temperature", t)?;
     }

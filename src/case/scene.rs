@@ -471,9 +471,7 @@ impl Validator<'_> {
             return Err(v.err("safety", "must be in (0, 1]"));
         }
         v.fraction("tolerance", th.tolerance)?;
-        if th.max_iterations == 0 {
-            return Err(v.err("max_iterations", "must be at least 1"));
-        }
+        v.at_least_one("max_iterations", th.max_iterations as u64)?;
         v.temperature("initial_temperature", th.initial_temperature)?;
         if let Some(g) = th.gap_conductance {
             v.non_negative("gap_conductance", g)?;
@@ -724,8 +722,8 @@ impl Validator<'_> {
             }
         }
         v.positive_opt("adaptive.breakage_step", a.breakage_step)?;
-        if a.burst == Some(0) {
-            return Err(v.err("adaptive.burst", "must be at least 1"));
+        if let Some(b) = a.burst {
+            v.at_least_one("adaptive.burst", b)?;
         }
         Ok(crate::thermal::AdaptiveStep {
             tolerance: a.tolerance,
@@ -834,6 +832,39 @@ impl<'a> Validator<'a> {
         } else {
             Err(self.err(key, &format!("must be zero or positive, got {x}")))
         }
+    }
+    /// A count of at least one (an iteration or step limit).
+    pub(super) fn at_least_one(&self, key: &str, n: u64) -> Result<(), CaseError> {
+        match n {
+            0 => Err(self.err(key, "must be at least 1")),
+            _ => Ok(()),
+        }
+    }
+    /// One of the keywords `options` (the first of each pair) for the key's value, `default`
+    /// where it is absent.
+    pub(super) fn keyword<T: Copy>(
+        &self,
+        key: &str,
+        value: Option<&str>,
+        default: T,
+        options: &[(&str, T)],
+    ) -> Result<T, CaseError> {
+        let Some(value) = value else {
+            return Ok(default);
+        };
+        if let Some(&(_, t)) = options.iter().find(|(name, _)| *name == value) {
+            return Ok(t);
+        }
+        let names: Vec<&str> = options.iter().map(|(name, _)| *name).collect();
+        let expected = match names.split_last() {
+            Some((last, [])) => last.to_string(),
+            Some((last, rest)) => format!("{} or {last}", rest.join(", ")),
+            None => String::new(),
+        };
+        Err(self.err(
+            key,
+            &format!("unknown {key} '{value}': expected {expected}"),
+        ))
     }
     /// A number in (0, 1) (a relative tolerance).
     pub(super) fn fraction(&self, key: &str, x: f64) -> Result<(), CaseError> {
