@@ -640,7 +640,7 @@ fn run_mechanics(
             comm,
             format!(
                 "equilibrium: Newton ({}, PETSc): {} equilibria, {} damage passes ({} more \
-                 rounds in crack cascades), \
+                 rounds in crack cascades, {} passes stagnating near equilibrium in them), \
                  {} Newton iterations ({:.1} per equilibrium; {} tangents assembled), {} linear \
                  iterations ({:.1} per \
                  Newton iteration; {} direct solves), {} fallbacks to relaxation ({} handed \
@@ -656,6 +656,7 @@ fn run_mechanics(
                 s.equilibria,
                 s.damage_passes,
                 s.cascade_rounds,
+                s.inexact_passes,
                 s.newton_iterations,
                 s.newton_iterations as f64 / s.equilibria.max(1) as f64,
                 s.tangent_assemblies,
@@ -823,6 +824,7 @@ fn write_summary_json(
         "direct_solves": s.direct_solves,
         "tangent_assemblies": s.tangent_assemblies,
         "cascade_rounds": s.cascade_rounds,
+        "inexact_passes": s.inexact_passes,
         "handbacks": s.handbacks,
         "linear_solver": s.linear_solver,
         "explicit_steps": s.mechanical_steps,

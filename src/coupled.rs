@@ -59,6 +59,10 @@ pub struct CoupledSummary {
     /// Newton: further rounds of damage passes that crack cascades took at one load level.
     #[serde(default)]
     pub cascade_rounds: u64,
+    /// Newton: passes inside cascades that stagnated short of the tolerance and had their
+    /// damage updated all the same.
+    #[serde(default)]
+    pub inexact_passes: u64,
     /// Fallbacks whose relaxation handed back to Newton once the cascade had arrested, and
     /// Newton then converged (the others relaxed to the tolerance).
     #[serde(default)]
@@ -156,6 +160,7 @@ impl CoupledSummary {
         self.direct_solves += st.direct_solves;
         self.tangent_assemblies += st.assemblies;
         self.cascade_rounds += st.cascade_rounds;
+        self.inexact_passes += st.inexact_passes;
         self.assembly_s += st.assembly_s;
         self.linear_s += st.linear_s;
     }

@@ -13,9 +13,12 @@
 //! staggered fixed point, monotonic because damage never decreases); a last solve then makes
 //! the state an equilibrium with the damage it reports. A crack cascade (unstable growth: the
 //! passes keep breaking joints at a constant load) goes on from where its passes are, in up
-//! to `CASCADE_ROUNDS` rounds of `max_passes`. A pass that finds no equilibrium (Newton
-//! giving up after `STALL_ITERATIONS` without progress, on the frozen law's kinks) is
-//! retried at a fraction of the load step (load sub-steps). A pass that fails at 1/1024 of
+//! to `CASCADE_ROUNDS` rounds of `max_passes`. A pass inside a cascade (a further round, or
+//! past `INEXACT_AFTER` passes) that stagnates (Newton giving up after `STALL_ITERATIONS`
+//! without progress, on the frozen law's kinks at the peaks ahead of the cracks) within
+//! `INEXACT_PASS` of equilibrium has its damage updated all the same (the cascade's last
+//! solve must meet the tolerance). Any other pass that finds no equilibrium is retried at a
+//! fraction of the load step (load sub-steps). A pass that fails at 1/1024 of
 //! the load step, or a cascade that does not settle, mean no quasi-static path from here:
 //! `converged = false`, and the caller carries the cascade on by the damped explicit
 //! relaxation, handing back to Newton once no damage grows.
@@ -142,6 +145,9 @@ pub struct EquilibriumStats {
     pub passes: u64,
     /// Further rounds of `max_passes` passes that crack cascades took at one load level.
     pub cascade_rounds: u64,
+    /// Passes inside a cascade that stagnated short of the tolerance, their damage updated
+    /// all the same.
+    pub inexact_passes: u64,
     /// Load sub-steps accepted.
     pub load_steps: u64,
     /// Linear solves by the direct factorisation (all of them with `direct`, else those after
@@ -980,14 +986,24 @@ fn settle_damage(
     solver: &mut NewtonSolver,
     time: f64,
     stats: &mut EquilibriumStats,
+    cascade: bool,
 ) -> Result<Settle, String> {
     let n = 3 * mech.n_tri;
     let nj = mech.joints.len();
     let mut broke_total = 0usize;
-    for _ in 0..solver.settings.max_passes {
+    for k in 0..solver.settings.max_passes {
         stats.passes += 1;
         let (px, py) = (mech.x[..n].to_vec(), mech.y[..n].to_vec());
-        let ok = newton_pass(comm, mech, solver, time, stats)?;
+        let mut ok = newton_pass(comm, mech, solver, time, stats)?;
+        // this pass stopped short of the tolerance (inside a cascade)
+        let mut inexact = false;
+        if !ok && (cascade || k >= INEXACT_AFTER) && stats.residual <= INEXACT_PASS {
+            // a pass inside a cascade that stagnates near equilibrium (the frozen law's
+            // kinks at the peaks ahead of the cracks): its damage update goes on from there
+            ok = true;
+            inexact = true;
+            stats.inexact_passes += 1;
+        }
         if !ok {
             // no equilibrium found: back to the pass's start, no damage committed from a
             // state that is not an equilibrium
@@ -1025,6 +1041,11 @@ fn settle_damage(
                 mech.x[..n].copy_from_slice(&qx);
                 mech.y[..n].copy_from_slice(&qy);
                 mech.compute_forces(comm, time);
+                if inexact {
+                    // no equilibrium at the end: the cascade's passes go on
+                    mech.frozen_damage = false;
+                    return Ok(Settle::Failed(broke_total));
+                }
             }
             mech.frozen_damage = false;
             return Ok(Settle::Settled(broke_total));
@@ -1032,6 +1053,16 @@ fn settle_damage(
     }
     Ok(Settle::RanOut(broke_total))
 }
+
+/// Relative residual up to which a pass inside a crack cascade that stagnates is accepted for
+/// its damage update (not as the cascade's end: that needs the tolerance).
+const INEXACT_PASS: f64 = 1e-2;
+
+/// Passes of a load step after which it counts as a crack cascade whose stagnating passes may
+/// be inexact. Short runs of passes stay exact: accepting them from the second pass on made
+/// the adaptive heat steps of a bursting plate depend on the rank count (the inexact verdict
+/// sits at the solver tolerance's noise), 26 against 34 heat steps on 1 and 2 ranks.
+const INEXACT_AFTER: usize = 20;
 
 /// Smallest load sub-step (fraction of the step's load change) before Newton gives up.
 const MIN_LOAD_FRACTION: f64 = 1.0 / 1024.0;
@@ -1076,7 +1107,7 @@ pub fn newton_equilibrium(
         }
         let (px, py) = (mech.x[..n].to_vec(), mech.y[..n].to_vec());
         mech.move_supports(comm, dt_load, next - lambda);
-        let mut outcome = settle_damage(comm, mech, solver, time, &mut stats)?;
+        let mut outcome = settle_damage(comm, mech, solver, time, &mut stats, false)?;
         // a crack cascade at this load: its passes go on from where they are (a shorter load
         // step from the positions before would meet the grown damage far from equilibrium)
         let mut rounds = 1;
@@ -1087,7 +1118,7 @@ pub fn newton_equilibrium(
             broke_total += b;
             rounds += 1;
             stats.cascade_rounds += 1;
-            outcome = settle_damage(comm, mech, solver, time, &mut stats)?;
+            outcome = settle_damage(comm, mech, solver, time, &mut stats, true)?;
         }
         match outcome {
             Settle::RanOut(b) => {
