@@ -8,3 +8,6 @@ export OMPI_MCA_rmaps_base_oversubscribe=1
 # quiet OpenMPI's warnings about missing high-speed networks on laptops and CI
 export OMPI_MCA_btl="self,vader,tcp"
 export OMPI_MCA_btl_vader_single_copy_mechanism=none
+# one BLAS thread per rank where a threaded OpenBLAS serves libblas.so.3 (scripts/setup installs
+# the serial one): the ranks and rayon's threads already fill the cores
+export OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-1}"

@@ -29,9 +29,14 @@ ROOT = Path(__file__).resolve().parent.parent
 CASE = ROOT / "cases" / "hollow_cylinder_cracking.toml"
 
 
-def case_at(size, out_dir):
-    """The main case's text with the element size and output directory replaced."""
+def case_at(size, out_dir, end=None):
+    """The main case's text with the element size, output directory and (given) end time
+    replaced."""
     text = CASE.read_text()
+    if end is not None:
+        text, n = re.subn(r"(?m)^end = .*$", f"end = {end}", text)
+        if n != 1:
+            sys.exit(f"{CASE}: expected one `end = ` line, found {n}")
     text, n = re.subn(r"(?m)^element_size = .*$", f"element_size = {size}", text)
     if n != 1:
         sys.exit(f"{CASE}: expected one `element_size = ` line, found {n}")
