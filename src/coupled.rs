@@ -1,29 +1,24 @@
-//! The coupled thermo-mechanical time loop (runs whenever mechanics is on), the sibling of
-//! `solver::run_thermal`. One quasi-static step: heat step -> triangle temperatures -> thermal
-//! load -> damped relaxation to equilibrium (forward positions, CST and joint forces, damped
-//! central difference, boundary conditions, global residual) -> fracture bookkeeping ->
-//! output. The dynamic mode is the same with one shared step and no relaxation loop. A scene
-//! without heat runs no heat solver.
+//! The mechanics of a run, the pieces the time loop (`crate::step`) calls: the mechanical
+//! problem of a scene, the thermal load, the quasi-static equilibrium (Newton, falling back
+//! to the damped relaxation), the explicit step's contact check, the energy guard, the crack
+//! closure's heat, the checkpoints and their restore, and the run's summary; `run_coupled`,
+//! a run with mechanics (the loop with the scene's heat, if any).
 
 use crate::bookkeeping::split_thermal_nodes;
-use crate::case::{Coupling, Equilibrium, LinearSolver, MechanicsSetup, Scene, Scheme};
+use crate::case::{Coupling, LinearSolver, MechanicsSetup, Scene};
 use crate::checkpoint::{CheckpointPlan, CheckpointState, Scalars};
 use crate::comm::Comm;
 use crate::contact::narrow::ContactLaw;
 use crate::contact::set::ContactSettings;
 use crate::mechanics::joint::{BreakContext, BreakEvent, BreakMode};
 use crate::mechanics::material::{ElasticConstants, JointMaterial};
-use crate::mechanics::newton::{
-    newton_equilibrium, EquilibriumStats, NewtonSettings, NewtonSolver,
-};
+use crate::mechanics::newton::{newton_equilibrium, EquilibriumStats, NewtonSolver};
 use crate::mechanics::problem::{MechanicalEnergy, MechanicalProblem, MechanicalSettings};
-use crate::solver::{
-    assemble, controlled_theta_step, output_times, step_controller, step_towards,
-    thermal_time_step, theta_of, Overrides,
-};
+use crate::solver::{assemble, Overrides};
+use crate::step::{Run, RunOptions};
 use crate::subdomain::Subdomain;
 use crate::thermal::problem::ThermalProblem;
-use crate::thermal::solve::{HeatLedger, SolverSettings, ThetaWork};
+use crate::thermal::solve::HeatLedger;
 use crate::thermal::{StepController, StepLog};
 use std::time::Instant;
 
@@ -499,12 +494,12 @@ pub fn thermal_load(mech: &mut MechanicalProblem, thermal: &ThermalProblem, t0: 
 /// that could have supplied energy (that work, the damped energy, the largest strain energy
 /// the thermal load can store when fully restrained, the energy at the start). A stable run
 /// stays within that (fracture only loses energy); an unstable step violates it by orders.
-struct EnergyGuard {
-    initial: Option<f64>,
+pub(crate) struct EnergyGuard {
+    pub(crate) initial: Option<f64>,
     /// Round-off floor of the imbalance: the strain energy of a strain of 1e-9 everywhere,
     /// `1e-18 sum A E` (a body at rest and unloaded has only round-off energies, which must
     /// not stop it).
-    floor: f64,
+    pub(crate) floor: f64,
 }
 
 impl EnergyGuard {
@@ -521,7 +516,7 @@ impl EnergyGuard {
         comm.sum(local)
     }
 
-    fn check(
+    pub(crate) fn check(
         &mut self,
         comm: &Comm,
         mech: &mut MechanicalProblem,
@@ -576,7 +571,7 @@ impl EnergyGuard {
 /// Heat through contacts: each gap entry conducts with the contact conductance where its
 /// crack faces are pressed together (they overlap: opening < 0 at its end), else with the gap
 /// conductance (collective).
-fn update_crack_closure(comm: &Comm, th: &mut ThermalProblem, mech: &MechanicalProblem) {
+pub(crate) fn update_crack_closure(comm: &Comm, th: &mut ThermalProblem, mech: &MechanicalProblem) {
     if th.contact_conductance == th.gap_conductance {
         return;
     }
@@ -591,7 +586,7 @@ fn update_crack_closure(comm: &Comm, th: &mut ThermalProblem, mech: &MechanicalP
 
 /// Stops the run when contact found a fragment beyond the allowed region (every rank sees
 /// the same failure).
-fn contact_check(mech: &MechanicalProblem, time: f64) -> Result<(), RunFailure> {
+pub(crate) fn contact_check(mech: &MechanicalProblem, time: f64) -> Result<(), RunFailure> {
     match mech.contact.as_ref().and_then(|c| c.failure.as_ref()) {
         Some(msg) => Err(RunFailure {
             msg: format!(
@@ -606,7 +601,7 @@ fn contact_check(mech: &MechanicalProblem, time: f64) -> Result<(), RunFailure> 
 
 /// Refuses a contact penalty that makes the mechanical step tiny, or a dynamic run that
 /// would take an unreasonable number of steps, with the numbers and what to change.
-fn check_step_cost(
+pub(crate) fn check_step_cost(
     comm: &Comm,
     scene: &Scene,
     mech: &MechanicalProblem,
@@ -722,19 +717,19 @@ fn relax(
 
 /// The quasi-static equilibrium of a run: Newton when it has a solver, falling back to the
 /// damped relaxation where Newton fails; the relaxation alone otherwise.
-struct EquilibriumSolver<'a> {
-    me: &'a MechanicsSetup,
-    newton: Option<NewtonSolver>,
+pub(crate) struct EquilibriumSolver<'a> {
+    pub(crate) me: &'a MechanicsSetup,
+    pub(crate) newton: Option<NewtonSolver>,
     /// Step and stable limit of the relaxation.
-    dt_m: f64,
-    limit: f64,
+    pub(crate) dt_m: f64,
+    pub(crate) limit: f64,
 }
 
 impl EquilibriumSolver<'_> {
     /// Brings the mechanics to equilibrium after the loads changed (prescribed components
     /// move by their velocity times `dt_load`); counts everything into the summary.
     #[allow(clippy::too_many_arguments)]
-    fn solve(
+    pub(crate) fn solve(
         &mut self,
         comm: &Comm,
         mech: &mut MechanicalProblem,
@@ -804,7 +799,11 @@ impl EquilibriumSolver<'_> {
 }
 
 /// The adaptive joints' activation counts into the summary (collective).
-fn count_activations(comm: &Comm, mech: &MechanicalProblem, summary: &mut CoupledSummary) {
+pub(crate) fn count_activations(
+    comm: &Comm,
+    mech: &MechanicalProblem,
+    summary: &mut CoupledSummary,
+) {
     summary.joint_mode = match mech.ties {
         Some(_) => "adaptive".into(),
         None => "penalty".into(),
@@ -821,7 +820,7 @@ fn count_activations(comm: &Comm, mech: &MechanicalProblem, summary: &mut Couple
 /// continuum of the tie nodes the multigrid needs 10-12 iterations per Newton step and beats
 /// MUMPS from 14k triangles on (thermoelastic cylinder: 0.18 s against 0.19 s at 14k, 3.0 s
 /// against 5.2 s at 218k; BENCHMARKS.md).
-fn direct_linear_solves(choice: LinearSolver, triangles: u64, tied: bool) -> bool {
+pub(crate) fn direct_linear_solves(choice: LinearSolver, triangles: u64, tied: bool) -> bool {
     match choice {
         LinearSolver::Direct => true,
         LinearSolver::Krylov => false,
@@ -830,9 +829,9 @@ fn direct_linear_solves(choice: LinearSolver, triangles: u64, tied: bool) -> boo
     }
 }
 
-/// Runs a scene with mechanics on this rank's subdomain (collective). When joints break, the
-/// thermal nodes across them are split on the ranks that hold them (`crate::bookkeeping`).
-#[allow(clippy::too_many_arguments)]
+/// Runs a scene with mechanics on this rank's subdomain (collective): the time loop of
+/// `crate::step` with the scene's heat and mechanics. When joints break, the thermal nodes
+/// across them are split on the ranks that hold them (`crate::bookkeeping`).
 pub fn run_coupled(
     comm: &Comm,
     scene: &Scene,
@@ -842,455 +841,36 @@ pub fn run_coupled(
     observer: &mut CoupledObserver,
     run_control: &mut RunControl,
 ) -> Result<CoupledSummary, RunFailure> {
-    let me = scene
+    scene
         .mechanics
         .as_ref()
         .ok_or("the case has no mechanics")?;
-    let start = Instant::now();
-    let mut mech = assemble_mechanics(comm, scene, sub)?;
-    let limit = mech.stable_time_step(comm);
-    let dt_m = match me.time_step {
-        Some(dt) if dt > limit && me.check_time_step => {
-            return Err(format!(
-                "{}: mechanics.time_step = {dt:e} s is above the stable limit {limit:.6e} s \
-                 (element size, modulus, joint penalty and damping): use at most that",
-                scene.file.display()
-            )
-            .into())
-        }
-        Some(dt) => dt,
-        None => me.safety / 0.85 * limit,
+    let observer = &mut |t: f64, th: Option<&ThermalProblem>, m: Option<&mut MechanicalProblem>| {
+        observer(t, th, m.expect("mechanics runs"))
     };
-    check_step_cost(comm, scene, &mech, limit, dt_m)?;
-    let mut thermal = match &scene.thermal {
-        Some(_) => Some(assemble(comm, scene, sub)?),
-        None => None,
-    };
-    // the thermal topology the bookkeeping splits as joints break (mechanics keeps `sub`)
-    let mut topo = thermal.as_ref().map(|_| sub.clone());
-    let tied = mech.ties.is_some();
-    let newton = match (me.coupling, me.equilibrium) {
-        (Coupling::QuasiStatic, Equilibrium::Newton) => Some(NewtonSolver::new(
-            comm,
-            &mut mech,
-            NewtonSettings {
-                tolerance: me.residual_tolerance,
-                max_iterations: me.max_newton_iterations,
-                damage_tolerance: me.damage_tolerance,
-                max_passes: me.max_damage_passes,
-                reuse_tangent: me.reuse_tangent,
-                direct: direct_linear_solves(me.linear_solver, sub.n_triangles_global, tied),
-                ..Default::default()
-            },
-        )?),
-        _ => None,
-    };
-    let mut summary = CoupledSummary {
-        coupling: match me.coupling {
-            Coupling::QuasiStatic => "quasi_static".into(),
-            Coupling::Dynamic => "dynamic".into(),
-        },
-        equilibrium: match (me.coupling, me.equilibrium) {
-            (Coupling::Dynamic, _) => "none".into(),
-            (_, Equilibrium::Newton) => "newton".into(),
-            (_, Equilibrium::Relaxation) => "relaxation".into(),
-        },
-        linear_solver: match &newton {
-            Some(n) if n.settings.direct => "direct".into(),
-            Some(_) => "krylov".into(),
-            None => String::new(),
-        },
-        mechanical_time_step: dt_m,
-        mechanical_stable_limit: limit,
-        ..Default::default()
-    };
-    let mut equilibrium = EquilibriumSolver {
-        me,
-        newton,
-        dt_m,
-        limit,
-    };
-    let t0 = me.reference_temperature;
-    if let Some(th) = &thermal {
-        thermal_load(&mut mech, th, t0);
-    }
-    let times = output_times(scene, &[]);
-    let ae: f64 = (0..mech.n_tri)
-        .map(|t| mech.geom.area[t] * mech.mats[mech.tri_mat[t] as usize].young)
-        .sum();
-    let mut guard = EnergyGuard {
-        initial: None,
-        floor: 1e-18 * comm.sum(ae),
-    };
-    // joints broken since the thermal topology was last rebuilt (this rank's view), and the
-    // crack events (owned joints) the bookkeeping has split thermal nodes across
-    let mut broke = 0usize;
-    let mut events_split = 0usize;
-    // the next heat step builds the heat matrix of the new topology (timed for the summary)
-    let mut matrix_pending = false;
-    let mut ledger = HeatLedger::default();
-    let mut work = ThetaWork::default();
-
-    // the thermal step (quasi-static) or the shared step (dynamic)
-    let (mut dt, theta) = match (me.coupling, &scene.thermal, thermal.as_mut()) {
-        (Coupling::QuasiStatic, Some(ts), Some(th)) => {
-            let dt = match ts.scheme {
-                Scheme::Steady => {
-                    let st = SolverSettings {
-                        tolerance: ts.tolerance,
-                        max_iterations: ts.max_iterations,
-                    };
-                    let r = th.steady_solve(comm, 0.0, st)?;
-                    if !r.converged {
-                        return Err(format!(
-                            "steady heat solve did not converge (relative residual {:.3e})",
-                            r.relative_residual
-                        )
-                        .into());
-                    }
-                    thermal_load(&mut mech, th, t0);
-                    f64::INFINITY
-                }
-                _ => thermal_time_step(comm, scene, ts, ts.scheme, overrides, th)?.0,
-            };
-            (dt, theta_of(ts.scheme))
-        }
-        (_, ts, _) => (dt_m, ts.as_ref().map(|t| theta_of(t.scheme)).unwrap_or(0.0)),
-    };
-    // dynamic: the heat, a million times slower than the waves, advances every few
-    // mechanical steps (its own step, at most the explicit limit)
-    let mut clock = HeatClock::every_step();
-    if let (Coupling::Dynamic, Some(ts), Some(th)) = (me.coupling, &scene.thermal, thermal.as_mut())
-    {
-        if ts.scheme != Scheme::Steady {
-            let dt_heat = thermal_time_step(comm, scene, ts, ts.scheme, overrides, th)?.0;
-            clock.every = heat_interval(dt_heat, dt_m);
-        }
-    }
-    summary.heat_interval = clock.every;
-    summary.thermal_time_step = match thermal.is_some() {
-        true => dt * clock.every as f64,
-        false => 0.0,
-    };
-    let mut progress = crate::progress::Progress::new(
-        comm,
+    let options = RunOptions {
+        overrides,
+        extra_times: &[],
         progress,
-        scene.end_time,
-        if dt.is_finite() {
-            (scene.end_time / dt).ceil() as u64
-        } else {
-            0
-        },
-    )
-    // quasi-static steps are equilibria, long and collective: check the clock at every one
-    .with_wall_check_every(match me.coupling {
-        Coupling::QuasiStatic => 1,
-        Coupling::Dynamic => 16,
-    });
-    let settings = scene.thermal.as_ref().map(|t| SolverSettings {
-        tolerance: t.tolerance,
-        max_iterations: t.max_iterations,
-    });
-    // error-controlled heat steps (quasi-static, implicit schemes)
-    let mut control = match (me.coupling, &scene.thermal, thermal.as_ref()) {
-        (Coupling::QuasiStatic, Some(ts), Some(th)) => {
-            step_controller(scene, ts, ts.scheme, overrides, th, 0.0)
-        }
-        _ => None,
+        mechanics: true,
     };
-
-    // initial state: equilibrium under the initial loads (quasi-static), then output; or
-    // the state of a checkpoint
-    let mut time = 0.0;
-    let mut next = 0;
-    let mut wall_before = 0.0;
-    if let Some(mut ck) = run_control.restart.take() {
-        let heat_history = std::mem::take(&mut ck.heat_history);
-        let heat_blind = ck.heat_blind.take();
-        let s = restore(
-            comm,
-            scene,
-            topo.as_mut(),
-            ck,
-            &mut mech,
-            &mut thermal,
-            equilibrium.newton.as_mut(),
-        )?;
-        time = s.time;
-        // checkpoints are taken where the heat is current
-        clock.from = time;
-        events_split = mech.events.len();
-        // the outputs up to the checkpoint are written (the schedule may have changed)
-        next = times.iter().take_while(|&&t| t <= time).count();
-        dt = s.dt;
-        wall_before = s.wall_s;
-        ledger = HeatLedger {
-            stored_start: s.ledger[0],
-            boundary_in: s.ledger[1],
-            fixed_in: s.ledger[2],
-        };
-        guard.initial = s.guard_initial;
-        if let (Some(ctl), Some(th)) = (control.as_mut(), thermal.as_mut()) {
-            let states = heat_history
-                .iter()
-                .map(|c| th.nodes_from_corners(comm, c))
-                .collect();
-            let log = s.summary.adaptive.clone().unwrap_or_default();
-            ctl.restore(s.heat_history_times.clone(), states, dt, log);
-            if let Some(b) = &heat_blind {
-                let v = th.nodes_from_corners(comm, b);
-                ctl.set_blind(&v, th.n_owned);
-            }
-            // the closure the restore set is the checkpoint's, not a change
-            th.take_changed_nodes();
-        }
-        summary = CoupledSummary {
-            restarts: s.summary.restarts + 1,
-            ..s.summary
-        };
-    } else {
-        if me.coupling == Coupling::QuasiStatic {
-            equilibrium.solve(
-                comm,
-                &mut mech,
-                time,
-                0.0,
-                &mut guard,
-                &mut broke,
-                &mut summary,
-            )?;
-        } else {
-            mech.compute_forces(comm, time);
-        }
-        // the energy at the start, the baseline of the energy guard
-        let e0 = mech.energies(comm);
-        guard.initial = Some(
-            e0.kinetic + e0.elastic + e0.joint - e0.external_work + e0.damping - e0.contact_work,
-        );
-        while next < times.len() && times[next] <= 0.0 {
-            observer(0.0, thermal.as_ref(), &mut mech)?;
-            summary.outputs += 1;
-            next += 1;
-        }
+    let mut run = Run::start(comm, scene, sub, options, run_control, observer)?;
+    while !run.done() {
+        run.step(observer)?;
     }
-    // crack events so far (global), for the adaptive step's burst rule
-    let mut events_before = match control {
-        Some(_) => comm.sum_u64(mech.events.len() as u64),
-        None => 0,
-    };
-    let mut last_checkpoint = (time, Instant::now());
-    while next < times.len() {
-        let target = times[next];
-        // 1.-3. with adaptive heat steps, a step whose equilibrium broke more than `burst`
-        // joints is taken again shorter from the state before it
-        let step = loop {
-            let before = control
-                .as_ref()
-                .map(|c| (c.before_step(), mech.snapshot(), ledger, broke));
-            let before_load = match (&before, equilibrium.newton.as_ref()) {
-                (Some(_), Some(n)) => n.load_path().map(<[f64]>::to_vec),
-                _ => None,
-            };
-            let (step, t_new) = heat_and_mechanics(
-                comm,
-                &mut HeatPart {
-                    thermal: thermal.as_mut(),
-                    settings,
-                    control: control.as_mut(),
-                    ledger: &mut ledger,
-                    work: &mut work,
-                    theta,
-                    t0,
-                    clock: &mut clock,
-                },
-                &mut mech,
-                &mut equilibrium,
-                (time, target, dt),
-                &mut guard,
-                &mut broke,
-                &mut summary,
-            )?;
-            let (Some(ctl), Some((prev, snap, led, brk))) = (control.as_mut(), before) else {
-                break (step, t_new);
-            };
-            let events = comm.sum_u64(mech.events.len() as u64);
-            if ctl.burst(events - events_before, step) {
-                // back to the state before the step
-                if let Some(th) = thermal.as_mut() {
-                    th.temperature.copy_from_slice(prev.last_state());
-                }
-                ctl.retract(prev);
-                mech.restore_snapshot(comm, &snap);
-                if let Some(n) = equilibrium.newton.as_mut() {
-                    n.set_load_path(before_load);
-                }
-                (ledger, broke) = (led, brk);
-                continue;
-            }
-            events_before = events;
-            dt = ctl.dt;
-            break (step, t_new);
-        };
-        let step = {
-            time = step.1;
-            step.0
-        };
-        if let (true, Some(row)) = (matrix_pending, summary.bookkeeping_steps.last_mut()) {
-            row[6] = summary.heat_matrix_s;
-            matrix_pending = false;
-        }
-        summary.steps += 1;
-        progress.tick(comm, time, summary.steps, Some(mech.events.len() as u64));
-        // 4. fracture bookkeeping: split the thermal nodes across newly broken joints on the
-        // ranks that hold them, then assemble the thermal problem again
-        let check_now = me.coupling == Coupling::QuasiStatic || summary.steps.is_multiple_of(100);
-        let rebuild = thermal.is_some() && check_now && comm.any(broke > 0);
-        if let (true, Some(th), Some(topo)) = (rebuild, thermal.as_mut(), topo.as_mut()) {
-            let t_rebuild = Instant::now();
-            broke = 0;
-            let new: Vec<u64> = mech.events[events_split..]
-                .iter()
-                .map(|e| e.joint as u64)
-                .collect();
-            events_split = mech.events.len();
-            let split = split_thermal_nodes(comm, topo, &new);
-            let t_assembly = Instant::now();
-            let mut p = thermal_from_corners(comm, scene, topo, &th.corner_temperatures(), time)?;
-            let assembly_s = t_assembly.elapsed().as_secs_f64();
-            let joints = comm.sum_u64(new.len() as u64);
-            summary.split_joints += joints;
-            summary.bookkeeping_steps.push([
-                time,
-                joints as f64,
-                split.exchange_s,
-                split.rebind_s,
-                split.lists_s,
-                assembly_s,
-                0.0,
-            ]);
-            matrix_pending = theta > 0.0;
-            if theta == 0.0 {
-                dt = dt.min(0.9 * p.stable_time_step(comm));
-            }
-            if let Some(ctl) = control.as_mut() {
-                // the step history onto the new thermal nodes
-                ctl.restart_history();
-                ctl.remap(|v| p.nodes_from_corners(comm, &th.corners_of(v)));
-            }
-            *th = p;
-            summary.thermal_rebuilds += 1;
-            summary.bookkeeping_s += t_rebuild.elapsed().as_secs_f64();
-        }
-        // heat through the crack faces that touch now
-        if let Some(th) = thermal.as_mut() {
-            update_crack_closure(comm, th, &mech);
-        }
-        // 5. output
-        if time >= target {
-            guard.check(comm, &mut mech, time, step, limit)?;
-            observer(time, thermal.as_ref(), &mut mech)?;
-            summary.outputs += 1;
-            next += 1;
-        }
-        // 6. checkpoint: on a stop signal, and every checkpoint_interval (simulated) or
-        // checkpoint_wall (wall-clock) seconds; only where the thermal topology is current
-        if let (Some(plan), true) = (&run_control.checkpoints, check_now) {
-            let signal = match run_control.stop_on_signal {
-                true => comm.max_u64(crate::signals::requested().unwrap_or(0) as u64),
-                false => 0,
-            };
-            let sim_due = plan
-                .interval
-                .is_some_and(|i| time - last_checkpoint.0 >= i * (1.0 - 1e-12));
-            let wall_due = plan
-                .wall
-                .is_some_and(|w| comm.any(last_checkpoint.1.elapsed().as_secs_f64() >= w));
-            if signal > 0 || sim_due || wall_due {
-                let t_checkpoint = Instant::now();
-                summary.checkpoints += 1;
-                summary.wall_s = wall_before + start.elapsed().as_secs_f64();
-                count_activations(comm, &mech, &mut summary);
-                summary.adaptive = control.as_ref().map(|c| c.log.clone());
-                let loop_state = LoopState {
-                    time,
-                    dt,
-                    ledger: &ledger,
-                    guard_initial: guard.initial,
-                    summary: &summary,
-                    control: control.as_ref(),
-                };
-                let path = write_checkpoint(
-                    comm,
-                    plan,
-                    sub,
-                    &run_control.case_text,
-                    &mut mech,
-                    thermal.as_ref(),
-                    equilibrium.newton.as_ref(),
-                    loop_state,
-                )?;
-                summary.last_checkpoint = Some(path);
-                summary.checkpoint_s += t_checkpoint.elapsed().as_secs_f64();
-                last_checkpoint = (time, Instant::now());
-                if signal > 0 {
-                    summary.interrupted = Some(signal as i32);
-                    break;
-                }
-            }
-        }
-    }
-    progress.finish();
-    summary.adaptive = control.map(|c| c.log);
-    summary.end_time = time;
-    count_activations(comm, &mech, &mut summary);
-    summary.energy = mech.energies(comm);
-    summary.broken_joints = comm.sum_u64(mech.broken_owned().len() as u64);
-    summary.broken_length = comm.sum(
-        (0..mech.joints.len())
-            .filter(|&j| mech.state.broken[j] && (mech.joint_tri[j][0] as usize) < mech.n_tri)
-            .map(|j| mech.joints.h[j])
-            .sum(),
-    );
-    summary.crack_events = gather_events(comm, &mech);
-    summary.contact = mech.contact.as_ref().map(|c| {
-        let participants = comm.sum_u64(c.participants.len() as u64);
-        ContactSummary {
-            participants,
-            share: participants as f64 / sub.n_triangles_global as f64,
-            rebuilds: comm.max_u64(c.stats.rebuilds),
-            pairs: comm.sum_u64(c.stats.pairs as u64),
-            touching: comm.sum_u64(c.stats.touching as u64),
-            ghosts: comm.sum_u64(c.stats.ghosts as u64),
-            work: summary.energy.contact_work,
-        }
-    });
-    summary.wall_s = wall_before + start.elapsed().as_secs_f64();
-    Ok(summary)
-}
-
-/// The heat side of one coupled step: the problem, its solver settings, the adaptive step's
-/// controller and the loop's heat accounts.
-struct HeatPart<'a> {
-    thermal: Option<&'a mut ThermalProblem>,
-    settings: Option<SolverSettings>,
-    control: Option<&'a mut StepController>,
-    ledger: &'a mut HeatLedger,
-    work: &'a mut ThetaWork,
-    theta: f64,
-    t0: f64,
-    clock: &'a mut HeatClock,
+    Ok(run.finish().summary)
 }
 
 /// When the heat advances in dynamic coupling: at every `every`-th shared step (and on
 /// reaching an output time), from `from`, the time the temperatures are at.
 #[derive(Clone, Copy, Debug)]
-struct HeatClock {
-    every: u64,
-    from: f64,
+pub(crate) struct HeatClock {
+    pub(crate) every: u64,
+    pub(crate) from: f64,
 }
 
 impl HeatClock {
-    fn every_step() -> Self {
+    pub(crate) fn every_step() -> Self {
         HeatClock {
             every: 1,
             from: 0.0,
@@ -1309,93 +889,9 @@ pub fn heat_interval(dt_heat: f64, dt_mech: f64) -> u64 {
         .unwrap_or(1)
 }
 
-/// Steps 1-3 of a coupled step from `time` towards `target` (step `dt`, or the controller's):
-/// heat (an adaptive step is taken again shorter until its error estimate passes), the thermal
-/// load, and the mechanics (quasi-static equilibrium or one explicit step). Returns the step
-/// taken and the time reached. Collective.
-#[allow(clippy::too_many_arguments)]
-fn heat_and_mechanics(
-    comm: &Comm,
-    heat: &mut HeatPart<'_>,
-    mech: &mut MechanicalProblem,
-    equilibrium: &mut EquilibriumSolver<'_>,
-    (time, target, dt): (f64, f64, f64),
-    guard: &mut EnergyGuard,
-    broke: &mut usize,
-    summary: &mut CoupledSummary,
-) -> Result<(f64, f64), RunFailure> {
-    let (mut step, mut reaches_target) = step_towards(time, target, dt);
-    let heat_start = Instant::now();
-    // dynamic coupling with a heat interval: the heat catches up at every `every`-th shared
-    // step (counted over the run, so the heat is current at every 100th) and at output times,
-    // from where its temperatures are; otherwise it takes this step's (or the controller's)
-    let clock = &mut *heat.clock;
-    let sub_cycled = clock.every > 1;
-    let t_end = if reaches_target { target } else { time + step };
-    let due = !sub_cycled || (summary.steps + 1).is_multiple_of(clock.every) || reaches_target;
-    if let (true, Some(th), Some(st)) = (due, heat.thermal.as_deref_mut(), heat.settings) {
-        let (from, h) = match sub_cycled {
-            true => (clock.from, t_end - clock.from),
-            false => (time, step),
-        };
-        if heat.theta == 0.0 {
-            th.explicit_step(comm, from, h, heat.ledger);
-        } else {
-            let (control, until, want) = match sub_cycled {
-                true => (None, t_end, h),
-                false => (heat.control.as_deref_mut(), target, dt),
-            };
-            let (s, reaches, r) = controlled_theta_step(
-                comm,
-                th,
-                control,
-                from,
-                until,
-                want,
-                heat.theta,
-                st,
-                heat.ledger,
-                heat.work,
-            )?;
-            if !sub_cycled {
-                (step, reaches_target) = (s, reaches);
-            }
-            summary.heat_matrix_s = r.assembly_s + r.setup_s;
-            if !r.converged {
-                return Err(format!(
-                    "CG did not converge at t = {from:e} s (relative residual {:.3e})",
-                    r.relative_residual
-                )
-                .into());
-            }
-        }
-        thermal_load(mech, th, heat.t0);
-        if sub_cycled {
-            clock.from = t_end;
-        }
-    }
-    summary.heat_s += heat_start.elapsed().as_secs_f64();
-    let time = if reaches_target { target } else { time + step };
-    match equilibrium.me.coupling {
-        Coupling::QuasiStatic => {
-            equilibrium.solve(comm, mech, time, step, guard, broke, summary)?;
-        }
-        Coupling::Dynamic => {
-            mech.advance(comm, step);
-            *broke += mech.compute_forces(comm, time);
-            contact_check(mech, time)?;
-            summary.mechanical_steps += 1;
-            if summary.mechanical_steps.is_multiple_of(200) {
-                guard.check(comm, mech, time, step, equilibrium.limit)?;
-            }
-        }
-    }
-    Ok((step, time))
-}
-
 /// A thermal problem on `sub` whose temperatures are `corners` (3 per owned triangle, of the
 /// state before: a rebuild after breakage, a restart), fixed nodes at their value at `time`.
-fn thermal_from_corners(
+pub(crate) fn thermal_from_corners(
     comm: &Comm,
     scene: &Scene,
     sub: &Subdomain,
@@ -1414,18 +910,18 @@ fn thermal_from_corners(
 }
 
 /// The loop variables a checkpoint stores beside the fields.
-struct LoopState<'a> {
-    time: f64,
-    dt: f64,
-    ledger: &'a HeatLedger,
-    guard_initial: Option<f64>,
-    summary: &'a CoupledSummary,
-    control: Option<&'a StepController>,
+pub(crate) struct LoopState<'a> {
+    pub(crate) time: f64,
+    pub(crate) dt: f64,
+    pub(crate) ledger: &'a HeatLedger,
+    pub(crate) guard_initial: Option<f64>,
+    pub(crate) summary: &'a CoupledSummary,
+    pub(crate) control: Option<&'a StepController>,
 }
 
 /// Collective: the state of the run into a checkpoint of `plan`.
 #[allow(clippy::too_many_arguments)]
-fn write_checkpoint(
+pub(crate) fn write_checkpoint(
     comm: &Comm,
     plan: &CheckpointPlan,
     sub: &Subdomain,
@@ -1527,7 +1023,7 @@ fn write_checkpoint(
 /// positions forwarded, and (dynamic) the forces of the state evaluated, which changes
 /// nothing else: no step is taken and no friction increment is added.
 #[allow(clippy::too_many_arguments)]
-fn restore(
+pub(crate) fn restore(
     comm: &Comm,
     scene: &Scene,
     topo: Option<&mut Subdomain>,

@@ -21,6 +21,7 @@ pub mod signals;
 pub mod solve;
 pub mod solver;
 pub mod stars;
+pub mod step;
 pub mod subdomain;
 pub mod thermal;
 pub mod thermal_lists;

@@ -1,11 +1,12 @@
-//! The heat-only time loop: assemble the heat problem of the subdomain, then march it
-//! (explicit or theta scheme, fixed or error-controlled steps) or solve it steady, handing the
-//! state to an observer at every output time. Also the pieces the coupled loop
-//! (`crate::coupled`) shares: the heat step's choice and one controlled implicit heat step.
+//! The heat side of a run: the heat problem of a subdomain, the heat step's choice, one
+//! controlled implicit heat step, the output times; and `run_thermal`, a heat-only run (the
+//! time loop of `crate::step` without mechanics) with its summary.
 
 use crate::case::{Scene, Scheme, ThermalSetup};
 use crate::comm::Comm;
-use crate::progress::Progress;
+use crate::coupled::RunControl;
+use crate::mechanics::problem::MechanicalProblem;
+use crate::step::{Run, RunOptions};
 use crate::subdomain::Subdomain;
 use crate::thermal::problem::ThermalProblem;
 use crate::thermal::solve::{CgResult, HeatLedger, SolverSettings, ThetaWork};
@@ -242,7 +243,8 @@ pub fn step_controller(
     })
 }
 
-/// Runs the thermal part of a scene on this rank's subdomain (collective).
+/// Runs the thermal part of a scene on this rank's subdomain (collective): the time loop of
+/// `crate::step` without mechanics.
 pub fn run_thermal(
     comm: &Comm,
     scene: &Scene,
@@ -257,108 +259,51 @@ pub fn run_thermal(
         .as_ref()
         .ok_or("the case has no thermal set-up")?;
     let scheme = overrides.scheme.unwrap_or(th.scheme);
-    let settings = SolverSettings {
-        tolerance: th.tolerance,
-        max_iterations: th.max_iterations,
-    };
-    let mut p = assemble(comm, scene, sub)?;
     let start = Instant::now();
+    let observer = &mut |t: f64, p: Option<&ThermalProblem>, _: Option<&mut MechanicalProblem>| {
+        observer(t, p.expect("heat runs"))
+    };
+    let options = RunOptions {
+        overrides,
+        extra_times,
+        progress,
+        mechanics: false,
+    };
+    let mut control = RunControl::default();
+    let mut run =
+        Run::start(comm, scene, sub, options, &mut control, observer).map_err(|f| f.msg)?;
+    while !run.done() {
+        run.step(observer).map_err(|f| f.msg)?;
+    }
+    let done = run.finish();
+    let (s, ledger, heat) = (done.summary, done.ledger, done.heat);
+    let mut p = done.thermal.expect("heat runs");
     let mut summary = RunSummary {
         scheme: scheme.name().into(),
+        steps: s.steps,
+        end_time: s.end_time,
+        time_step: heat.time_step,
+        stable_limit: heat.stable_limit,
+        cg_iterations: heat.cg_iterations,
+        outputs: s.outputs,
+        adaptive: s.adaptive,
         ..Default::default()
     };
-    if scheme == Scheme::Steady {
-        let res = p.steady_solve(comm, 0.0, settings)?;
-        if !res.converged {
-            return Err(format!(
-                "steady solve did not converge: relative residual {:.3e} after {} iterations \
-                 (tolerance {:.1e}); raise thermal.max_iterations or the tolerance",
-                res.relative_residual, res.iterations, settings.tolerance
-            ));
+    match heat.steady {
+        Some(res) => {
+            summary.cg_iterations = res.iterations as u64;
+            let (net, total) = p.steady_balance(comm);
+            summary.heat_in = total;
+            summary.heat_imbalance = if total > 0.0 { net.abs() / total } else { 0.0 };
         }
-        summary.cg_iterations = res.iterations as u64;
-        observer(0.0, &p)?;
-        summary.outputs = 1;
-        let (net, total) = p.steady_balance(comm);
-        summary.heat_in = total;
-        summary.heat_imbalance = if total > 0.0 { net.abs() / total } else { 0.0 };
-        summary.wall_s = start.elapsed().as_secs_f64();
-        finish_stats(&mut summary, &p, comm);
-        return Ok((summary, p));
-    }
-
-    let (dt, limit) = thermal_time_step(comm, scene, th, scheme, overrides, &mut p)?;
-    summary.stable_limit = limit;
-    summary.time_step = dt;
-    let theta = theta_of(scheme);
-    let times = output_times(scene, extra_times);
-    let end = scene.end_time;
-    let n_est = (end / dt).ceil() as u64;
-    let mut progress = Progress::new(comm, progress, end, n_est);
-    let mut ledger = HeatLedger {
-        stored_start: p.stored_heat(comm),
-        ..Default::default()
-    };
-    let mut work = ThetaWork::default();
-    let mut time = 0.0;
-    let mut next = 0;
-    while next < times.len() && times[next] <= 0.0 {
-        observer(times[next], &p)?;
-        summary.outputs += 1;
-        next += 1;
-    }
-    let mut control = step_controller(scene, th, scheme, overrides, &p, 0.0);
-    while next < times.len() {
-        let target = times[next];
-        let (mut step, mut reaches_target) = step_towards(time, target, dt);
-        if scheme == Scheme::Explicit {
-            p.explicit_step(comm, time, step, &mut ledger);
-        } else {
-            let (s, r, res) = controlled_theta_step(
-                comm,
-                &mut p,
-                control.as_mut(),
-                time,
-                target,
-                dt,
-                theta,
-                settings,
-                &mut ledger,
-                &mut work,
-            )?;
-            (step, reaches_target) = (s, r);
-            summary.cg_iterations += res.iterations as u64;
-            if !res.converged {
-                return Err(format!(
-                    "CG did not converge at t = {time:e} s: relative residual {:.3e} after {} \
-                     iterations (tolerance {:.1e})",
-                    res.relative_residual, res.iterations, settings.tolerance
-                ));
-            }
-        }
-        time = if reaches_target { target } else { time + step };
-        summary.steps += 1;
-        progress.tick(comm, time, summary.steps, None);
-        if time >= target {
-            let bad = comm.any(p.temperature[..p.n_owned].iter().any(|t| !t.is_finite()));
-            if bad {
-                return Err(format!(
-                    "the temperature became NaN or infinite by t = {time:e} s"
-                ));
-            }
-            observer(time, &p)?;
-            summary.outputs += 1;
-            next += 1;
+        None => {
+            let stored = p.stored_heat(comm);
+            summary.stored_heat_change = stored - ledger.stored_start;
+            summary.heat_in = ledger.boundary_in + ledger.fixed_in;
+            summary.heat_imbalance = ledger.imbalance(stored);
         }
     }
-    progress.finish();
-    summary.adaptive = control.map(|c| c.log);
     summary.wall_s = start.elapsed().as_secs_f64();
-    summary.end_time = time;
-    let stored = p.stored_heat(comm);
-    summary.stored_heat_change = stored - ledger.stored_start;
-    summary.heat_in = ledger.boundary_in + ledger.fixed_in;
-    summary.heat_imbalance = ledger.imbalance(stored);
     finish_stats(&mut summary, &p, comm);
     Ok((summary, p))
 }
