@@ -533,7 +533,9 @@ impl<'a> Run<'a> {
             }
             heat_advanced = true;
         }
-        self.summary.heat_s += heat_start.elapsed().as_secs_f64();
+        if self.thermal.is_some() {
+            self.summary.heat_s += heat_start.elapsed().as_secs_f64();
+        }
         let time = if reaches_target { target } else { time + step };
         Ok(Taken {
             dt: step,
@@ -544,11 +546,11 @@ impl<'a> Run<'a> {
 
     /// The triangles' temperature rise from the heat just taken (the thermal load).
     fn triangle_temperatures(&mut self, step: Taken) {
-        let start = Instant::now();
         if let (true, Some(m), Some(th)) = (step.heat_advanced, self.mech.as_mut(), &self.thermal) {
+            let start = Instant::now();
             thermal_load(&mut m.problem, th, self.heat.t0);
+            self.summary.heat_s += start.elapsed().as_secs_f64();
         }
-        self.summary.heat_s += start.elapsed().as_secs_f64();
     }
 
     /// The mechanics at the new time: the quasi-static equilibrium, or one explicit step.

@@ -1,11 +1,13 @@
 //! `fdemtm bench --contact`: contact detection (rebuild, broad phase), pair forces and the
 //! mechanical step with contact, on a granular (every joint broken) and an intact unit square,
-//! against the same square without contact.
+//! against the same square without contact; its steps are the run's explicit step
+//! (`crate::step::explicit_step`).
 
 use super::{rss_bytes, unit_square};
 use crate::case::load_str;
 use crate::comm::Comm;
 use crate::model::distribute;
+use crate::step::explicit_step;
 use serde::Serialize;
 use std::path::Path;
 use std::time::Instant;
@@ -193,6 +195,11 @@ fields = false
             }
         }
         let dt = 0.5 / 0.85 * mech.stable_time_step(comm);
+        // the step stops where contact found a fragment beyond the allowed region
+        let failure = |m: &crate::mechanics::problem::MechanicalProblem| {
+            let f = m.contact.as_ref().and_then(|c| c.failure.clone());
+            format!("contact bench ({case}): {}", f.unwrap_or_default())
+        };
         comm.barrier();
         // first build
         mech.compute_forces(comm, 0.0);
@@ -238,22 +245,17 @@ fields = false
         // settle (granular only), then timed steps
         let settle_steps = if case == "granular" { settle } else { 0 };
         for _ in 0..settle_steps {
-            mech.advance(comm, dt);
-            mech.compute_forces(comm, 0.0);
+            explicit_step(comm, &mut mech, 0.0, dt).map_err(|_| failure(&mech))?;
         }
         let before = mech.contact.as_ref().map(|c| c.stats).unwrap_or_default();
         mech.timers = Default::default();
         comm.barrier();
         let t0 = Instant::now();
         for k in 0..steps {
-            mech.advance(comm, dt);
-            mech.compute_forces(comm, (k + 1) as f64 * dt);
+            explicit_step(comm, &mut mech, (k + 1) as f64 * dt, dt).map_err(|_| failure(&mech))?;
         }
         comm.barrier();
         let wall = t0.elapsed().as_secs_f64();
-        if let Some(f) = mech.contact.as_ref().and_then(|c| c.failure.clone()) {
-            return Err(format!("contact bench ({case}): {f}"));
-        }
         let end = mech.contact.as_ref().map(|c| c.stats).unwrap_or_default();
         let kernel = kernel_split(&mech, dt);
         let st = steps.max(1) as f64;

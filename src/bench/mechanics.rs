@@ -1,14 +1,15 @@
 //! `fdemtm bench --mechanics`: the coupled mechanical step (heat + CST + joints + integration)
-//! per phase on a generated unit square; `--mechanics-only`: the peer comparison of explicit
+//! per phase on a generated unit square, steps of the run's own time loop (`crate::step`); `--mechanics-only`: the peer comparison of explicit
 //! FDEM codes, mechanics alone (joints on every inner edge, no heat, no contact) on a
 //! structured block of N x N cells, two triangles per cell, bottom fixed, top pushed down.
 
 use super::{rss_bytes, unit_square};
 use crate::case::load_str;
 use crate::comm::Comm;
+use crate::coupled::RunControl;
 use crate::model::distribute;
-use crate::solver::assemble;
-use crate::thermal::solve::HeatLedger;
+use crate::solver::Overrides;
+use crate::step::{Run, RunOptions};
 use serde::Serialize;
 use std::path::Path;
 use std::time::Instant;
@@ -87,6 +88,7 @@ value = 393.15
 plane = "stress"
 coupling = "dynamic"
 damping = 0.1
+safety = 0.5
 [[mechanics.boundary]]
 name = "left"
 type = "fixed"
@@ -100,7 +102,7 @@ end = 1.0
 fields = false
 "#
     );
-    time_steps(comm, "coupled", &text, steps, true, json)
+    time_steps(comm, "coupled", &text, steps, json)
 }
 
 /// Mechanics alone on a structured block of `n x n` cells (`n = round(sqrt(triangles / 2))`)
@@ -134,6 +136,7 @@ allow_large = true
 plane = "stress"
 coupling = "dynamic"
 damping = 0.0
+safety = 0.5
 [[mechanics.boundary]]
 name = "bottom"
 type = "fixed"
@@ -151,7 +154,7 @@ fields = false
         true => format!("{text}[fracture]\njoints = \"adaptive\"\n"),
         false => text,
     };
-    time_steps(comm, "mechanics_only", &text, steps, false, json)
+    time_steps(comm, "mechanics_only", &text, steps, json)
 }
 
 /// The rock of both scenes (a granite-like material; heat and expansion keys where used).
@@ -168,50 +171,46 @@ fracture_energy_mode1 = 20.0
 fracture_energy_mode2 = 100.0
 "#;
 
-/// Sets the scene up and times `steps` mechanical steps at half the stable step.
+/// Sets the scene up and times `steps` steps of the run's time loop (`crate::step`), dynamic
+/// at half the stable mechanical step (`mechanics.safety = 0.5` in the scenes).
 fn time_steps(
     comm: &Comm,
     scene_name: &str,
     text: &str,
     steps: usize,
-    heat: bool,
     json: Option<&Path>,
 ) -> Result<MechBenchResult, String> {
     let scene = load_str(text, Path::new("bench_mechanics.toml")).map_err(|e| e.to_string())?;
     let (sub, _) = distribute(comm, &scene, None)?;
-    let mut th = match heat {
-        true => Some(assemble(comm, &scene, &sub)?),
-        false => None,
+    let options = RunOptions {
+        overrides: &Overrides::default(),
+        extra_times: &[],
+        progress: false,
+        mechanics: true,
     };
-    let mut mech = crate::coupled::assemble_mechanics(comm, &scene, &sub)?;
-    let dt = 0.5 / 0.85 * mech.stable_time_step(comm);
-    let mut ledger = HeatLedger::default();
-    let mut heat_s = 0.0;
-    // the heat every `every` steps, as a dynamic coupled run takes it
-    let every = match th.as_mut() {
-        Some(p) => crate::coupled::heat_interval(0.9 * p.stable_time_step(comm), dt),
-        None => 1,
-    };
-    mech.compute_forces(comm, 0.0);
+    let mut control = RunControl::default();
+    let no_output = &mut |_: f64, _: Option<&_>, _: Option<&mut _>| Ok(());
+    let mut run =
+        Run::start(comm, &scene, &sub, options, &mut control, no_output).map_err(|f| f.msg)?;
     comm.barrier();
+    let mech = &mut run.mech.as_mut().expect("mechanics").problem;
     mech.timers = Default::default();
+    let heat_s0 = run.summary.heat_s;
     let cpu0 = cpu_seconds();
     let t0 = Instant::now();
-    for k in 0..steps {
-        if let (Some(th), true) = (th.as_mut(), (k as u64 + 1).is_multiple_of(every)) {
-            let th0 = Instant::now();
-            let h = every as f64 * dt;
-            th.explicit_step(comm, (k + 1) as f64 * dt - h, h, &mut ledger);
-            crate::coupled::thermal_load(&mut mech, th, 293.15);
-            heat_s += th0.elapsed().as_secs_f64();
+    for _ in 0..steps {
+        if run.done() {
+            break;
         }
-        mech.advance(comm, dt);
-        mech.compute_forces(comm, (k + 1) as f64 * dt);
+        run.step(no_output).map_err(|f| f.msg)?;
     }
     comm.barrier();
     let wall = t0.elapsed().as_secs_f64();
     let cpu = comm.sum(cpu_seconds() - cpu0);
     let st = steps.max(1) as f64;
+    let heat_s = run.summary.heat_s - heat_s0;
+    let (every, dt) = (run.summary.heat_interval, run.summary.mechanical_time_step);
+    let mech = run.finish().mech.expect("mechanics");
     let tm = mech.timers;
     let tri_steps = sub.n_triangles_global as f64 * st;
     let r = MechBenchResult {
