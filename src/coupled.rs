@@ -651,7 +651,8 @@ const HANDBACK_STEPS: u64 = 2000;
 /// broke into `broke`.
 /// With `handback`, it stops (not converged) as soon as no joint's damage grew by more than
 /// `damage_tolerance` (nor broke) over the last `HANDBACK_STEPS` steps: the cascade it was
-/// called for has arrested, and Newton finishes the equilibrium.
+/// called for has arrested, and Newton finishes the equilibrium. `each` sees the state after
+/// every force evaluation (diagnostics).
 #[allow(clippy::too_many_arguments)]
 fn relax(
     comm: &Comm,
@@ -663,6 +664,7 @@ fn relax(
     limit: &mut f64,
     broke: &mut usize,
     (handback, max_steps): (bool, usize),
+    each: &mut dyn FnMut(&MechanicalProblem, u64),
 ) -> Result<(u64, bool), RunFailure> {
     let mut k = 0u64;
     // the damage at the start of the quiet window, and the step it started
@@ -695,6 +697,7 @@ fn relax(
             }
         }
         *broke += mech.compute_forces(comm, time);
+        each(mech, k);
         contact_check(mech, time)?;
         if mech.take_step_change() {
             // adaptive joints: the first activated joint's penalty shortens the stable step
@@ -713,6 +716,39 @@ fn relax(
             guard.check(comm, mech, time, *dt, *limit)?;
         }
     }
+}
+
+/// The damped relaxation alone from the current state, with the step `dt`, to the relative
+/// residual `me.residual_tolerance` or `max_steps` steps (diagnostics of the verification
+/// cases); `each` sees the state after every force evaluation. Returns the steps taken.
+#[cfg(test)]
+pub(crate) fn relax_alone(
+    comm: &Comm,
+    mech: &mut MechanicalProblem,
+    me: &MechanicsSetup,
+    (time, mut dt): (f64, f64),
+    max_steps: usize,
+    each: &mut dyn FnMut(&MechanicalProblem, u64),
+) -> Result<u64, RunFailure> {
+    let mut guard = EnergyGuard {
+        initial: None,
+        floor: 0.0,
+    };
+    let mut limit = mech.stable_time_step(comm);
+    let b = &mut 0;
+    let (k, _) = relax(
+        comm,
+        mech,
+        me,
+        time,
+        &mut dt,
+        &mut guard,
+        &mut limit,
+        b,
+        (false, max_steps),
+        each,
+    )?;
+    Ok(k)
 }
 
 /// The quasi-static equilibrium of a run: Newton when it has a solver, falling back to the
@@ -770,6 +806,7 @@ impl EquilibriumSolver<'_> {
                 &mut self.limit,
                 broke,
                 (handback, budget),
+                &mut |_, _| {},
             )?;
             summary.mechanical_steps += k;
             relaxed += k as usize;

@@ -800,6 +800,7 @@ fn thermal_cracking(
 #[cfg(test)]
 mod diag {
     use super::cylinder;
+    use crate::case::MechanicsSetup;
     use crate::comm::Comm;
     use crate::coupled::assemble_mechanics;
     use crate::mechanics::problem::MechanicalProblem;
@@ -813,7 +814,7 @@ mod diag {
 
     /// The problem of `DIAG_CASE`, its relaxation step and tolerance, and the steady profile
     /// per triangle (1 at the heated surface, 0 at the other; `DIAG_OUTER` heats outside).
-    fn setup() -> (MechanicalProblem, f64, f64, Vec<f64>) {
+    fn setup() -> (MechanicalProblem, f64, MechanicsSetup, Vec<f64>) {
         let comm = Comm::Serial;
         let path = std::env::var("DIAG_CASE").unwrap_or_else(|_| {
             concat!(
@@ -841,29 +842,24 @@ mod diag {
                 }
             })
             .collect();
-        (mech, dt, me.residual_tolerance, prof)
+        (mech, dt, me.clone(), prof)
     }
 
-    /// Relaxes until the relative residual is below `tol` (as `coupled::relax`); calls `each`
-    /// after every force evaluation. Returns the steps.
+    /// Relaxes until the relative residual is below `tol` (the run's relaxation,
+    /// `coupled::relax`); calls `each` after every force evaluation. Returns the steps.
     fn relax(
         mech: &mut MechanicalProblem,
-        dt: f64,
-        tol: f64,
+        (me, dt, tol): (&MechanicsSetup, f64, f64),
         time: f64,
         each: &mut dyn FnMut(&MechanicalProblem, u64),
     ) -> u64 {
-        let comm = Comm::Serial;
-        let mut k = 0u64;
-        loop {
-            mech.compute_forces(&comm, time);
-            each(mech, k);
-            if (k.is_multiple_of(10) && mech.relative_residual(&comm) <= tol) || k >= 200_000 {
-                return k;
-            }
-            mech.advance(&comm, dt);
-            k += 1;
-        }
+        let me = MechanicsSetup {
+            residual_tolerance: tol,
+            ..me.clone()
+        };
+        crate::coupled::relax_alone(&Comm::Serial, mech, &me, (time, dt), 200_000, each)
+            .map_err(|f| f.msg)
+            .expect("relaxation")
     }
 
     /// Relaxation steps per equal load increment (2 K each): they stay near the count of
@@ -873,8 +869,8 @@ mod diag {
     #[test]
     #[ignore]
     fn relaxation_steps_per_increment() {
-        let (mut mech, dt, tol, prof) = setup();
-        let tol = env_f64("DIAG_TOL", tol);
+        let (mut mech, dt, me, prof) = setup();
+        let tol = env_f64("DIAG_TOL", me.residual_tolerance);
         let pred = std::env::var_os("DIAG_PRED").is_some();
         let mut prev: Option<(Vec<f64>, Vec<f64>)> = None;
         for inc in 1..=6 {
@@ -889,7 +885,7 @@ mod diag {
             for (d, p) in mech.delta_t.iter_mut().zip(&prof) {
                 *d = 2.0 * inc as f64 * p;
             }
-            let k = relax(&mut mech, dt, tol, 0.0, &mut |_, _| {});
+            let k = relax(&mut mech, (&me, dt, tol), 0.0, &mut |_, _| {});
             println!("increment {inc}: {k} steps");
         }
     }
@@ -900,7 +896,8 @@ mod diag {
     #[test]
     #[ignore]
     fn first_breakages_in_order() {
-        let (mut mech, dt, tol, prof) = setup();
+        let (mut mech, dt, me, prof) = setup();
+        let tol = me.residual_tolerance;
         let (from, step) = (env_f64("DIAG_FROM", 10.0), env_f64("DIAG_STEP", 0.25));
         let mut temps: Vec<f64> = (1..=from as usize).map(|k| k as f64).collect();
         let mut t = from;
@@ -914,7 +911,7 @@ mod diag {
                 *d = ti * p;
             }
             let mut seen = 0;
-            let k = relax(&mut mech, dt, tol, ti, &mut |m, k| {
+            let k = relax(&mut mech, (&me, dt, tol), ti, &mut |m, k| {
                 for e in &m.events[seen..] {
                     println!(
                         "T = {ti:.3} K, step {k}: joint {} breaks at r = {:.4} m ({:?})",
