@@ -235,7 +235,7 @@ impl<'a> Run<'a> {
                 self.report.cg_iterations += r.iterations as u64;
                 self.summary.heat_matrix_s = r.assembly_s + r.setup_s;
                 if !r.converged {
-                    return Err(cg_failure(from, &r, st, self.mech.is_some()).into());
+                    return Err(cg_failure(from, &r, st).into());
                 }
             }
             if sub_cycled {
@@ -559,16 +559,10 @@ pub fn explicit_step(
 }
 
 /// The message of a heat step whose CG solve did not converge.
-fn cg_failure(from: f64, r: &CgResult, st: SolverSettings, mechanics: bool) -> String {
-    match mechanics {
-        true => format!(
-            "CG did not converge at t = {from:e} s (relative residual {:.3e})",
-            r.relative_residual
-        ),
-        false => format!(
-            "CG did not converge at t = {from:e} s: relative residual {:.3e} after {} \
-             iterations (tolerance {:.1e})",
-            r.relative_residual, r.iterations, st.tolerance
-        ),
-    }
+fn cg_failure(from: f64, r: &CgResult, st: SolverSettings) -> String {
+    format!(
+        "CG did not converge at t = {from:e} s: relative residual {:.3e} after {} iterations \
+         (tolerance {:.1e})",
+        r.relative_residual, r.iterations, st.tolerance
+    )
 }

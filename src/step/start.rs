@@ -383,22 +383,19 @@ fn steady_heat(
         max_iterations: ts.max_iterations,
     };
     let r = th.steady_solve(comm, 0.0, st)?;
-    match mech {
-        Some(_) if !r.converged => Err(format!(
-            "steady heat solve did not converge (relative residual {:.3e})",
-            r.relative_residual
+    if !r.converged {
+        return Err(format!(
+            "steady heat solve did not converge: relative residual {:.3e} after {} \
+             iterations (tolerance {:.1e}); raise thermal.max_iterations or the tolerance",
+            r.relative_residual, r.iterations, st.tolerance
         )
-        .into()),
+        .into());
+    }
+    match mech {
         Some(m) => {
             thermal_load(&mut m.problem, th, t0);
             Ok(())
         }
-        None if !r.converged => Err(format!(
-            "steady solve did not converge: relative residual {:.3e} after {} iterations \
-             (tolerance {:.1e}); raise thermal.max_iterations or the tolerance",
-            r.relative_residual, r.iterations, st.tolerance
-        )
-        .into()),
         None => {
             report.steady = Some(r);
             Ok(())
