@@ -50,10 +50,9 @@ def distinct_cracks(csv):
     """Connected sets of broken joints (joints sharing an end point belong to one crack)."""
     if not csv.exists():
         return 0
-    rows = np.atleast_2d(
+    rows = np.atleast_1d(
         np.genfromtxt(csv, delimiter=",", names=True, dtype=None, encoding="utf-8")
     )
-    rows = rows.ravel()
     if rows.size == 0:
         return 0
     ends = {}
