@@ -12,14 +12,19 @@ mod run_outputs;
 
 fn main() {
     let args = cli::Cli::parse();
+    // the main thread is the pool's thread 0: a parallel loop called from it runs there and
+    // on the other threads, with no hand-off to a worker and back (on one thread it runs
+    // inline: that hand-off cost ~80 us per loop, a quarter of a 10^4-triangle step)
+    let mut pool = rayon::ThreadPoolBuilder::new().use_current_thread();
     if let Some(n) = args.threads {
-        if let Err(e) = rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build_global()
-        {
-            eprintln!("error: --threads {n}: {e}");
-            std::process::exit(2);
+        pool = pool.num_threads(n);
+    }
+    if let Err(e) = pool.build_global() {
+        match args.threads {
+            Some(n) => eprintln!("error: --threads {n}: {e}"),
+            None => eprintln!("error: the thread pool: {e}"),
         }
+        std::process::exit(2);
     }
     let code = {
         let Some(universe) = mpi::initialize() else {

@@ -18,8 +18,8 @@
 use super::conditions::NodeConditions;
 use super::cst::{cst_forces, CstGeometry};
 use super::joint::{
-    intact_joint_forces, joint_response, joint_response_frozen, with_offset, BreakMode,
-    IntactConstants, JointGeometry,
+    intact_joint_forces, intact_joint_forces_lanes, joint_response, joint_response_frozen,
+    with_offset, BreakMode, IntactConstants, JointGeometry, LANES,
 };
 use super::material::{Assignment, ElasticConstants, JointMaterial};
 use std::marker::PhantomData;
@@ -111,18 +111,81 @@ pub fn joint_pass(
         "joint_pass: state slices must cover the range"
     );
     let (x, y) = (inp.x, inp.y);
-    for (k, j) in range.enumerate() {
+    let first = range.start;
+    // batches of LANES joints that are all undamaged and unbroken (the common case; full
+    // law, no ties): the intact branch vectorised, a lane that left it by the scalar path
+    let batched = inp.frozen_sigma_n.is_none() && inp.ties.is_none();
+    let mut done = 0;
+    if batched {
+        while done + LANES <= range.len() {
+            let b = done..done + LANES;
+            if broken[b.clone()].iter().any(|&v| v) || damage[b.clone()].iter().any(|&d| d != 0.0) {
+                for k in b {
+                    joint_one(inp, first + k, k, damage, broken, slots, breaks);
+                }
+                done += LANES;
+                continue;
+            }
+            let mut px = [[0.0; LANES]; 4];
+            let mut py = [[0.0; LANES]; 4];
+            let mut h = [0.0; LANES];
+            let mut orient = [0.0; LANES];
+            let mut kc = [*inp.intact.get(first + done); LANES];
+            for l in 0..LANES {
+                let j = first + done + l;
+                let nd = g.nodes[j];
+                for n in 0..4 {
+                    px[n][l] = x[nd[n] as usize];
+                    py[n][l] = y[nd[n] as usize];
+                }
+                h[l] = g.h[j];
+                orient[l] = g.orient[j];
+                kc[l] = *inp.intact.get(j);
+            }
+            let (f, ok) = intact_joint_forces_lanes(&kc, &h, &orient, &px, &py);
+            for l in 0..LANES {
+                let (k, j) = (done + l, first + done + l);
+                if ok[l] {
+                    let nd = g.nodes[j];
+                    slots.write(nd[0] as usize, [f[0][l], f[1][l], f[2][l], f[3][l]]);
+                    slots.write(nd[3] as usize, [f[6][l], f[7][l], f[4][l], f[5][l]]);
+                } else {
+                    joint_one(inp, j, k, damage, broken, slots, breaks);
+                }
+            }
+            done += LANES;
+        }
+    }
+    for k in done..range.len() {
+        joint_one(inp, first + k, k, damage, broken, slots, breaks);
+    }
+}
+
+/// Joint `j` (entry `k` of the range's state slices) by the scalar path of [`joint_pass`].
+#[inline(always)]
+fn joint_one(
+    inp: &JointInputs<'_>,
+    j: usize,
+    k: usize,
+    damage: &mut [f64],
+    broken: &mut [bool],
+    slots: EdgeSlots<'_>,
+    breaks: &mut Vec<JointBreak>,
+) {
+    let g = inp.geom;
+    let (x, y) = (inp.x, inp.y);
+    {
         let nd = g.nodes[j];
         let (s0, s3) = (nd[0] as usize, nd[3] as usize);
         if inp.ties.is_some_and(|(tied, _)| tied[j]) {
             // a tied joint's slots stay as they were made: zero (a joint is tied only from
             // the start, and no other joint writes them)
-            continue;
+            return;
         }
         if broken[k] {
             slots.write(s0, [0.0; 4]);
             slots.write(s3, [0.0; 4]);
-            continue;
+            return;
         }
         // (written out: `nd.map` is not always inlined, and a call per joint costs)
         let at = |i: u32| [x[i as usize], y[i as usize]];
@@ -135,7 +198,7 @@ pub fn joint_pass(
             if let Some(f) = intact_joint_forces(inp.intact.get(j), g.h[j], g.orient[j], p) {
                 slots.write(s0, [f[0], f[1], f[2], f[3]]);
                 slots.write(s3, [f[6], f[7], f[4], f[5]]);
-                continue;
+                return;
             }
         }
         let m = inp.mats.get(j);

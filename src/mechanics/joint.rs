@@ -604,6 +604,80 @@ pub fn intact_joint_forces(
     ])
 }
 
+/// Joints per batch of [`intact_joint_forces_lanes`]: eight lanes (two AVX2 vectors, or one
+/// AVX-512 vector, of f64).
+pub const LANES: usize = 4;
+
+/// [`intact_joint_forces`] of `LANES` joints at once, written lane by lane as straight-line
+/// arithmetic without early exits so that the compiler vectorises it: the same operations in
+/// the same order per lane, so each lane's forces equal the scalar function's bitwise (tested).
+/// Per lane: constants `k`, size `h`, orientation `orient`, node positions `px[node][lane]`,
+/// `py[node][lane]`. Returns the forces `f[entry][lane]` (entries as `JointResponse::force`)
+/// and per lane whether it is on the intact branch (where the scalar function returns `Some`);
+/// a lane that is not has unspecified forces and needs the full law.
+#[inline(always)]
+pub fn intact_joint_forces_lanes(
+    k: &[IntactConstants; LANES],
+    h: &[f64; LANES],
+    orient: &[f64; LANES],
+    px: &[[f64; LANES]; 4],
+    py: &[[f64; LANES]; 4],
+) -> ([[f64; LANES]; 8], [bool; LANES]) {
+    let mut f = [[0.0; LANES]; 8];
+    let mut ok = [true; LANES];
+    for l in 0..LANES {
+        let (tx, ty) = (px[1][l] - px[0][l], py[1][l] - py[0][l]);
+        let l2 = tx * tx + ty * ty;
+        // `!(l2 > 0)` also refuses NaN, as the scalar `l2.is_nan() || l2 <= 0`
+        let mut good = l2 > 0.0;
+        let len = l2.sqrt();
+        let inv_len = 1.0 / len;
+        let et = [tx * inv_len, ty * inv_len];
+        let en = [orient[l] * et[1], -orient[l] * et[0]];
+        let d0 = [px[2][l] - px[0][l], py[2][l] - py[0][l]];
+        let d1 = [px[3][l] - px[1][l], py[3][l] - py[1][l]];
+        let opening = [d0[0] * en[0] + d0[1] * en[1], d1[0] * en[0] + d1[1] * en[1]];
+        let slip = [d0[0] * et[0] + d0[1] * et[1], d1[0] * et[0] + d1[1] * et[1]];
+        let inv_h = 1.0 / h[l];
+        let kn = k[l].normal_penalty * inv_h;
+        let w = 0.5 * len;
+        let (mut fa0, mut fa1) = ([0.0; 2], [0.0; 2]);
+        for xi in GAUSS_XI {
+            let o = (1.0 - xi) * opening[0] + xi * opening[1];
+            let s = (1.0 - xi) * slip[0] + xi * slip[1];
+            let closed = o < 0.0;
+            let sigma_c = kn * o;
+            let fs_c = k[l].cohesion - sigma_c * k[l].tan_phi;
+            let u = o * kn * k[l].half_inv_ft;
+            let sigma_t = k[l].tensile_strength * u * (2.0 - u);
+            // `u < 1` or NaN (`!(u >= 1)`): a NaN passes, as in the scalar function
+            good &= closed || u < 1.0 || u.is_nan();
+            let (sigma, fs) = if closed {
+                (sigma_c, fs_c)
+            } else {
+                (sigma_t, k[l].cohesion)
+            };
+            let us = s.abs() * k[l].half_pt * inv_h / fs;
+            // likewise `!(us >= 1)`
+            good &= us < 1.0 || us.is_nan();
+            let tau = fs * us * (2.0 - us) * s.signum();
+            let tr = [sigma * en[0] + tau * et[0], sigma * en[1] + tau * et[1]];
+            for c in 0..2 {
+                fa0[c] += w * (1.0 - xi) * tr[c];
+                fa1[c] += w * xi * tr[c];
+            }
+        }
+        ok[l] = good;
+        let out = [
+            fa0[0], fa0[1], fa1[0], fa1[1], -fa0[0], -fa0[1], -fa1[0], -fa1[1],
+        ];
+        for (e, v) in out.into_iter().enumerate() {
+            f[e][l] = v;
+        }
+    }
+    (f, ok)
+}
+
 #[inline]
 fn node_positions(pos: Coords<'_>, n: &[u32; 4]) -> [[f64; 2]; 4] {
     n.map(|i| [pos.x[i as usize], pos.y[i as usize]])
@@ -1079,6 +1153,16 @@ mod tests {
         assert!(dx + dy < 1e-9 * m.tensile_strength * H);
     }
 
+    /// A fixed pseudo-random sequence in -2 .. 2 (a linear congruential generator).
+    fn walk(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 * 4.0 - 2.0
+        }
+    }
+
     /// The intact branch equals the full law wherever it answers, and answers exactly where
     /// the joint is undamaged and both points are before the peak.
     #[test]
@@ -1089,13 +1173,7 @@ mod tests {
         let sp = m.peak_slip(H, m.cohesion);
         let (x0, y0, g) = pair(0.4);
         // a fixed pseudo-random walk over openings and slips of both ends, -2 .. 2 peaks
-        let mut seed = 12345u64;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 * 4.0 - 2.0
-        };
+        let mut rnd = walk(12345);
         let (mut hits, mut misses) = (0, 0);
         for _ in 0..4000 {
             let (o0, o1, s0, s1) = (rnd() * ot, rnd() * ot, rnd() * sp, rnd() * sp);
@@ -1132,6 +1210,71 @@ mod tests {
             hits > 300 && misses > 300,
             "{hits} on the branch, {misses} off"
         );
+    }
+
+    /// The vectorised intact branch answers per lane exactly where the scalar one does, with
+    /// the same forces to the bit: random states on and off the branch (compression, tension,
+    /// slip past the peak), a collapsed face and a NaN position, in every lane position.
+    #[test]
+    fn intact_lanes_equal_scalar_bitwise() {
+        let m = mat();
+        let k = IntactConstants::of(&m);
+        let ot = m.peak_opening(H);
+        let sp = m.peak_slip(H, m.cohesion);
+        let (x0, y0, g) = pair(0.4);
+        let mut rnd = walk(777);
+        let (sn, cs) = 0.4f64.sin_cos();
+        let (en, et) = ([sn, -cs], [cs, sn]);
+        let (mut on, mut off) = (0, 0);
+        for batch in 0..600 {
+            let mut ps = [[[0.0; 2]; 4]; LANES];
+            for (l, p) in ps.iter_mut().enumerate() {
+                let (o0, o1, s0, s1) = (rnd() * ot, rnd() * ot, rnd() * sp, rnd() * sp);
+                let (mut x, mut y) = (x0.clone(), y0.clone());
+                for (node, o, s) in [(3, o0, s0), (5, o1, s1)] {
+                    x[node] += o * en[0] + s * et[0];
+                    y[node] += o * en[1] + s * et[1];
+                }
+                *p = g.nodes[0].map(|i| [x[i as usize], y[i as usize]]);
+                // a collapsed face A and a NaN, once in each lane position
+                if batch == l {
+                    p[1] = p[0];
+                } else if batch == LANES + l {
+                    p[2][1] = f64::NAN;
+                }
+            }
+            let px: [[f64; LANES]; 4] =
+                std::array::from_fn(|n| std::array::from_fn(|l| ps[l][n][0]));
+            let py: [[f64; LANES]; 4] =
+                std::array::from_fn(|n| std::array::from_fn(|l| ps[l][n][1]));
+            let (f, ok) = intact_joint_forces_lanes(
+                &[k; LANES],
+                &[g.h[0]; LANES],
+                &[g.orient[0]; LANES],
+                &px,
+                &py,
+            );
+            for l in 0..LANES {
+                match intact_joint_forces(&k, g.h[0], g.orient[0], ps[l]) {
+                    Some(s) => {
+                        on += 1;
+                        assert!(ok[l], "batch {batch} lane {l}: lanes refused the branch");
+                        for e in 0..8 {
+                            assert_eq!(
+                                s[e].to_bits(),
+                                f[e][l].to_bits(),
+                                "batch {batch} lane {l} entry {e}"
+                            );
+                        }
+                    }
+                    None => {
+                        off += 1;
+                        assert!(!ok[l], "batch {batch} lane {l}: lanes took a refused state");
+                    }
+                }
+            }
+        }
+        assert!(on > 500 && off > 500, "{on} on the branch, {off} off");
     }
 
     #[test]
