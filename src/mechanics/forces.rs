@@ -3,15 +3,20 @@
 //! they are:
 //!
 //! 1. [`joint_pass`]: the Munjiza/Yan law of every joint in a range, its forces written
-//!    straight into per-edge slots ([`EdgeSlots`]): slot `3t + e` holds the forces of the joint
-//!    on edge `e` of triangle `t` on that edge's two nodes, `[fx, fy]` of node `3t + e` then of
-//!    node `3t + (e + 1) % 3` (zero where the edge carries no intact joint). Every edge carries
-//!    at most one joint (`JointGeometry::new` checks it), so joint ranges never write the same
-//!    slot and need no locks; damage grows and breakages are collected in joint order.
+//!    straight into its slot: `[fx, fy]` on its node 0 then on its node 1 (face A's ends; face
+//!    B's nodes 2 and 3 carry minus those of nodes 0 and 1), zero where it is broken. Each
+//!    joint writes only its own slot, so ranges run in parallel without locks; damage grows
+//!    and breakages are collected in joint order.
 //! 2. [`triangle_pass`]: per triangle of a range, in one sweep over memory, the node forces
 //!    `f = f_ext + f_CST + slot(edge 0) + slot(edge 1) + slot(edge 2) + f_contact`, summed in
 //!    this fixed order (so a node's force does not depend on the partition), the largest
-//!    unbalanced free component and the force scale of the relative residual.
+//!    unbalanced free component and the force scale of the relative residual. Edge `e` of
+//!    triangle `t` finds its joint's slot by [`edge_slot_refs`] (one entry per edge: face A's
+//!    slot as it is, face B's negated and in reverse node order, or a slot that stays zero).
+//!
+//! One slot per joint (32 B) rather than one per triangle edge (2 per joint): half the joint
+//! pass's stores, all of them in joint order (the per-edge stores were its largest cost at
+//! 10^6 triangles: write-allocate misses), and 36 B per triangle less state.
 //!
 //! Kernels never see MPI and never allocate (except a breakage pushing onto its vector).
 
@@ -22,47 +27,28 @@ use super::joint::{
     with_offset, BreakMode, IntactConstants, JointGeometry, LANES,
 };
 use super::material::{Assignment, ElasticConstants, JointMaterial};
-use std::marker::PhantomData;
 use std::ops::Range;
 
-/// Shared write access to the per-edge slots of the joint forces (length: node entries).
-///
-/// Soundness: a slot is written only by the joint on its edge, and no edge carries two joints
-/// (`JointGeometry::new` refuses that), so kernels on disjoint joint ranges write disjoint
-/// slots. Reads happen only after the joint pass has finished (the `&mut` borrow this was made
-/// from ends then).
-#[derive(Clone, Copy)]
-pub struct EdgeSlots<'a> {
-    ptr: *mut [f64; 4],
-    len: usize,
-    _borrow: PhantomData<&'a mut [[f64; 4]]>,
-}
-
-// SAFETY: see the type's comment: concurrent writers never touch the same slot.
-unsafe impl Send for EdgeSlots<'_> {}
-unsafe impl Sync for EdgeSlots<'_> {}
-
-impl<'a> EdgeSlots<'a> {
-    /// A shared handle on `slots`.
-    ///
-    /// # Safety
-    /// Whoever uses the handle concurrently must write disjoint slots: run [`joint_pass`] on
-    /// disjoint joint ranges of one `JointGeometry` made by `JointGeometry::new` (which refuses
-    /// two joints on one edge) and not changed since. A serial caller is always safe.
-    pub unsafe fn new(slots: &'a mut [[f64; 4]]) -> Self {
-        EdgeSlots {
-            ptr: slots.as_mut_ptr(),
-            len: slots.len(),
-            _borrow: PhantomData,
+/// The triangle pass's reference of every edge of triangles `0 .. n_tri` to its joint's slot:
+/// `2 j` where the triangle is face A of joint `j` (node 0 is corner `e`), `2 j + 1` where it
+/// is face B (node 3 is corner `e`), `2 geom.len()` where the edge carries no joint (slot
+/// `geom.len()`, which stays zero). Joints whose faces lie beyond `n_tri` (ghosts) are skipped.
+pub fn edge_slot_refs(geom: &JointGeometry, n_tri: usize) -> Vec<[u32; 3]> {
+    assert!(
+        2 * geom.len() < u32::MAX as usize,
+        "edge_slot_refs: too many joints for 32-bit slot references"
+    );
+    let none = 2 * geom.len() as u32;
+    let mut refs = vec![[none; 3]; n_tri];
+    for (j, nd) in geom.nodes.iter().enumerate() {
+        for (side, node) in [(0, nd[0]), (1, nd[3])] {
+            let (t, e) = (node as usize / 3, node as usize % 3);
+            if t < n_tri {
+                refs[t][e] = 2 * j as u32 + side;
+            }
         }
     }
-
-    #[inline(always)]
-    fn write(&self, i: usize, v: [f64; 4]) {
-        assert!(i < self.len, "edge slot {i} out of range ({})", self.len);
-        // SAFETY: in range (checked); exclusive per slot (the type's comment)
-        unsafe { self.ptr.add(i).write(v) }
-    }
+    refs
 }
 
 /// A joint that broke in a pass: local joint id, the law's verdict, and the midpoint of its
@@ -95,19 +81,22 @@ pub struct JointInputs<'a> {
 }
 
 /// Joints `range`: forces into `slots`, damage and breakage into `damage` and `broken` (the
-/// range's entries: `damage[k]` is joint `range.start + k`), breakages appended to `breaks`
-/// in joint order.
+/// range's entries: `slots[k]` and `damage[k]` are joint `range.start + k`'s), breakages
+/// appended to `breaks` in joint order.
 pub fn joint_pass(
     inp: &JointInputs<'_>,
     range: Range<usize>,
     damage: &mut [f64],
     broken: &mut [bool],
-    slots: EdgeSlots<'_>,
+    slots: &mut [[f64; 4]],
     breaks: &mut Vec<JointBreak>,
 ) {
     let g = inp.geom;
     assert!(
-        damage.len() == range.len() && broken.len() == range.len() && range.end <= g.len(),
+        damage.len() == range.len()
+            && broken.len() == range.len()
+            && slots.len() == range.len()
+            && range.end <= g.len(),
         "joint_pass: state slices must cover the range"
     );
     let (x, y) = (inp.x, inp.y);
@@ -146,9 +135,7 @@ pub fn joint_pass(
             for l in 0..LANES {
                 let (k, j) = (done + l, first + done + l);
                 if ok[l] {
-                    let nd = g.nodes[j];
-                    slots.write(nd[0] as usize, [f[0][l], f[1][l], f[2][l], f[3][l]]);
-                    slots.write(nd[3] as usize, [f[6][l], f[7][l], f[4][l], f[5][l]]);
+                    slots[k] = [f[0][l], f[1][l], f[2][l], f[3][l]];
                 } else {
                     joint_one(inp, j, k, damage, broken, slots, breaks);
                 }
@@ -169,22 +156,20 @@ fn joint_one(
     k: usize,
     damage: &mut [f64],
     broken: &mut [bool],
-    slots: EdgeSlots<'_>,
+    slots: &mut [[f64; 4]],
     breaks: &mut Vec<JointBreak>,
 ) {
     let g = inp.geom;
     let (x, y) = (inp.x, inp.y);
     {
         let nd = g.nodes[j];
-        let (s0, s3) = (nd[0] as usize, nd[3] as usize);
         if inp.ties.is_some_and(|(tied, _)| tied[j]) {
-            // a tied joint's slots stay as they were made: zero (a joint is tied only from
-            // the start, and no other joint writes them)
+            // a tied joint's slot stays as it was made: zero (a joint is tied only from the
+            // start)
             return;
         }
         if broken[k] {
-            slots.write(s0, [0.0; 4]);
-            slots.write(s3, [0.0; 4]);
+            slots[k] = [0.0; 4];
             return;
         }
         // (written out: `nd.map` is not always inlined, and a call per joint costs)
@@ -196,8 +181,7 @@ fn joint_one(
         if damage[k] == 0.0 && inp.frozen_sigma_n.is_none() {
             // the common case: undamaged and before the peak
             if let Some(f) = intact_joint_forces(inp.intact.get(j), g.h[j], g.orient[j], p) {
-                slots.write(s0, [f[0], f[1], f[2], f[3]]);
-                slots.write(s3, [f[6], f[7], f[4], f[5]]);
+                slots[k] = [f[0], f[1], f[2], f[3]];
                 return;
             }
         }
@@ -224,8 +208,7 @@ fn joint_one(
             }
         };
         let f = r.force;
-        slots.write(s0, [f[0], f[1], f[2], f[3]]);
-        slots.write(s3, [f[6], f[7], f[4], f[5]]);
+        slots[k] = [f[0], f[1], f[2], f[3]];
     }
 }
 
@@ -243,8 +226,11 @@ pub struct TriangleInputs<'a> {
     pub tri_mass: &'a [f64],
     /// Loads and supports where a node has them.
     pub conditions: &'a NodeConditions,
-    /// Joint forces per edge (see the module comment).
+    /// Joint forces, one slot per joint and a last one that stays zero (see the module
+    /// comment).
     pub slots: &'a [[f64; 4]],
+    /// Each triangle edge's slot reference ([`edge_slot_refs`]).
+    pub edge_slot: &'a [[u32; 3]],
     /// Contact node forces, where contact runs.
     pub contact: Option<(&'a [f64], &'a [f64])>,
 }
@@ -296,13 +282,19 @@ pub fn triangle_pass(
             }
         }
         // the joints on edges 0, 1, 2 in turn: edge e acts on corners e and e + 1
+        // (face B: minus face A's forces, node 3's on corner e, node 2's on corner e + 1; the
+        // sign by a multiplication, exact, and the order by an index: no branch)
         for e in 0..3 {
-            let s = &inp.slots[i0 + e];
+            let r = inp.edge_slot[t][e];
+            let s = &inp.slots[(r >> 1) as usize];
+            let face_b = (r & 1) as usize;
+            let sign = 1.0 - 2.0 * face_b as f64;
+            let (ia, ib) = (2 * face_b, 2 - 2 * face_b);
             let (a, b) = (e, (e + 1) % 3);
-            f[a][0] += s[0];
-            f[a][1] += s[1];
-            f[b][0] += s[2];
-            f[b][1] += s[3];
+            f[a][0] += sign * s[ia];
+            f[a][1] += sign * s[ia + 1];
+            f[b][0] += sign * s[ib];
+            f[b][1] += sign * s[ib + 1];
         }
         if let Some((cfx, cfy)) = inp.contact {
             for c in 0..3 {

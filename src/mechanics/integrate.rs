@@ -84,6 +84,20 @@ pub fn central_difference_update(
         let t = inp.first + k;
         let m = inp.tri_mass[t] / 3.0;
         let row = cond.of_triangle(t);
+        if simple && row.is_none() && mu == 0.0 {
+            // free, unloaded and undamped: no work at all (the damping's terms would add +0;
+            // without their serial sum the six components are independent)
+            for i in 3 * k..3 * k + 3 {
+                for (v, f, x) in [
+                    (&mut motion.vx[i], inp.fx[i], &mut motion.x[i]),
+                    (&mut motion.vy[i], inp.fy[i], &mut motion.y[i]),
+                ] {
+                    *v += (f - mu * *v) * dt / m;
+                    *x += *v * dt;
+                }
+            }
+            continue;
+        }
         if simple && row.is_none() {
             // free and unloaded: no work of loads or contacts
             for i in 3 * k..3 * k + 3 {
@@ -212,7 +226,7 @@ mod tests {
     use super::*;
     use crate::mechanics::cst::{triangle_energies, triangle_forces, Coords, Forces};
     use crate::mechanics::forces::TriangleInputs;
-    use crate::mechanics::forces::{joint_pass, triangle_pass, EdgeSlots, JointInputs};
+    use crate::mechanics::forces::{edge_slot_refs, joint_pass, triangle_pass, JointInputs};
     use crate::mechanics::joint::{IntactConstants, JointGeometry, JointState};
     use crate::mechanics::material::{ElasticMaterial, JointMaterial, PlaneMode};
 
@@ -417,9 +431,9 @@ mod tests {
                 row: vec![crate::mechanics::conditions::NONE; 2],
                 ..Default::default()
             };
-            // the step's own passes: joints into edge slots, then the triangle pass
+            // the step's own passes: joints into their slots, then the triangle pass
             let force = |x: &[f64], y: &[f64]| {
-                let mut slots = vec![[0.0; 4]; 6];
+                let mut slots = vec![[0.0; 4]; 2];
                 let mut st = JointState::new(1);
                 let jin = JointInputs {
                     geom: &jg,
@@ -431,15 +445,7 @@ mod tests {
                     ties: None,
                 };
                 let (d, b) = (&mut st.damage, &mut st.broken);
-                joint_pass(
-                    &jin,
-                    0..1,
-                    d,
-                    b,
-                    // SAFETY: one serial caller
-                    unsafe { EdgeSlots::new(&mut slots) },
-                    &mut Vec::new(),
-                );
+                joint_pass(&jin, 0..1, d, b, &mut slots[..1], &mut Vec::new());
                 let mats = [mat];
                 let tin = TriangleInputs {
                     geom: &g,
@@ -451,6 +457,7 @@ mod tests {
                     tri_mass: &g.mass,
                     conditions: &free,
                     slots: &slots,
+                    edge_slot: &edge_slot_refs(&jg, 2),
                     contact: None,
                 };
                 let (mut fx, mut fy) = (vec![0.0; 6], vec![0.0; 6]);

@@ -118,7 +118,7 @@ impl JointGeometry {
         }
         let nt = x0.len() / 3;
         let mut g = JointGeometry::default();
-        // every triangle edge carries at most one joint (the edge slots of the force pass
+        // every triangle edge carries at most one joint (the force pass's slot references
         // rely on it)
         let mut edge_taken = vec![false; 3 * nt];
         for (j, (tri, edge)) in joints.into_iter().enumerate() {
@@ -604,8 +604,8 @@ pub fn intact_joint_forces(
     ])
 }
 
-/// Joints per batch of [`intact_joint_forces_lanes`]: eight lanes (two AVX2 vectors, or one
-/// AVX-512 vector, of f64).
+/// Joints per batch of [`intact_joint_forces_lanes`]: one AVX2 vector of f64 (eight lanes
+/// measured no faster: their gathers spill to the stack).
 pub const LANES: usize = 4;
 
 /// [`intact_joint_forces`] of `LANES` joints at once, written lane by lane as straight-line
@@ -782,11 +782,11 @@ pub fn joint_energies(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::mechanics::forces::{joint_pass, EdgeSlots, JointBreak, JointInputs};
+    use crate::mechanics::forces::{joint_pass, JointBreak, JointInputs};
     use crate::mechanics::material::SOFTENING_AREA;
 
     /// Node forces of all joints through the step's own joint pass (`forces::joint_pass`
-    /// into edge slots, read back per node), the state updated and breakages appended.
+    /// into the joints' slots, read back per node), the state updated and breakages appended.
     fn joint_node_forces(
         g: &JointGeometry,
         m: &JointMaterial,
@@ -795,7 +795,7 @@ mod tests {
         breaks: &mut Vec<JointBreak>,
     ) -> (Vec<f64>, Vec<f64>) {
         let n = pos.x.len();
-        let mut slots = vec![[0.0; 4]; n];
+        let mut slots = vec![[0.0; 4]; g.len()];
         let k = IntactConstants::of(m);
         let inp = JointInputs {
             geom: g,
@@ -811,17 +811,17 @@ mod tests {
             0..g.len(),
             &mut st.damage,
             &mut st.broken,
-            // SAFETY: one serial caller
-            unsafe { EdgeSlots::new(&mut slots) },
+            &mut slots,
             breaks,
         );
+        // a slot holds the forces on nodes 0 and 1; nodes 2 and 3 carry minus those
         let (mut fx, mut fy) = (vec![0.0; n], vec![0.0; n]);
-        for (i, s) in slots.iter().enumerate() {
-            let next = 3 * (i / 3) + (i % 3 + 1) % 3;
-            fx[i] += s[0];
-            fy[i] += s[1];
-            fx[next] += s[2];
-            fy[next] += s[3];
+        for (s, nd) in slots.iter().zip(&g.nodes) {
+            let nd = nd.map(|i| i as usize);
+            for (node, sign, k) in [(0, 1.0, 0), (1, 1.0, 2), (2, -1.0, 0), (3, -1.0, 2)] {
+                fx[nd[node]] += sign * s[k];
+                fy[nd[node]] += sign * s[k + 1];
+            }
         }
         (fx, fy)
     }

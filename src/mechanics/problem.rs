@@ -16,7 +16,7 @@ use super::cst::{
     Forces, TriangleFields,
 };
 use super::forces::{
-    joint_pass, triangle_pass, EdgeSlots, JointBreak, JointInputs, TriangleInputs,
+    edge_slot_refs, joint_pass, triangle_pass, JointBreak, JointInputs, TriangleInputs,
 };
 use super::integrate::{
     central_difference_update, kinetic_energy, stable_time_step, Motion, UpdateInputs,
@@ -38,7 +38,7 @@ pub struct MechanicalTimers {
     pub exchange: f64,
     /// The triangle pass: CST forces and the fixed-order node sums with the residual.
     pub triangles: f64,
-    /// The joint pass: the law of every joint into the edge slots.
+    /// The joint pass: the law of every joint into its slot.
     pub joints: f64,
     /// Contact detection, exchange and pair forces.
     pub contact: f64,
@@ -151,8 +151,10 @@ pub struct MechanicalProblem {
     pub tri_edge_joint: Vec<[u32; 3]>,
     pub joint_tri: Vec<[u32; 2]>,
     pub joint_gid: Vec<u64>,
-    /// Joint forces per triangle edge (`forces::EdgeSlots`), owned and ghost triangles.
-    edge_slots: Vec<[f64; 4]>,
+    /// Joint forces, one slot per joint and a last one that stays zero (`forces`).
+    joint_slots: Vec<[f64; 4]>,
+    /// Each owned triangle edge's reference to its joint's slot (`forces::edge_slot_refs`).
+    edge_slot: Vec<[u32; 3]>,
     /// Mechanical steps taken (relaxation included): the order of crack events.
     pub steps: u64,
     /// Heat step of the forces (the crack events' `heat_step`): counts the distinct times
@@ -257,6 +259,7 @@ impl MechanicalProblem {
             &y0,
         )?;
         let nj = joints.len();
+        let edge_slot = edge_slot_refs(&joints, n);
         let n_nodes = x0.len();
         let mut p = MechanicalProblem {
             n_tri: n,
@@ -300,7 +303,8 @@ impl MechanicalProblem {
             tri_edge_joint: sub.tri_edge_joint.clone(),
             joint_tri: sub.joint_tri.clone(),
             joint_gid: sub.joint_gid.clone(),
-            edge_slots: vec![[0.0; 4]; n_nodes],
+            joint_slots: vec![[0.0; 4]; nj + 1],
+            edge_slot,
             steps: 0,
             heat_step: 0,
             heat_step_time: 0.0,
@@ -391,7 +395,29 @@ impl MechanicalProblem {
             &gravity_force,
             settings.gravity,
         );
+        p.shrink_to_fit();
         Ok(p)
+    }
+
+    /// Gives back the spare capacity of the arrays built by pushing (the joints' grow by
+    /// doubling: up to 1.75 times their length at 10^5 triangles).
+    fn shrink_to_fit(&mut self) {
+        let j = &mut self.joints;
+        j.nodes.shrink_to_fit();
+        j.h.shrink_to_fit();
+        j.orient.shrink_to_fit();
+        self.joint_mat.shrink_to_fit();
+        self.joint_tri.shrink_to_fit();
+        self.joint_gid.shrink_to_fit();
+        self.tri_edge_joint.shrink_to_fit();
+        self.tri_gid.shrink_to_fit();
+        self.tri_mat.shrink_to_fit();
+        self.supported.shrink_to_fit();
+        let g = &mut self.geom;
+        g.inv0.shrink_to_fit();
+        g.area.shrink_to_fit();
+        g.mass.shrink_to_fit();
+        g.size.shrink_to_fit();
     }
 
     /// The largest stable step of the central difference (without safety), global minimum:
@@ -491,6 +517,7 @@ impl MechanicalProblem {
         self.joint_intact = table.iter().map(IntactConstants::of).collect();
         self.joint_mats = table;
         self.joint_mat = index;
+        self.joint_mat.shrink_to_fit();
     }
 
     /// Bytes held by the arrays of this problem (capacities; the halo and contact buffers
@@ -529,7 +556,8 @@ impl MechanicalProblem {
             b(&self.tri_edge_joint),
             b(&self.joint_tri),
             b(&self.joint_gid),
-            b(&self.edge_slots),
+            b(&self.joint_slots),
+            b(&self.edge_slot),
             b(&self.delta_t),
             b(&self.frozen_sigma_n),
             b(&self.events),
@@ -580,8 +608,8 @@ impl MechanicalProblem {
             self.heat_step_time = time;
         }
         self.forward_positions(comm);
-        // 1. joints: the law of every joint, forces into the per-edge slots (parallel over
-        // joint ranges; each edge slot has one writer), breakages gathered in joint order
+        // 1. joints: the law of every joint, forces into its slot (parallel over joint
+        // ranges), breakages gathered in joint order
         let t_joint = Instant::now();
         let breaks: Vec<JointBreak> = {
             let inp = JointInputs {
@@ -595,18 +623,18 @@ impl MechanicalProblem {
                 frozen_sigma_n: self.frozen_damage.then_some(&self.frozen_sigma_n[..]),
                 ties: self.ties.as_ref().map(|t| (&t.tied[..], &t.offset[..])),
             };
-            // SAFETY: the ranges below are disjoint and the joints are JointGeometry::new's
-            let slots = unsafe { EdgeSlots::new(&mut self.edge_slots) };
+            let nj = self.joints.len();
             let per_range: Vec<Vec<JointBreak>> = self
                 .state
                 .damage
                 .par_chunks_mut(CHUNK)
                 .zip(self.state.broken.par_chunks_mut(CHUNK))
+                .zip(self.joint_slots[..nj].par_chunks_mut(CHUNK))
                 .enumerate()
-                .map(|(ci, (d, b))| {
+                .map(|(ci, ((d, b), s))| {
                     let mut out = Vec::new();
                     let r = ci * CHUNK..ci * CHUNK + d.len();
-                    joint_pass(&inp, r, d, b, slots, &mut out);
+                    joint_pass(&inp, r, d, b, s, &mut out);
                     out
                 })
                 .collect();
@@ -673,7 +701,7 @@ impl MechanicalProblem {
         }
         let t_tri = Instant::now();
         self.timers.contact += (t_tri - t_contact).as_secs_f64();
-        // 3. triangles: CST forces, loads, edge slots and contact summed per node in a fixed
+        // 3. triangles: CST forces, loads, joint slots and contact summed per node in a fixed
         // order, with the residual and its force scale (maxima: exact in any order)
         let [rmax, fmax] = {
             let inp = TriangleInputs {
@@ -685,7 +713,8 @@ impl MechanicalProblem {
                 y: &self.y,
                 tri_mass: &self.geom.mass,
                 conditions: &self.conditions,
-                slots: &self.edge_slots,
+                slots: &self.joint_slots,
+                edge_slot: &self.edge_slot,
                 contact: self
                     .contact
                     .is_some()
@@ -826,13 +855,11 @@ impl MechanicalProblem {
         }
     }
 
-    /// Zeroes the edge slots of tied joints (the joint pass leaves them alone).
+    /// Zeroes the slots of tied joints (the joint pass leaves them alone).
     fn clear_tied_slots(&mut self) {
         if let Some(t) = &self.ties {
             for j in (0..self.joints.len()).filter(|&j| t.tied[j]) {
-                let nd = self.joints.nodes[j];
-                self.edge_slots[nd[0] as usize] = [0.0; 4];
-                self.edge_slots[nd[3] as usize] = [0.0; 4];
+                self.joint_slots[j] = [0.0; 4];
             }
         }
     }
