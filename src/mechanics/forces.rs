@@ -21,7 +21,7 @@
 //! Kernels never see MPI and never allocate (except a breakage pushing onto its vector).
 
 use super::conditions::NodeConditions;
-use super::cst::{cst_forces, CstGeometry};
+use super::cst::{cst_forces, cst_forces_lanes, CstGeometry, CST_LANES};
 use super::joint::{
     intact_joint_forces, intact_joint_forces_lanes, joint_response, joint_response_frozen,
     with_offset, BreakMode, IntactConstants, JointGeometry, LANES,
@@ -250,21 +250,71 @@ pub fn triangle_pass(
         "triangle_pass: force slices must cover whole triangles in range"
     );
     let g = inp.geom;
-    let (mut rmax, mut fmax) = (0.0f64, 0.0f64);
-    for k in 0..n {
+    let mut maxima = (0.0f64, 0.0f64);
+    // the CST forces in batches of CST_LANES triangles (vectorised, bitwise the scalar
+    // function's), the rest per triangle
+    let mut k = 0;
+    while k + CST_LANES <= n {
+        let t0 = first + k;
+        let mut inv0 = [[0.0; 4]; CST_LANES];
+        let mut area = [0.0; CST_LANES];
+        let mut mats = [&inp.mats[0]; CST_LANES];
+        let mut xs = [[0.0; 3]; CST_LANES];
+        let mut ys = [[0.0; 3]; CST_LANES];
+        let mut dt = [0.0; CST_LANES];
+        for l in 0..CST_LANES {
+            let t = t0 + l;
+            mats[l] = &inp.mats[inp.tri_mat[t] as usize];
+            inv0[l] = g.inv0[t];
+            area[l] = g.area[t];
+            xs[l] = [inp.x[3 * t], inp.x[3 * t + 1], inp.x[3 * t + 2]];
+            ys[l] = [inp.y[3 * t], inp.y[3 * t + 1], inp.y[3 * t + 2]];
+            dt[l] = inp.delta_t[t];
+        }
+        let forces = cst_forces_lanes(&inv0, &area, mats, &xs, &ys, &dt);
+        for (l, force) in forces.into_iter().enumerate() {
+            finish_triangle(inp, first, k + l, force, fx, fy, &mut maxima);
+        }
+        k += CST_LANES;
+    }
+    for k in k..n {
         let t = first + k;
         let i0 = 3 * t;
         let m = &inp.mats[inp.tri_mat[t] as usize];
         let xs = [inp.x[i0], inp.x[i0 + 1], inp.x[i0 + 2]];
         let ys = [inp.y[i0], inp.y[i0 + 1], inp.y[i0 + 2]];
         let force = cst_forces(&g.inv0[t], g.area[t], m, xs, ys, inp.delta_t[t]);
+        finish_triangle(inp, first, k, force, fx, fy, &mut maxima);
+    }
+    [maxima.0, maxima.1]
+}
+
+/// The rest of triangle `first + k`'s node forces after its CST forces `force`: loads, joint
+/// slots and contact summed in the fixed order into entry `k` of `fx`, `fy`, and the maxima
+/// `(rmax, fmax)` updated (see [`triangle_pass`]).
+#[inline(always)]
+fn finish_triangle(
+    inp: &TriangleInputs<'_>,
+    first: usize,
+    k: usize,
+    force: [[f64; 2]; 3],
+    fx: &mut [f64],
+    fy: &mut [f64],
+    maxima: &mut (f64, f64),
+) {
+    let (rmax, fmax) = (&mut maxima.0, &mut maxima.1);
+    let g = inp.geom;
+    let t = first + k;
+    let i0 = 3 * t;
+    {
+        let m = &inp.mats[inp.tri_mat[t] as usize];
         let th = m.beta * inp.delta_t[t];
         if th != 0.0 {
-            fmax = maxf(fmax, 0.5 * th.abs() * (2.0 * g.area[t]).sqrt());
+            *fmax = maxf(*fmax, 0.5 * th.abs() * (2.0 * g.area[t]).sqrt());
         }
         let row = inp.conditions.of_triangle(t);
         let mut f = force;
-        fmax = maxf(fmax, max_abs6(force));
+        *fmax = maxf(*fmax, max_abs6(force));
         let ext = match row {
             Some(r) => Some(r.ext),
             None if inp.conditions.has_gravity() => {
@@ -277,7 +327,7 @@ pub fn triangle_pass(
             for c in 0..3 {
                 let [ex, ey] = ext[c];
                 let [ix, iy] = force[c];
-                fmax = maxf(fmax, maxf(ex.abs(), ey.abs()));
+                *fmax = maxf(*fmax, maxf(ex.abs(), ey.abs()));
                 f[c] = [ex + ix, ey + iy];
             }
         }
@@ -299,7 +349,7 @@ pub fn triangle_pass(
         if let Some((cfx, cfy)) = inp.contact {
             for c in 0..3 {
                 let (cx, cy) = (cfx[i0 + c], cfy[i0 + c]);
-                fmax = maxf(fmax, maxf(cx.abs(), cy.abs()));
+                *fmax = maxf(*fmax, maxf(cx.abs(), cy.abs()));
                 f[c][0] += cx;
                 f[c][1] += cy;
             }
@@ -312,17 +362,16 @@ pub fn triangle_pass(
             Some(r) if r.supported => {
                 for (c, [a, b]) in f.iter().enumerate() {
                     if r.fixed[c][0].is_nan() {
-                        rmax = maxf(rmax, a.abs());
+                        *rmax = maxf(*rmax, a.abs());
                     }
                     if r.fixed[c][1].is_nan() {
-                        rmax = maxf(rmax, b.abs());
+                        *rmax = maxf(*rmax, b.abs());
                     }
                 }
             }
-            _ => rmax = maxf(rmax, max_abs6(f)),
+            _ => *rmax = maxf(*rmax, max_abs6(f)),
         }
     }
-    [rmax, fmax]
 }
 
 /// `max(a, b)` as `f64::max` gives it where `a` is not NaN (a NaN `b` is ignored), in one
