@@ -531,8 +531,8 @@ fn run_mechanics(
         Err(f) => (None, Some(f)),
     };
     if let Some(f) = &failure {
-        if !f.keep_output {
-            return Err(f.msg.clone());
+        if !f.keep_output() {
+            return Err(f.to_string());
         }
     }
     if let Some(sig) = summary.as_ref().and_then(|s| s.interrupted) {
@@ -585,7 +585,7 @@ fn run_mechanics(
         finished = Some(p.with_extension("h5"));
     }
     if let Some(f) = failure {
-        return Err(f.msg);
+        return Err(f.to_string());
     }
     let s = summary.expect("summary");
     if comm.is_root() && out.fields {

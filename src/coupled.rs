@@ -202,26 +202,94 @@ pub struct ContactSummary {
     pub work: f64,
 }
 
-/// A failed or stopped run: the message, and whether the output written so far is complete
-/// up to the last output time and should be kept (energy guard, NaN).
-#[derive(Debug)]
-pub struct RunFailure {
-    pub msg: String,
-    pub keep_output: bool,
+/// Why a run stopped before its end, by kind: callers decide on the kind (keep the output
+/// written so far, a verification's expected refusal), never on the message's text. The
+/// message (`Display`) names the time, the quantity and what to change.
+#[derive(Clone, Debug, PartialEq)]
+pub enum RunError {
+    /// The energy guard: the mechanical energy became NaN or infinite (`non_finite`) or grew
+    /// without cause (J/m; `supplied`: the most the loads, damping, contact, heat and the
+    /// initial state can account for). The output up to the last output time is complete.
+    Energy {
+        time: f64,
+        non_finite: bool,
+        kinetic: f64,
+        elastic: f64,
+        joints: f64,
+        supplied: f64,
+        dt: f64,
+        limit: f64,
+    },
+    /// Contact found a fragment beyond the allowed region (`what`: which and where). The
+    /// output up to the last output time is complete.
+    Contact { time: f64, what: String },
+    /// `mechanics.time_step` of case `file` is above the stable limit (refused at the start).
+    StepAboveLimit { file: String, dt: f64, limit: f64 },
+    /// Anything else (bad input, a failed solve, I/O): the message says what and where.
+    Other(String),
 }
 
-impl From<&str> for RunFailure {
-    fn from(msg: &str) -> Self {
-        msg.to_string().into()
+impl RunError {
+    /// The output written so far is complete up to the last output time and is kept.
+    pub fn keep_output(&self) -> bool {
+        matches!(self, RunError::Energy { .. } | RunError::Contact { .. })
     }
 }
 
-impl From<String> for RunFailure {
-    fn from(msg: String) -> Self {
-        RunFailure {
-            msg,
-            keep_output: false,
+impl std::fmt::Display for RunError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RunError::Energy {
+                time,
+                non_finite,
+                kinetic,
+                elastic,
+                joints,
+                supplied,
+                dt,
+                limit,
+            } => write!(
+                f,
+                "stopped at t = {time:.6e} s: the mechanical energy {} (kinetic {kinetic:.3e} \
+                 J/m, elastic {elastic:.3e}, joints {joints:.3e}; supplied at most \
+                 {supplied:.3e}); time step {dt:.3e} s, stable limit {limit:.3e} s. The output \
+                 up to the last output time is kept.",
+                if *non_finite {
+                    "became NaN or infinite"
+                } else {
+                    "grows without cause"
+                },
+            ),
+            RunError::Contact { time, what } => write!(
+                f,
+                "stopped at t = {time:.6e} s: {what}. The output up to the last output time is \
+                 kept."
+            ),
+            RunError::StepAboveLimit { file, dt, limit } => write!(
+                f,
+                "{file}: mechanics.time_step = {dt:e} s is above the stable limit {limit:.6e} s \
+                 (element size, modulus, joint penalty and damping): use at most that"
+            ),
+            RunError::Other(msg) => f.write_str(msg),
         }
+    }
+}
+
+impl From<&str> for RunError {
+    fn from(msg: &str) -> Self {
+        RunError::Other(msg.to_string())
+    }
+}
+
+impl From<String> for RunError {
+    fn from(msg: String) -> Self {
+        RunError::Other(msg)
+    }
+}
+
+impl From<RunError> for String {
+    fn from(e: RunError) -> String {
+        e.to_string()
     }
 }
 
@@ -523,7 +591,7 @@ impl EnergyGuard {
         time: f64,
         dt: f64,
         limit: f64,
-    ) -> Result<(), RunFailure> {
+    ) -> Result<(), RunError> {
         let e = mech.energies(comm);
         let vals = [
             e.kinetic,
@@ -545,23 +613,15 @@ impl EnergyGuard {
         let imbalance = (stored + e.damping - e.external_work - e.contact_work - initial).abs();
         let exploding = imbalance > 10.0 * supplied && imbalance > self.floor;
         if bad || exploding {
-            return Err(RunFailure {
-                msg: format!(
-                    "stopped at t = {time:.6e} s: the mechanical energy {} (kinetic {:.3e} J/m, \
-                     elastic {:.3e}, joints {:.3e}; supplied at most {:.3e}); time step \
-                     {dt:.3e} s, stable limit {limit:.3e} s. The output up to the last output \
-                     time is kept.",
-                    if bad {
-                        "became NaN or infinite"
-                    } else {
-                        "grows without cause"
-                    },
-                    e.kinetic,
-                    e.elastic,
-                    e.joint,
-                    supplied
-                ),
-                keep_output: true,
+            return Err(RunError::Energy {
+                time,
+                non_finite: bad,
+                kinetic: e.kinetic,
+                elastic: e.elastic,
+                joints: e.joint,
+                supplied,
+                dt,
+                limit,
             });
         }
         Ok(())
@@ -586,14 +646,11 @@ pub(crate) fn update_crack_closure(comm: &Comm, th: &mut ThermalProblem, mech: &
 
 /// Stops the run when contact found a fragment beyond the allowed region (every rank sees
 /// the same failure).
-pub(crate) fn contact_check(mech: &MechanicalProblem, time: f64) -> Result<(), RunFailure> {
+pub(crate) fn contact_check(mech: &MechanicalProblem, time: f64) -> Result<(), RunError> {
     match mech.contact.as_ref().and_then(|c| c.failure.as_ref()) {
-        Some(msg) => Err(RunFailure {
-            msg: format!(
-                "stopped at t = {time:.6e} s: {msg}. The output up to the last output time is \
-                 kept."
-            ),
-            keep_output: true,
+        Some(msg) => Err(RunError::Contact {
+            time,
+            what: msg.clone(),
         }),
         None => Ok(()),
     }
@@ -607,7 +664,7 @@ pub(crate) fn check_step_cost(
     mech: &MechanicalProblem,
     limit: f64,
     dt: f64,
-) -> Result<(), RunFailure> {
+) -> Result<(), RunError> {
     let pc = mech.contact_penalty();
     if pc > 0.0 {
         let without = mech.stable_time_step_for(comm, 0.0);
@@ -665,7 +722,7 @@ fn relax(
     broke: &mut usize,
     (handback, max_steps): (bool, usize),
     each: &mut dyn FnMut(&MechanicalProblem, u64),
-) -> Result<(u64, bool), RunFailure> {
+) -> Result<(u64, bool), RunError> {
     let mut k = 0u64;
     // the damage at the start of the quiet window, and the step it started
     let mut damage = mech.state.damage.clone();
@@ -729,7 +786,7 @@ pub(crate) fn relax_alone(
     (time, mut dt): (f64, f64),
     max_steps: usize,
     each: &mut dyn FnMut(&MechanicalProblem, u64),
-) -> Result<u64, RunFailure> {
+) -> Result<u64, RunError> {
     let mut guard = EnergyGuard {
         initial: None,
         floor: 0.0,
@@ -774,7 +831,7 @@ impl EquilibriumSolver<'_> {
         guard: &mut EnergyGuard,
         broke: &mut usize,
         summary: &mut CoupledSummary,
-    ) -> Result<(), RunFailure> {
+    ) -> Result<(), RunError> {
         let start = Instant::now();
         summary.equilibria += 1;
         let mut relax_now = self.newton.is_none();
@@ -877,7 +934,7 @@ pub fn run_coupled(
     progress: bool,
     observer: &mut CoupledObserver,
     run_control: &mut RunControl,
-) -> Result<CoupledSummary, RunFailure> {
+) -> Result<CoupledSummary, RunError> {
     scene
         .mechanics
         .as_ref()
@@ -967,7 +1024,7 @@ pub(crate) fn write_checkpoint(
     thermal: Option<&ThermalProblem>,
     newton: Option<&NewtonSolver>,
     l: LoopState,
-) -> Result<std::path::PathBuf, RunFailure> {
+) -> Result<std::path::PathBuf, RunError> {
     let n = mech.n_tri;
     let mut joint_damage = vec![0.0; 3 * n];
     let mut joint_broken = vec![0.0; 3 * n];
@@ -1051,7 +1108,7 @@ pub(crate) fn write_checkpoint(
         events,
         contact_history,
     };
-    crate::checkpoint::write(comm, plan, sub, case_text, &state).map_err(RunFailure::from)
+    crate::checkpoint::write(comm, plan, sub, case_text, &state).map_err(RunError::from)
 }
 
 /// Collective: puts a checkpoint's state into the freshly assembled problems of a restart and
@@ -1068,7 +1125,7 @@ pub(crate) fn restore(
     mech: &mut MechanicalProblem,
     thermal: &mut Option<ThermalProblem>,
     newton: Option<&mut NewtonSolver>,
-) -> Result<Scalars, RunFailure> {
+) -> Result<Scalars, RunError> {
     let s = ck.scalars;
     let me = scene
         .mechanics
@@ -1259,5 +1316,54 @@ mod tests {
         assert_eq!(weibull_factor(7, 3, 6.0), weibull_factor(7, 3, 6.0));
         assert_ne!(weibull_factor(7, 3, 6.0), weibull_factor(8, 3, 6.0));
         assert!((gamma(5.0) - 24.0).abs() < 1e-10);
+    }
+
+    /// A stopped run says why by its kind; the message names the time and the figures, and
+    /// only the guard's and contact's stops keep the output.
+    #[test]
+    fn run_errors_by_kind() {
+        let energy = |non_finite| RunError::Energy {
+            time: 1.5,
+            non_finite,
+            kinetic: 2.0,
+            elastic: 3.0,
+            joints: 4.0,
+            supplied: 0.5,
+            dt: 1e-7,
+            limit: 2e-7,
+        };
+        let grows = energy(false).to_string();
+        assert!(
+            grows.starts_with(
+                "stopped at t = 1.500000e0 s: the mechanical energy grows without cause"
+            ) && grows.contains(
+                "kinetic 2.000e0 J/m, elastic 3.000e0, joints 4.000e0; supplied at most 5.000e-1"
+            ) && grows.contains("time step 1.000e-7 s, stable limit 2.000e-7 s"),
+            "{grows}"
+        );
+        assert!(energy(true).to_string().contains("became NaN or infinite"));
+        let contact = RunError::Contact {
+            time: 2.0,
+            what: "triangle 7 left the region".into(),
+        };
+        assert_eq!(
+            contact.to_string(),
+            "stopped at t = 2.000000e0 s: triangle 7 left the region. The output up to the last \
+             output time is kept."
+        );
+        let step = RunError::StepAboveLimit {
+            file: "case.toml".into(),
+            dt: 1e-6,
+            limit: 2.5e-7,
+        };
+        assert!(step.to_string().starts_with(
+            "case.toml: mechanics.time_step = 1e-6 s is above the stable limit 2.500000e-7 s"
+        ));
+        assert!(energy(false).keep_output() && contact.keep_output());
+        assert!(!step.keep_output() && !RunError::from("bad key").keep_output());
+        assert_eq!(
+            String::from(RunError::from("bad key".to_string())),
+            "bad key"
+        );
     }
 }

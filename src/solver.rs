@@ -271,9 +271,9 @@ pub fn run_thermal(
     };
     let mut control = RunControl::default();
     let mut run =
-        Run::start(comm, scene, sub, options, &mut control, observer).map_err(|f| f.msg)?;
+        Run::start(comm, scene, sub, options, &mut control, observer).map_err(String::from)?;
     while !run.done() {
-        run.step(observer).map_err(|f| f.msg)?;
+        run.step(observer).map_err(String::from)?;
     }
     let done = run.finish();
     let (s, ledger, heat) = (done.summary, done.ledger, done.heat);

@@ -191,7 +191,7 @@ fn time_steps(
     let mut control = RunControl::default();
     let no_output = &mut |_: f64, _: Option<&_>, _: Option<&mut _>| Ok(());
     let mut run =
-        Run::start(comm, &scene, &sub, options, &mut control, no_output).map_err(|f| f.msg)?;
+        Run::start(comm, &scene, &sub, options, &mut control, no_output).map_err(String::from)?;
     comm.barrier();
     let mech = &mut run.mech.as_mut().expect("mechanics").problem;
     mech.timers = Default::default();
@@ -202,7 +202,7 @@ fn time_steps(
         if run.done() {
             break;
         }
-        run.step(no_output).map_err(|f| f.msg)?;
+        run.step(no_output).map_err(String::from)?;
     }
     comm.barrier();
     let wall = t0.elapsed().as_secs_f64();

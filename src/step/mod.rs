@@ -17,7 +17,7 @@ use crate::comm::Comm;
 use crate::coupled::{
     contact_check, count_activations, gather_events, thermal_from_corners, thermal_load,
     update_crack_closure, write_checkpoint, ContactSummary, CoupledSummary, EnergyGuard,
-    EquilibriumSolver, HeatClock, LoopState, RunControl, RunFailure,
+    EquilibriumSolver, HeatClock, LoopState, RunControl, RunError,
 };
 use crate::mechanics::problem::{MechanicalProblem, MechanicalSnapshot};
 use crate::progress::Progress;
@@ -139,7 +139,7 @@ pub struct Run<'a> {
 
 impl<'a> Run<'a> {
     /// One step from the current time towards the next output time.
-    pub fn step(&mut self, observer: &mut StepObserver) -> Result<(), RunFailure> {
+    pub fn step(&mut self, observer: &mut StepObserver) -> Result<(), RunError> {
         let target = self.times[self.next];
         let step = loop {
             let before = self.retake_point();
@@ -194,7 +194,7 @@ impl<'a> Run<'a> {
     /// Dynamic coupling with a heat interval: the heat catches up at every `every`-th shared
     /// step (counted over the run, so the heat is current at every 100th) and at output times,
     /// from where its temperatures are.
-    fn heat(&mut self, target: f64) -> Result<Taken, RunFailure> {
+    fn heat(&mut self, target: f64) -> Result<Taken, RunError> {
         let comm = self.comm;
         let time = self.time;
         let (mut step, mut reaches_target) = step_towards(time, target, self.dt);
@@ -264,7 +264,7 @@ impl<'a> Run<'a> {
     }
 
     /// The mechanics at the new time: the quasi-static equilibrium, or one explicit step.
-    fn equilibrium_or_explicit_step(&mut self, step: Taken) -> Result<(), RunFailure> {
+    fn equilibrium_or_explicit_step(&mut self, step: Taken) -> Result<(), RunError> {
         let comm = self.comm;
         let Some(m) = self.mech.as_mut() else {
             return Ok(());
@@ -347,7 +347,7 @@ impl<'a> Run<'a> {
 
     /// Fracture bookkeeping: splits the thermal nodes across newly broken joints on the ranks
     /// that hold them, then assembles the thermal problem again.
-    fn fracture(&mut self) -> Result<(), RunFailure> {
+    fn fracture(&mut self) -> Result<(), RunError> {
         let comm = self.comm;
         let rebuild = self.thermal.is_some() && self.mech.is_some() && comm.any(self.broke > 0);
         let (true, Some(th), Some(topo), Some(m)) = (
@@ -407,7 +407,7 @@ impl<'a> Run<'a> {
 
     /// At an output time: the mechanics' energy guard; without mechanics, the temperatures
     /// must be finite.
-    fn guard(&mut self, step: Taken) -> Result<(), RunFailure> {
+    fn guard(&mut self, step: Taken) -> Result<(), RunError> {
         let comm = self.comm;
         match (self.mech.as_mut(), &self.thermal) {
             (Some(m), _) => m
@@ -428,11 +428,11 @@ impl<'a> Run<'a> {
     }
 
     /// The output at the output time reached.
-    fn output(&mut self, observer: &mut StepObserver) -> Result<(), RunFailure> {
+    fn output(&mut self, observer: &mut StepObserver) -> Result<(), RunError> {
         self.output_now(self.time, observer)
     }
 
-    fn output_now(&mut self, time: f64, observer: &mut StepObserver) -> Result<(), RunFailure> {
+    fn output_now(&mut self, time: f64, observer: &mut StepObserver) -> Result<(), RunError> {
         observer(
             time,
             self.thermal.as_ref(),
@@ -445,7 +445,7 @@ impl<'a> Run<'a> {
 
     /// A checkpoint: on a stop signal, and every checkpoint_interval (simulated) or
     /// checkpoint_wall (wall-clock) seconds (the thermal topology is current here).
-    fn checkpoint(&mut self) -> Result<(), RunFailure> {
+    fn checkpoint(&mut self) -> Result<(), RunError> {
         let comm = self.comm;
         let (Some(plan), Some(m)) = (&self.run_control.checkpoints, self.mech.as_mut()) else {
             return Ok(());
@@ -551,7 +551,7 @@ pub fn explicit_step(
     mech: &mut MechanicalProblem,
     time: f64,
     dt: f64,
-) -> Result<usize, RunFailure> {
+) -> Result<usize, RunError> {
     mech.advance(comm, dt);
     let broke = mech.compute_forces(comm, time);
     contact_check(mech, time)?;

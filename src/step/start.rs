@@ -8,8 +8,7 @@ use crate::case::{Coupling, Equilibrium, MechanicsSetup, Scene, Scheme, ThermalS
 use crate::comm::Comm;
 use crate::coupled::{
     assemble_mechanics, check_step_cost, direct_linear_solves, heat_interval, restore,
-    thermal_load, CoupledSummary, EnergyGuard, EquilibriumSolver, HeatClock, RunControl,
-    RunFailure,
+    thermal_load, CoupledSummary, EnergyGuard, EquilibriumSolver, HeatClock, RunControl, RunError,
 };
 use crate::mechanics::newton::{NewtonSettings, NewtonSolver};
 use crate::mechanics::problem::MechanicalProblem;
@@ -30,7 +29,7 @@ impl<'a> Run<'a> {
         options: RunOptions,
         run_control: &'a mut RunControl,
         observer: &mut StepObserver,
-    ) -> Result<Self, RunFailure> {
+    ) -> Result<Self, RunError> {
         let start = Instant::now();
         let me = scene.mechanics.as_ref().filter(|_| options.mechanics);
         let overrides = options.overrides;
@@ -190,7 +189,7 @@ impl<'a> Run<'a> {
 
     /// The initial state: the equilibrium under the initial loads (quasi-static) or the forces
     /// (dynamic), the energy guard's baseline, the outputs at t = 0.
-    fn initial_state(&mut self, observer: &mut StepObserver) -> Result<(), RunFailure> {
+    fn initial_state(&mut self, observer: &mut StepObserver) -> Result<(), RunError> {
         let comm = self.comm;
         if let Some(m) = self.mech.as_mut() {
             if m.me.coupling == Coupling::QuasiStatic {
@@ -221,7 +220,7 @@ impl<'a> Run<'a> {
 
     /// The state of the checkpoint `run_control.restart` (checkpoints are taken where the
     /// heat is current).
-    fn resume(&mut self) -> Result<(), RunFailure> {
+    fn resume(&mut self) -> Result<(), RunError> {
         let comm = self.comm;
         let mut ck = self.run_control.restart.take().expect("a checkpoint");
         let m = self.mech.as_mut().ok_or("the case has no mechanics")?;
@@ -282,7 +281,7 @@ impl<'a> Mechanics<'a> {
         dt_m: f64,
         limit: f64,
         summary: &mut CoupledSummary,
-    ) -> Result<Self, RunFailure> {
+    ) -> Result<Self, RunError> {
         let tied = problem.ties.is_some();
         let newton = match (me.coupling, me.equilibrium) {
             (Coupling::QuasiStatic, Equilibrium::Newton) => Some(NewtonSolver::new(
@@ -349,17 +348,16 @@ fn mechanical_problem(
     scene: &Scene,
     sub: &Subdomain,
     me: &MechanicsSetup,
-) -> Result<(MechanicalProblem, f64, f64), RunFailure> {
+) -> Result<(MechanicalProblem, f64, f64), RunError> {
     let mech = assemble_mechanics(comm, scene, sub)?;
     let limit = mech.stable_time_step(comm);
     let dt_m = match me.time_step {
         Some(dt) if dt > limit && me.check_time_step => {
-            return Err(format!(
-                "{}: mechanics.time_step = {dt:e} s is above the stable limit {limit:.6e} s \
-                 (element size, modulus, joint penalty and damping): use at most that",
-                scene.file.display()
-            )
-            .into())
+            return Err(RunError::StepAboveLimit {
+                file: scene.file.display().to_string(),
+                dt,
+                limit,
+            })
         }
         Some(dt) => dt,
         None => me.safety / 0.85 * limit,
@@ -377,7 +375,7 @@ fn steady_heat(
     mech: Option<&mut Mechanics>,
     t0: f64,
     report: &mut HeatReport,
-) -> Result<(), RunFailure> {
+) -> Result<(), RunError> {
     let st = SolverSettings {
         tolerance: ts.tolerance,
         max_iterations: ts.max_iterations,

@@ -4,7 +4,7 @@
 use super::report::{Check, Row};
 use crate::case::{Scene, VerifySpec};
 use crate::comm::Comm;
-use crate::coupled::run_coupled;
+use crate::coupled::{run_coupled, RunError};
 use crate::mechanics::joint::BreakEvent;
 use crate::mechanics::problem::MechanicalProblem;
 use crate::model::distribute;
@@ -17,13 +17,13 @@ pub type MechObserver<'a> = dyn FnMut(f64, &Subdomain, Option<&ThermalProblem>, 
     + 'a;
 
 /// Runs a coupled scene on this rank's subdomain, calling `at` at every output time.
-/// Returns the subdomain and the run summary (failures become errors).
+/// Returns the subdomain and the run summary, or why the run stopped.
 pub fn run_mech(
     comm: &Comm,
     scene: &Scene,
     overrides: &Overrides,
     at: &mut MechObserver,
-) -> Result<(Subdomain, crate::coupled::CoupledSummary), String> {
+) -> Result<(Subdomain, crate::coupled::CoupledSummary), RunError> {
     let (sub, _) = distribute(comm, scene, None)?;
     let s = run_coupled(
         comm,
@@ -33,8 +33,7 @@ pub fn run_mech(
         false,
         &mut |t, th, m| at(t, &sub, th, m),
         &mut Default::default(),
-    )
-    .map_err(|f| f.msg)?;
+    )?;
     Ok((sub, s))
 }
 

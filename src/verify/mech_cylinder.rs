@@ -27,6 +27,7 @@ use super::report::{Check, Row};
 use super::VerifyOptions;
 use crate::case::{Coupling, MeshSource, Scene, Scheme, VerifySpec};
 use crate::comm::Comm;
+use crate::coupled::RunError;
 use crate::io::{plot_profiles, Series, SeriesStyle};
 use crate::mechanics::joint::{joint_response, with_offset, BreakMode};
 use crate::mechanics::material::Assignment;
@@ -675,8 +676,9 @@ fn thermal_cracking(
     );
     match res {
         Ok(_) => {}
-        Err(e) if e == STOP => {}
-        Err(e) => return Err(e),
+        // the observer's own stop (its sentinel, passed through as an observer error)
+        Err(RunError::Other(e)) if e == STOP => {}
+        Err(e) => return Err(e.into()),
     }
     let wall = start.elapsed().as_secs_f64();
     if trace() && comm.is_root() {
@@ -858,7 +860,7 @@ mod diag {
             ..me.clone()
         };
         crate::coupled::relax_alone(&Comm::Serial, mech, &me, (time, dt), 200_000, each)
-            .map_err(|f| f.msg)
+            .map_err(String::from)
             .expect("relaxation")
     }
 

@@ -18,7 +18,7 @@ use super::report::{Check, Row};
 use super::VerifyOptions;
 use crate::case::{MeshSource, Scene, VerifySpec};
 use crate::comm::Comm;
-use crate::coupled::assemble_mechanics;
+use crate::coupled::{assemble_mechanics, RunError};
 use crate::io::{plot_profiles, Series, SeriesStyle};
 use crate::mechanics::joint::{softening, BreakMode};
 use crate::mechanics::material::SOFTENING_AREA;
@@ -441,8 +441,9 @@ fn brazilian_run(comm: &Comm, scene: &Scene, stop_drop: f64) -> Result<Brazilian
     );
     match res {
         Ok(_) => Ok(r),
-        Err(e) if e == STOP => Ok(r),
-        Err(e) => Err(e),
+        // the observer's own stop (its sentinel, passed through as an observer error)
+        Err(RunError::Other(e)) if e == STOP => Ok(r),
+        Err(e) => Err(e.into()),
     }
 }
 
@@ -667,8 +668,8 @@ pub fn omega_max_squared(comm: &Comm, mech: &mut MechanicalProblem, iterations: 
 
 /// One undamped run of `steps` steps of `dt` (the case's loads), energies at 200 output times.
 struct StabilityRun {
-    /// `Err` text when the run failed.
-    error: Option<String>,
+    /// Why the run stopped, where it did.
+    error: Option<RunError>,
     /// (time, kinetic + elastic + joint, work of the loads).
     energy: Vec<(f64, f64, f64)>,
 }
@@ -732,10 +733,7 @@ impl StabilityRun {
 
     /// The run was stopped by the energy guard.
     fn stopped(&self) -> bool {
-        self.error.as_deref().is_some_and(|e| {
-            e.contains("stopped at")
-                && (e.contains("grows without cause") || e.contains("NaN or infinite"))
-        })
+        matches!(self.error, Some(RunError::Energy { .. }))
     }
 }
 
@@ -799,9 +797,9 @@ fn stability(
     // (b) above the estimate: refused, the message names the limit
     let start = Instant::now();
     let b = stability_run(comm, scene, refused * estimate, 10, true);
-    let ok = b.error.as_deref().is_some_and(|e| {
-        e.contains("above the stable limit") && e.contains(&format!("{estimate:.6e}"))
-    });
+    // refused for the step, naming the estimate (as printed: 7 digits)
+    let ok = matches!(b.error, Some(RunError::StepAboveLimit { limit, .. })
+        if format!("{limit:.6e}") == format!("{estimate:.6e}"));
     rows.push(Row::new(
         case,
         &format!("(b) dt = {refused} x estimate refused, naming the limit (1 = yes)"),
