@@ -558,74 +558,40 @@ pub fn intact_joint_forces(
     orient: f64,
     p: [[f64; 2]; 4],
 ) -> Option<[f64; 8]> {
-    let (tx, ty) = (p[1][0] - p[0][0], p[1][1] - p[0][1]);
-    let l2 = tx * tx + ty * ty;
-    if l2.is_nan() || l2 <= 0.0 {
-        return None;
-    }
-    let len = l2.sqrt();
-    let inv_len = 1.0 / len;
-    let et = [tx * inv_len, ty * inv_len];
-    let en = [orient * et[1], -orient * et[0]];
-    let d0 = [p[2][0] - p[0][0], p[2][1] - p[0][1]];
-    let d1 = [p[3][0] - p[1][0], p[3][1] - p[1][1]];
-    let opening = [d0[0] * en[0] + d0[1] * en[1], d1[0] * en[0] + d1[1] * en[1]];
-    let slip = [d0[0] * et[0] + d0[1] * et[1], d1[0] * et[0] + d1[1] * et[1]];
-    let inv_h = 1.0 / h;
-    let kn = k.normal_penalty * inv_h;
-    let w = 0.5 * len;
-    let (mut fa0, mut fa1) = ([0.0; 2], [0.0; 2]);
-    for xi in GAUSS_XI {
-        let o = (1.0 - xi) * opening[0] + xi * opening[1];
-        let s = (1.0 - xi) * slip[0] + xi * slip[1];
-        let (sigma, fs) = if o < 0.0 {
-            let sigma = kn * o;
-            (sigma, k.cohesion - sigma * k.tan_phi)
-        } else {
-            let u = o * kn * k.half_inv_ft;
-            if u >= 1.0 {
-                return None;
-            }
-            (k.tensile_strength * u * (2.0 - u), k.cohesion)
-        };
-        let us = s.abs() * k.half_pt * inv_h / fs;
-        if us >= 1.0 {
-            return None;
-        }
-        let tau = fs * us * (2.0 - us) * s.signum();
-        let tr = [sigma * en[0] + tau * et[0], sigma * en[1] + tau * et[1]];
-        for c in 0..2 {
-            fa0[c] += w * (1.0 - xi) * tr[c];
-            fa1[c] += w * xi * tr[c];
-        }
-    }
-    Some([
-        fa0[0], fa0[1], fa1[0], fa1[1], -fa0[0], -fa0[1], -fa1[0], -fa1[1],
-    ])
+    // the lanes' arithmetic on one lane: one formula for both paths
+    let (f, ok) = intact_joint_forces_lanes::<1>(
+        &[*k],
+        &[h],
+        &[orient],
+        &p.map(|q| [q[0]]),
+        &p.map(|q| [q[1]]),
+    );
+    ok[0].then(|| f.map(|e| e[0]))
 }
 
 /// Joints per batch of [`intact_joint_forces_lanes`]: one AVX2 vector of f64 (eight lanes
 /// measured no faster: their gathers spill to the stack).
 pub const LANES: usize = 4;
 
-/// [`intact_joint_forces`] of `LANES` joints at once, written lane by lane as straight-line
-/// arithmetic without early exits so that the compiler vectorises it: the same operations in
-/// the same order per lane, so each lane's forces equal the scalar function's bitwise (tested).
+/// [`intact_joint_forces`] of `L` joints at once (`LANES` in the joint pass, 1 for the scalar
+/// function), written lane by lane as straight-line arithmetic without early exits so that the
+/// compiler vectorises it: the same operations in the same order per lane, so each lane's
+/// forces equal the one-lane function's bitwise (tested).
 /// Per lane: constants `k`, size `h`, orientation `orient`, node positions `px[node][lane]`,
 /// `py[node][lane]`. Returns the forces `f[entry][lane]` (entries as `JointResponse::force`)
 /// and per lane whether it is on the intact branch (where the scalar function returns `Some`);
 /// a lane that is not has unspecified forces and needs the full law.
 #[inline(always)]
-pub fn intact_joint_forces_lanes(
-    k: &[IntactConstants; LANES],
-    h: &[f64; LANES],
-    orient: &[f64; LANES],
-    px: &[[f64; LANES]; 4],
-    py: &[[f64; LANES]; 4],
-) -> ([[f64; LANES]; 8], [bool; LANES]) {
-    let mut f = [[0.0; LANES]; 8];
-    let mut ok = [true; LANES];
-    for l in 0..LANES {
+pub fn intact_joint_forces_lanes<const L: usize>(
+    k: &[IntactConstants; L],
+    h: &[f64; L],
+    orient: &[f64; L],
+    px: &[[f64; L]; 4],
+    py: &[[f64; L]; 4],
+) -> ([[f64; L]; 8], [bool; L]) {
+    let mut f = [[0.0; L]; 8];
+    let mut ok = [true; L];
+    for l in 0..L {
         let (tx, ty) = (px[1][l] - px[0][l], py[1][l] - py[0][l]);
         let l2 = tx * tx + ty * ty;
         // `!(l2 > 0)` also refuses NaN, as the scalar `l2.is_nan() || l2 <= 0`
@@ -1213,7 +1179,7 @@ mod tests {
     }
 
     /// The vectorised intact branch answers per lane exactly where the scalar one does, with
-    /// the same forces to the bit: random states on and off the branch (compression, tension,
+    /// the same forces to the bit as one lane (the scalar function): random states on and off the branch (compression, tension,
     /// slip past the peak), a collapsed face and a NaN position, in every lane position.
     #[test]
     fn intact_lanes_equal_scalar_bitwise() {
