@@ -1179,8 +1179,9 @@ mod tests {
     }
 
     /// The vectorised intact branch answers per lane exactly where the scalar one does, with
-    /// the same forces to the bit as one lane (the scalar function): random states on and off the branch (compression, tension,
-    /// slip past the peak), a collapsed face and a NaN position, in every lane position.
+    /// the same forces to the bit as one lane (the scalar function): random states on and off
+    /// the branch (compression, tension, slip past the peak), a collapsed face and a NaN
+    /// position, in every lane position.
     #[test]
     fn intact_lanes_equal_scalar_bitwise() {
         let m = mat();
