@@ -1,6 +1,10 @@
-//! The rank's communicator and global reductions (sums, minima, maxima). Sums of floating-point
-//! values across ranks are used only where the result need not be bitwise rank-count
-//! independent (CG dot products, norms, energy totals); fields never depend on them.
+//! The rank's communicator, global reductions (sums, minima, maxima) and the variable-count
+//! collectives (gather, all-gather, all-to-all). The collectives are generic over the message
+//! element: `f64` for genuinely floating-point data, or a record of [`super::messages`] (ids as
+//! integers, flags as booleans); the single-rank and serial paths copy the message without MPI.
+//! Sums of floating-point values across ranks are used only where the result need not be
+//! bitwise rank-count independent (CG dot products, norms, energy totals); fields never depend
+//! on them.
 
 use mpi::collective::SystemOperation;
 use mpi::datatype::PartitionMut;
@@ -110,7 +114,7 @@ impl Comm {
     }
     /// Gathers every rank's values onto rank 0 in rank order (None on other ranks). For small
     /// data only (verification plots, reports), never for fields in the time loop.
-    pub fn gather_to_root(&self, local: &[f64]) -> Option<Vec<f64>> {
+    pub fn gather_to_root<T: Message>(&self, local: &[T]) -> Option<Vec<T>> {
         match self {
             Comm::Serial => Some(local.to_vec()),
             Comm::Mpi(c) => {
@@ -121,7 +125,7 @@ impl Comm {
                     root.gather_into_root(&n, &mut counts[..]);
                     let displs = displacements(&counts);
                     let total: i32 = counts.iter().sum();
-                    let mut all = vec![0.0f64; total as usize];
+                    let mut all = vec![T::default(); total as usize];
                     let mut part = PartitionMut::new(&mut all[..], &counts[..], &displs[..]);
                     root.gather_varcount_into_root(local, &mut part);
                     Some(all)
@@ -135,7 +139,7 @@ impl Comm {
     }
     /// Every rank's values concatenated in rank order, on every rank (small data only:
     /// crack events, reports).
-    pub fn all_gather(&self, local: &[f64]) -> Vec<f64> {
+    pub fn all_gather<T: Message>(&self, local: &[T]) -> Vec<T> {
         match self {
             Comm::Serial => local.to_vec(),
             Comm::Mpi(c) => {
@@ -143,7 +147,7 @@ impl Comm {
                 let mut all = self.gather_to_root(local).unwrap_or_default();
                 let mut n = all.len() as u64;
                 root.broadcast_into(&mut n);
-                all.resize(n as usize, 0.0);
+                all.resize(n as usize, T::default());
                 root.broadcast_into(&mut all[..]);
                 all
             }
@@ -152,7 +156,7 @@ impl Comm {
     /// Borders phase: every rank sends `send[r]` to rank `r` and receives what every rank sent
     /// it (`result[r]` from rank `r`). Collective; used when ghost lists change (contact
     /// candidates across ranks), never per step.
-    pub fn all_to_all_v(&self, send: &[Vec<f64>]) -> Vec<Vec<f64>> {
+    pub fn all_to_all_v<T: Message>(&self, send: &[Vec<T>]) -> Vec<Vec<T>> {
         match self {
             Comm::Serial => vec![send.first().cloned().unwrap_or_default()],
             Comm::Mpi(c) => {
@@ -161,11 +165,11 @@ impl Comm {
                 let counts: Vec<i32> = send.iter().map(|m| m.len() as i32).collect();
                 let mut recv_counts = vec![0i32; n];
                 c.all_to_all_into(&counts[..], &mut recv_counts[..]);
-                let flat: Vec<f64> = send.iter().flatten().copied().collect();
+                let flat: Vec<T> = send.iter().flatten().copied().collect();
                 let sd = displacements(&counts);
                 let rd = displacements(&recv_counts);
                 let total: i32 = recv_counts.iter().sum();
-                let mut all = vec![0.0f64; total as usize];
+                let mut all = vec![T::default(); total as usize];
                 {
                     let sp = mpi::datatype::Partition::new(&flat[..], &counts[..], &sd[..]);
                     let mut rp = PartitionMut::new(&mut all[..], &recv_counts[..], &rd[..]);
@@ -183,6 +187,12 @@ impl Comm {
         }
     }
 }
+
+/// What the collectives send: a value MPI knows the layout of (a primitive, or a record of
+/// [`super::messages`] with a derived datatype), copied as it is.
+pub trait Message: Equivalence + Copy + Default {}
+
+impl<T: Equivalence + Copy + Default> Message for T {}
 
 /// Exclusive prefix sums of message counts: where each rank's part starts.
 fn displacements(counts: &[i32]) -> Vec<i32> {
