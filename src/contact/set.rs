@@ -10,7 +10,9 @@
 //!   participants that reach another rank's occupied tiles; the
 //!   broad phase finds candidate pairs among owned participants and contact ghosts; a pair is
 //!   kept by the rank that owns its lower-gid triangle (found once, owned once); the owner
-//!   tells the other triangle's rank which contributions it will send.
+//!   tells the other triangle's rank which contributions it will send. The messages are the
+//!   typed records of `crate::comm::messages` (`Offender`, `RankMap`, `ContactGhost`,
+//!   `ReverseKey`), sent through `Comm::all_gather` and `Comm::all_to_all_v`.
 //! - **forward** (every step): positions and velocities of contact ghosts from their owners.
 //! - **narrow phase** (every step): the pair kernel, parallel over pairs, each pair writing its
 //!   own slots.
@@ -23,12 +25,10 @@
 
 use super::broad::{triangle_box, BroadPhase};
 use super::narrow::{pair_response, ContactLaw, ContactTriangle};
+use crate::comm::messages::{ContactGhost, Offender, RankMap, ReverseKey, TILES};
 use crate::comm::{Comm, Halo, Neighbour};
 use rayon::prelude::*;
 use std::time::Instant;
-
-/// Tiles per side of the coarse occupancy map each rank publishes in the borders phase.
-const TILES: usize = 32;
 
 /// The tile index ranges `[i0, i1], [j0, j1]` of the `TILES x TILES` grid over `rank_box` that
 /// box `b` overlaps (clamped to the grid).
@@ -509,7 +509,7 @@ impl ContactSet {
         let d = set.domain;
         let reach = set.max_extent * (d[2] - d[0]).max(d[3] - d[1]);
         let allowed = [d[0] - reach, d[1] - reach, d[2] + reach, d[3] + reach];
-        let mut offender: Vec<f64> = Vec::new();
+        let mut offender: Vec<Offender> = Vec::new();
         for &t in &self.participants {
             let i = 3 * t as usize;
             let (cx, cy) = (
@@ -519,26 +519,30 @@ impl ContactSet {
             let inside =
                 cx >= allowed[0] && cx <= allowed[2] && cy >= allowed[1] && cy <= allowed[3];
             if !inside {
-                offender = vec![m.tri_gid[t as usize] as f64, cx, cy];
+                offender = vec![Offender {
+                    gid: m.tri_gid[t as usize],
+                    x: cx,
+                    y: cy,
+                }];
                 break;
             }
         }
         let all = comm.all_gather(&offender);
-        if let Some(o) = all.chunks_exact(3).next() {
-            self.failure = Some(if o[1].is_finite() && o[2].is_finite() {
+        if let Some(o) = all.first() {
+            self.failure = Some(if o.x.is_finite() && o.y.is_finite() {
                 format!(
                     "triangle {} reached ({:.4e}, {:.4e}) m, more than contact.max_extent = {} \
                      domain sizes outside the initial domain [{:.4e}, {:.4e}] x [{:.4e}, \
                      {:.4e}] m: fragments are flying apart beyond what the scene models (check \
                      the loads, the time step and the contact penalty; raise \
                      contact.max_extent if this is intended)",
-                    o[0] as u64, o[1], o[2], set.max_extent, d[0], d[2], d[1], d[3]
+                    o.gid, o.x, o.y, set.max_extent, d[0], d[2], d[1], d[3]
                 )
             } else {
                 format!(
                     "the position of triangle {} is no longer finite: the mechanics diverged \
                      (time step above the stable limit, or a contact penalty too stiff for it)",
-                    o[0] as u64
+                    o.gid
                 )
             });
             self.pairs.clear();
@@ -577,51 +581,58 @@ impl ContactSet {
         // every rank publishes its box and which tiles of a TILES x TILES grid over it its
         // participants' boxes touch, so that only participants near another rank's own go
         // there (a band along the cut, not the whole overlap of the two boxes)
-        let mut map = vec![0.0; 4 + TILES * TILES];
-        map[..4].copy_from_slice(&rank_box);
+        let mut map = RankMap {
+            bbox: rank_box,
+            ..RankMap::default()
+        };
         for b in &self.boxes {
             let ([i0, i1], [j0, j1]) = tile_range(&rank_box, b);
             for j in j0..=j1 {
                 for i in i0..=i1 {
-                    map[4 + j * TILES + i] = 1.0;
+                    map.tiles[j * TILES + i] = true;
                 }
             }
         }
-        let maps = comm.all_gather(&map);
-        let map_of = |r: usize| &maps[r * map.len()..(r + 1) * map.len()];
-        let overlaps =
-            |a: &[f64], b: &[f64]| a[0] <= b[2] && b[0] <= a[2] && a[1] <= b[3] && b[1] <= a[3];
+        let maps = comm.all_gather(std::slice::from_ref(&map));
+        let map_of = |r: usize| &maps[r];
+        let overlaps = |a: &[f64; 4], b: &[f64; 4]| {
+            a[0] <= b[2] && b[0] <= a[2] && a[1] <= b[3] && b[1] <= a[3]
+        };
         // a box reaches rank r if it overlaps a tile r's participants touch: for a pair of
         // overlapping boxes a common point lies in one tile of both ranges (the tile index
         // is monotone in the coordinate), so no pair is missed
-        let reaches = |b: &[f64; 4], m: &[f64]| {
-            if !overlaps(b, &m[..4]) {
+        let reaches = |b: &[f64; 4], m: &RankMap| {
+            if !overlaps(b, &m.bbox) {
                 return false;
             }
-            let ([i0, i1], [j0, j1]) = tile_range(&m[..4], b);
-            (j0..=j1).any(|j| (i0..=i1).any(|i| m[4 + j * TILES + i] != 0.0))
+            let ([i0, i1], [j0, j1]) = tile_range(&m.bbox, b);
+            (j0..=j1).any(|j| (i0..=i1).any(|i| m.tiles[j * TILES + i]))
         };
         // borders: participants reaching another rank's participants go there as contact
-        // ghosts (gid, mass, size, 3 x, 3 y, 3 vx, 3 vy, 3 x (initial x, initial y, bound))
-        let mut sends: Vec<Vec<f64>> = vec![Vec::new(); nr];
+        // ghosts
+        let mut sends: Vec<Vec<ContactGhost>> = vec![Vec::new(); nr];
         let mut send_tris: Vec<Vec<u32>> = vec![Vec::new(); nr];
         for r in 0..nr {
-            if r == me || !overlaps(&map_of(r)[..4], &rank_box) {
+            if r == me || !overlaps(&map_of(r).bbox, &rank_box) {
                 continue;
             }
             for (k, &t) in self.participants.iter().enumerate() {
                 if reaches(&self.boxes[k], map_of(r)) {
                     let i = 3 * t as usize;
-                    let msg = &mut sends[r];
-                    msg.push(m.tri_gid[t as usize] as f64);
-                    msg.push(m.mass[t as usize]);
-                    msg.push(m.size[t as usize]);
-                    for v in [&*x, &*y, &*vx, &*vy] {
-                        msg.extend_from_slice(&v[i..i + 3]);
-                    }
-                    for (p, bound) in m.corners(t as usize) {
-                        msg.extend_from_slice(&[p[0], p[1], bound as u8 as f64]);
-                    }
+                    let nodes = |v: &[f64]| [v[i], v[i + 1], v[i + 2]];
+                    let corners = m.corners(t as usize);
+                    sends[r].push(ContactGhost {
+                        gid: m.tri_gid[t as usize],
+                        mass: m.mass[t as usize],
+                        size: m.size[t as usize],
+                        x: nodes(x),
+                        y: nodes(y),
+                        vx: nodes(vx),
+                        vy: nodes(vy),
+                        corner: corners.map(|c| c.0),
+                        bonded: corners.map(|c| c.1),
+                        spare: [0; 5],
+                    });
                     send_tris[r].push(t);
                 }
             }
@@ -641,20 +652,18 @@ impl ContactSet {
             if r == me {
                 continue;
             }
-            for rec in msg.chunks_exact(24) {
+            for g in msg {
                 recv_tris[r].push((self.first_ghost + self.ghost_gid.len()) as u32);
-                self.ghost_gid.push(rec[0] as u64);
+                self.ghost_gid.push(g.gid);
                 self.ghost_rank.push(r as u32);
-                self.ghost_mass.push(rec[1]);
-                self.ghost_size.push(rec[2]);
-                x.extend_from_slice(&rec[3..6]);
-                y.extend_from_slice(&rec[6..9]);
-                vx.extend_from_slice(&rec[9..12]);
-                vy.extend_from_slice(&rec[12..15]);
-                self.ghost_corners.push(std::array::from_fn(|c| {
-                    let q = &rec[15 + 3 * c..18 + 3 * c];
-                    ([q[0], q[1]], q[2] != 0.0)
-                }));
+                self.ghost_mass.push(g.mass);
+                self.ghost_size.push(g.size);
+                x.extend_from_slice(&g.x);
+                y.extend_from_slice(&g.y);
+                vx.extend_from_slice(&g.vx);
+                vy.extend_from_slice(&g.vy);
+                self.ghost_corners
+                    .push(std::array::from_fn(|c| (g.corner[c], g.bonded[c])));
             }
         }
         for k in 0..self.ghost_gid.len() {
@@ -755,10 +764,16 @@ impl ContactSet {
                 rev[self.ghost_rank[k] as usize].push((g[1], g[0], (2 * p + 1) as u32));
             }
         }
-        let mut keys: Vec<Vec<f64>> = vec![Vec::new(); nr];
+        let mut keys: Vec<Vec<ReverseKey>> = vec![Vec::new(); nr];
         for (r, list) in rev.iter_mut().enumerate() {
             list.sort_unstable();
-            keys[r] = list.iter().flat_map(|e| [e.0 as f64, e.1 as f64]).collect();
+            keys[r] = list
+                .iter()
+                .map(|e| ReverseKey {
+                    owned_gid: e.0,
+                    partner_gid: e.1,
+                })
+                .collect();
         }
         let incoming = comm.all_to_all_v(&keys);
         // neighbours: ranks we exchange contact ghosts with (symmetric by construction)
@@ -770,14 +785,14 @@ impl ContactSet {
                 continue;
             }
             let inc = &incoming[r];
-            for (q, e) in inc.chunks_exact(2).enumerate() {
+            for (q, e) in inc.iter().enumerate() {
                 let t = m.tri_gid[..n]
-                    .binary_search(&(e[0] as u64))
+                    .binary_search(&e.owned_gid)
                     .expect("reverse contact entry for a triangle this rank owns")
                     as u32;
-                entries.push((t, e[1] as u64, (2 * npairs) as u32 + offset + q as u32));
+                entries.push((t, e.partner_gid, (2 * npairs) as u32 + offset + q as u32));
             }
-            let len = (inc.len() / 2) as u32;
+            let len = inc.len() as u32;
             let expand = |ts: &[u32]| -> Vec<u32> {
                 ts.iter()
                     .flat_map(|&t| [3 * t, 3 * t + 1, 3 * t + 2])
