@@ -7,6 +7,7 @@
 use crate::bookkeeping::split_thermal_nodes;
 use crate::case::{Coupling, LinearSolver, MechanicsSetup, Scene};
 use crate::checkpoint::{CheckpointPlan, CheckpointState, Scalars};
+use crate::comm::messages::CrackEvent;
 use crate::comm::Comm;
 use crate::contact::narrow::ContactLaw;
 use crate::contact::set::ContactSettings;
@@ -523,12 +524,9 @@ pub fn assemble_mechanics(
 
 /// All ranks' crack events so far, sorted by (time, mechanical step, joint), on every rank.
 pub fn gather_events(comm: &Comm, mech: &MechanicalProblem) -> Vec<BreakEvent> {
-    let local: Vec<f64> = mech.events.iter().flat_map(event_row).collect();
+    let local: Vec<CrackEvent> = mech.events.iter().map(crack_message).collect();
     let all = comm.all_gather(&local);
-    let mut v: Vec<BreakEvent> = all
-        .chunks_exact(EVENT_COLUMNS)
-        .map(event_from_row)
-        .collect();
+    let mut v: Vec<BreakEvent> = all.iter().map(crack_from_message).collect();
     v.sort_by(|a, b| {
         a.time
             .total_cmp(&b.time)
@@ -536,6 +534,58 @@ pub fn gather_events(comm: &Comm, mech: &MechanicalProblem) -> Vec<BreakEvent> {
             .then(a.joint.cmp(&b.joint))
     });
     v
+}
+
+/// A crack event as the gather sends it.
+fn crack_message(e: &BreakEvent) -> CrackEvent {
+    let a = &e.at;
+    CrackEvent {
+        joint: e.joint as u64,
+        step: e.step,
+        heat_step: a.heat_step,
+        time: e.time,
+        x: e.x,
+        y: e.y,
+        d_mode1: e.d_mode1,
+        d_mode2: e.d_mode2,
+        end0: a.end0,
+        end1: a.end1,
+        temperature: a.temperature,
+        sigma_n: a.sigma_n,
+        tau: a.tau,
+        mode: mode_code(e.mode) as u8,
+        spare: [0; 7],
+    }
+}
+
+fn crack_from_message(m: &CrackEvent) -> BreakEvent {
+    BreakEvent {
+        joint: m.joint as usize,
+        time: m.time,
+        step: m.step,
+        x: m.x,
+        y: m.y,
+        mode: mode_of_code(m.mode),
+        d_mode1: m.d_mode1,
+        d_mode2: m.d_mode2,
+        at: BreakContext {
+            heat_step: m.heat_step,
+            end0: m.end0,
+            end1: m.end1,
+            temperature: m.temperature,
+            sigma_n: m.sigma_n,
+            tau: m.tau,
+        },
+    }
+}
+
+/// The mode of [`mode_code`] `c` (anything above 1: mixed).
+fn mode_of_code(c: u8) -> BreakMode {
+    match c {
+        0 => BreakMode::Tensile,
+        1 => BreakMode::Shear,
+        _ => BreakMode::Mixed,
+    }
 }
 
 /// 0 tensile (mode I), 1 shear (mode II), 2 mixed.
@@ -1294,11 +1344,7 @@ fn event_from_row(c: &[f64]) -> BreakEvent {
         step: c[7] as u64,
         x: c[2],
         y: c[3],
-        mode: match c[4] as u8 {
-            0 => BreakMode::Tensile,
-            1 => BreakMode::Shear,
-            _ => BreakMode::Mixed,
-        },
+        mode: mode_of_code(c[4] as u8),
         d_mode1: c[5],
         d_mode2: c[6],
     }

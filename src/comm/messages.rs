@@ -75,6 +75,33 @@ pub struct ReverseKey {
     pub partner_gid: u64,
 }
 
+/// Crack events gathered from every rank (`coupled::gather_events`): one breakage with its
+/// context, as `mechanics::joint::BreakEvent` holds it.
+#[derive(Equivalence, Clone, Copy, Debug, Default, PartialEq)]
+pub struct CrackEvent {
+    /// Global id of the joint.
+    pub joint: u64,
+    /// Mechanical step and heat step (`BreakContext::UNKNOWN_STEP` where not known).
+    pub step: u64,
+    pub heat_step: u64,
+    /// Time (s), midpoint (m), damage components.
+    pub time: f64,
+    pub x: f64,
+    pub y: f64,
+    pub d_mode1: f64,
+    pub d_mode2: f64,
+    /// Initial ends of face a (m), temperature (K), normal and shear stress (Pa).
+    pub end0: [f64; 2],
+    pub end1: [f64; 2],
+    pub temperature: f64,
+    pub sigma_n: f64,
+    pub tau: f64,
+    /// 0 tensile (mode I), 1 shear (mode II), 2 mixed.
+    pub mode: u8,
+    /// Fills the record to a multiple of 8 bytes (always zero).
+    pub spare: [u8; 7],
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -88,5 +115,6 @@ mod tests {
         assert_eq!(size_of::<RankMap>() % 8, 0);
         assert_eq!(size_of::<ContactGhost>(), 21 * 8 + 3 + 5);
         assert_eq!(size_of::<ReverseKey>(), 2 * 8);
+        assert_eq!(size_of::<CrackEvent>(), 15 * 8 + 1 + 7);
     }
 }
