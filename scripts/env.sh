@@ -11,3 +11,9 @@ export OMPI_MCA_btl_vader_single_copy_mechanism=none
 # one BLAS thread per rank where a threaded OpenBLAS serves libblas.so.3 (scripts/setup installs
 # the serial one): the ranks and rayon's threads already fill the cores
 export OPENBLAS_NUM_THREADS="${OPENBLAS_NUM_THREADS:-1}"
+# the build targets x86-64-v3 (AVX2, .cargo/config.toml); on an x86-64 CPU without AVX2 build
+# for the baseline instead (the same results: the target only widens the force kernels' lanes)
+if [ -z "${RUSTFLAGS+x}" ] && [ "$(uname -m)" = x86_64 ] && ! grep -qw avx2 /proc/cpuinfo 2>/dev/null; then
+    echo "env.sh: this CPU has no AVX2: building for baseline x86-64 (RUSTFLAGS=\"\")" >&2
+    export RUSTFLAGS=""
+fi
