@@ -160,6 +160,11 @@ impl JointGeometry {
             g.h.push(h);
             g.orient.push(if cross >= 0.0 { 1.0 } else { -1.0 });
         }
+        // the joint count is known only here: give back what the pushes over-allocated (up
+        // to 1.75 times the length)
+        g.nodes.shrink_to_fit();
+        g.h.shrink_to_fit();
+        g.orient.shrink_to_fit();
         Ok(g)
     }
 

@@ -395,29 +395,7 @@ impl MechanicalProblem {
             &gravity_force,
             settings.gravity,
         );
-        p.shrink_to_fit();
         Ok(p)
-    }
-
-    /// Gives back the spare capacity of the arrays built by pushing (the joints' grow by
-    /// doubling: up to 1.75 times their length at 10^5 triangles).
-    fn shrink_to_fit(&mut self) {
-        let j = &mut self.joints;
-        j.nodes.shrink_to_fit();
-        j.h.shrink_to_fit();
-        j.orient.shrink_to_fit();
-        self.joint_mat.shrink_to_fit();
-        self.joint_tri.shrink_to_fit();
-        self.joint_gid.shrink_to_fit();
-        self.tri_edge_joint.shrink_to_fit();
-        self.tri_gid.shrink_to_fit();
-        self.tri_mat.shrink_to_fit();
-        self.supported.shrink_to_fit();
-        let g = &mut self.geom;
-        g.inv0.shrink_to_fit();
-        g.area.shrink_to_fit();
-        g.mass.shrink_to_fit();
-        g.size.shrink_to_fit();
     }
 
     /// The largest stable step of the central difference (without safety), global minimum:
@@ -517,7 +495,6 @@ impl MechanicalProblem {
         self.joint_intact = table.iter().map(IntactConstants::of).collect();
         self.joint_mats = table;
         self.joint_mat = index;
-        self.joint_mat.shrink_to_fit();
     }
 
     /// Bytes held by the arrays of this problem (capacities; the halo and contact buffers
