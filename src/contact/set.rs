@@ -594,7 +594,6 @@ impl ContactSet {
             }
         }
         let maps = comm.all_gather(std::slice::from_ref(&map));
-        let map_of = |r: usize| &maps[r];
         let overlaps = |a: &[f64; 4], b: &[f64; 4]| {
             a[0] <= b[2] && b[0] <= a[2] && a[1] <= b[3] && b[1] <= a[3]
         };
@@ -613,11 +612,11 @@ impl ContactSet {
         let mut sends: Vec<Vec<ContactGhost>> = vec![Vec::new(); nr];
         let mut send_tris: Vec<Vec<u32>> = vec![Vec::new(); nr];
         for r in 0..nr {
-            if r == me || !overlaps(&map_of(r).bbox, &rank_box) {
+            if r == me || !overlaps(&maps[r].bbox, &rank_box) {
                 continue;
             }
             for (k, &t) in self.participants.iter().enumerate() {
-                if reaches(&self.boxes[k], map_of(r)) {
+                if reaches(&self.boxes[k], &maps[r]) {
                     let i = 3 * t as usize;
                     let nodes = |v: &[f64]| [v[i], v[i + 1], v[i + 2]];
                     let corners = m.corners(t as usize);

@@ -119,7 +119,6 @@ pub fn joint_pass(
             let mut py = [[0.0; LANES]; 4];
             let mut h = [0.0; LANES];
             let mut orient = [0.0; LANES];
-            let mut kc = [*inp.intact.get(first + done); LANES];
             for l in 0..LANES {
                 let j = first + done + l;
                 let nd = g.nodes[j];
@@ -129,8 +128,9 @@ pub fn joint_pass(
                 }
                 h[l] = g.h[j];
                 orient[l] = g.orient[j];
-                kc[l] = *inp.intact.get(j);
             }
+            let kc: [IntactConstants; LANES] =
+                std::array::from_fn(|l| *inp.intact.get(first + done + l));
             let (f, ok) = intact_joint_forces_lanes(&kc, &h, &orient, &px, &py);
             for l in 0..LANES {
                 let (k, j) = (done + l, first + done + l);
@@ -161,55 +161,53 @@ fn joint_one(
 ) {
     let g = inp.geom;
     let (x, y) = (inp.x, inp.y);
-    {
-        let nd = g.nodes[j];
-        if inp.ties.is_some_and(|(tied, _)| tied[j]) {
-            // a tied joint's slot stays as it was made: zero (a joint is tied only from the
-            // start)
-            return;
-        }
-        if broken[k] {
-            slots[k] = [0.0; 4];
-            return;
-        }
-        // (written out: `nd.map` is not always inlined, and a call per joint costs)
-        let at = |i: u32| [x[i as usize], y[i as usize]];
-        let mut p = [at(nd[0]), at(nd[1]), at(nd[2]), at(nd[3])];
-        if let Some((_, off)) = inp.ties {
-            p = with_offset(p, g.orient[j], off[j]);
-        }
-        if damage[k] == 0.0 && inp.frozen_sigma_n.is_none() {
-            // the common case: undamaged and before the peak
-            if let Some(f) = intact_joint_forces(inp.intact.get(j), g.h[j], g.orient[j], p) {
-                slots[k] = [f[0], f[1], f[2], f[3]];
-                return;
-            }
-        }
-        let m = inp.mats.get(j);
-        let r = match inp.frozen_sigma_n {
-            Some(sn) => joint_response_frozen(m, g.h[j], g.orient[j], damage[k], sn[j], p),
-            None => {
-                let r = joint_response(m, g.h[j], g.orient[j], damage[k], p);
-                if r.damage != damage[k] {
-                    damage[k] = r.damage;
-                }
-                if let Some((mode, d1, d2)) = r.broke {
-                    broken[k] = true;
-                    breaks.push(JointBreak {
-                        joint: j,
-                        mode,
-                        d_mode1: d1,
-                        d_mode2: d2,
-                        x: 0.25 * (p[0][0] + p[1][0] + p[2][0] + p[3][0]),
-                        y: 0.25 * (p[0][1] + p[1][1] + p[2][1] + p[3][1]),
-                    });
-                }
-                r
-            }
-        };
-        let f = r.force;
-        slots[k] = [f[0], f[1], f[2], f[3]];
+    let nd = g.nodes[j];
+    if inp.ties.is_some_and(|(tied, _)| tied[j]) {
+        // a tied joint's slot stays as it was made: zero (a joint is tied only from the
+        // start)
+        return;
     }
+    if broken[k] {
+        slots[k] = [0.0; 4];
+        return;
+    }
+    // (written out: `nd.map` is not always inlined, and a call per joint costs)
+    let at = |i: u32| [x[i as usize], y[i as usize]];
+    let mut p = [at(nd[0]), at(nd[1]), at(nd[2]), at(nd[3])];
+    if let Some((_, off)) = inp.ties {
+        p = with_offset(p, g.orient[j], off[j]);
+    }
+    if damage[k] == 0.0 && inp.frozen_sigma_n.is_none() {
+        // the common case: undamaged and before the peak
+        if let Some(f) = intact_joint_forces(inp.intact.get(j), g.h[j], g.orient[j], p) {
+            slots[k] = [f[0], f[1], f[2], f[3]];
+            return;
+        }
+    }
+    let m = inp.mats.get(j);
+    let r = match inp.frozen_sigma_n {
+        Some(sn) => joint_response_frozen(m, g.h[j], g.orient[j], damage[k], sn[j], p),
+        None => {
+            let r = joint_response(m, g.h[j], g.orient[j], damage[k], p);
+            if r.damage != damage[k] {
+                damage[k] = r.damage;
+            }
+            if let Some((mode, d1, d2)) = r.broke {
+                broken[k] = true;
+                breaks.push(JointBreak {
+                    joint: j,
+                    mode,
+                    d_mode1: d1,
+                    d_mode2: d2,
+                    x: 0.25 * (p[0][0] + p[1][0] + p[2][0] + p[3][0]),
+                    y: 0.25 * (p[0][1] + p[1][1] + p[2][1] + p[3][1]),
+                });
+            }
+            r
+        }
+    };
+    let f = r.force;
+    slots[k] = [f[0], f[1], f[2], f[3]];
 }
 
 /// What the triangle pass reads (owned triangles; node arrays indexed `3t + corner`).
@@ -250,7 +248,7 @@ pub fn triangle_pass(
         "triangle_pass: force slices must cover whole triangles in range"
     );
     let g = inp.geom;
-    let mut maxima = (0.0f64, 0.0f64);
+    let mut maxima = [0.0f64; 2];
     // the CST forces in batches of CST_LANES triangles (vectorised, bitwise the scalar
     // function's), the rest per triangle
     let mut k = 0;
@@ -286,12 +284,12 @@ pub fn triangle_pass(
         let force = cst_forces(&g.inv0[t], g.area[t], m, xs, ys, inp.delta_t[t]);
         finish_triangle(inp, first, k, force, fx, fy, &mut maxima);
     }
-    [maxima.0, maxima.1]
+    maxima
 }
 
 /// The rest of triangle `first + k`'s node forces after its CST forces `force`: loads, joint
 /// slots and contact summed in the fixed order into entry `k` of `fx`, `fy`, and the maxima
-/// `(rmax, fmax)` updated (see [`triangle_pass`]).
+/// `[rmax, fmax]` updated (see [`triangle_pass`]).
 #[inline(always)]
 fn finish_triangle(
     inp: &TriangleInputs<'_>,
@@ -300,77 +298,74 @@ fn finish_triangle(
     force: [[f64; 2]; 3],
     fx: &mut [f64],
     fy: &mut [f64],
-    maxima: &mut (f64, f64),
+    [rmax, fmax]: &mut [f64; 2],
 ) {
-    let (rmax, fmax) = (&mut maxima.0, &mut maxima.1);
     let g = inp.geom;
     let t = first + k;
     let i0 = 3 * t;
-    {
-        let m = &inp.mats[inp.tri_mat[t] as usize];
-        let th = m.beta * inp.delta_t[t];
-        if th != 0.0 {
-            *fmax = maxf(*fmax, 0.5 * th.abs() * (2.0 * g.area[t]).sqrt());
+    let m = &inp.mats[inp.tri_mat[t] as usize];
+    let th = m.beta * inp.delta_t[t];
+    if th != 0.0 {
+        *fmax = maxf(*fmax, 0.5 * th.abs() * (2.0 * g.area[t]).sqrt());
+    }
+    let row = inp.conditions.of_triangle(t);
+    let mut f = force;
+    *fmax = maxf(*fmax, max_abs6(force));
+    let ext = match row {
+        Some(r) => Some(r.ext),
+        None if inp.conditions.has_gravity() => {
+            let g = inp.conditions.gravity_force(inp.tri_mass[t] / 3.0);
+            Some([g; 3])
         }
-        let row = inp.conditions.of_triangle(t);
-        let mut f = force;
-        *fmax = maxf(*fmax, max_abs6(force));
-        let ext = match row {
-            Some(r) => Some(r.ext),
-            None if inp.conditions.has_gravity() => {
-                let g = inp.conditions.gravity_force(inp.tri_mass[t] / 3.0);
-                Some([g; 3])
-            }
-            None => None,
-        };
-        if let Some(ext) = ext {
-            for c in 0..3 {
-                let [ex, ey] = ext[c];
-                let [ix, iy] = force[c];
-                *fmax = maxf(*fmax, maxf(ex.abs(), ey.abs()));
-                f[c] = [ex + ix, ey + iy];
-            }
-        }
-        // the joints on edges 0, 1, 2 in turn: edge e acts on corners e and e + 1
-        // (face B: minus face A's forces, node 3's on corner e, node 2's on corner e + 1; the
-        // sign by a multiplication, exact, and the order by an index: no branch)
-        for e in 0..3 {
-            let r = inp.edge_slot[t][e];
-            let s = &inp.slots[(r >> 1) as usize];
-            let face_b = (r & 1) as usize;
-            let sign = 1.0 - 2.0 * face_b as f64;
-            let (ia, ib) = (2 * face_b, 2 - 2 * face_b);
-            let (a, b) = (e, (e + 1) % 3);
-            f[a][0] += sign * s[ia];
-            f[a][1] += sign * s[ia + 1];
-            f[b][0] += sign * s[ib];
-            f[b][1] += sign * s[ib + 1];
-        }
-        if let Some((cfx, cfy)) = inp.contact {
-            for c in 0..3 {
-                let (cx, cy) = (cfx[i0 + c], cfy[i0 + c]);
-                *fmax = maxf(*fmax, maxf(cx.abs(), cy.abs()));
-                f[c][0] += cx;
-                f[c][1] += cy;
-            }
-        }
+        None => None,
+    };
+    if let Some(ext) = ext {
         for c in 0..3 {
-            fx[3 * k + c] = f[c][0];
-            fy[3 * k + c] = f[c][1];
+            let [ex, ey] = ext[c];
+            let [ix, iy] = force[c];
+            *fmax = maxf(*fmax, maxf(ex.abs(), ey.abs()));
+            f[c] = [ex + ix, ey + iy];
         }
-        match row {
-            Some(r) if r.supported => {
-                for (c, [a, b]) in f.iter().enumerate() {
-                    if r.fixed[c][0].is_nan() {
-                        *rmax = maxf(*rmax, a.abs());
-                    }
-                    if r.fixed[c][1].is_nan() {
-                        *rmax = maxf(*rmax, b.abs());
-                    }
+    }
+    // the joints on edges 0, 1, 2 in turn: edge e acts on corners e and e + 1
+    // (face B: minus face A's forces, node 3's on corner e, node 2's on corner e + 1; the
+    // sign by a multiplication, exact, and the order by an index: no branch)
+    for e in 0..3 {
+        let r = inp.edge_slot[t][e];
+        let s = &inp.slots[(r >> 1) as usize];
+        let face_b = (r & 1) as usize;
+        let sign = 1.0 - 2.0 * face_b as f64;
+        let (ia, ib) = (2 * face_b, 2 - 2 * face_b);
+        let (a, b) = (e, (e + 1) % 3);
+        f[a][0] += sign * s[ia];
+        f[a][1] += sign * s[ia + 1];
+        f[b][0] += sign * s[ib];
+        f[b][1] += sign * s[ib + 1];
+    }
+    if let Some((cfx, cfy)) = inp.contact {
+        for c in 0..3 {
+            let (cx, cy) = (cfx[i0 + c], cfy[i0 + c]);
+            *fmax = maxf(*fmax, maxf(cx.abs(), cy.abs()));
+            f[c][0] += cx;
+            f[c][1] += cy;
+        }
+    }
+    for c in 0..3 {
+        fx[3 * k + c] = f[c][0];
+        fy[3 * k + c] = f[c][1];
+    }
+    match row {
+        Some(r) if r.supported => {
+            for (c, [a, b]) in f.iter().enumerate() {
+                if r.fixed[c][0].is_nan() {
+                    *rmax = maxf(*rmax, a.abs());
+                }
+                if r.fixed[c][1].is_nan() {
+                    *rmax = maxf(*rmax, b.abs());
                 }
             }
-            _ => *rmax = maxf(*rmax, max_abs6(f)),
         }
+        _ => *rmax = maxf(*rmax, max_abs6(f)),
     }
 }
 

@@ -80,26 +80,15 @@ pub fn central_difference_update(
     let zero = [0.0; 2];
     let cond = inp.conditions;
     let simple = !cond.has_gravity() && inp.contact.is_none();
+    let damped = mu != 0.0;
     for k in 0..n / 3 {
         let t = inp.first + k;
         let m = inp.tri_mass[t] / 3.0;
         let row = cond.of_triangle(t);
-        if simple && row.is_none() && mu == 0.0 {
-            // free, unloaded and undamped: no work at all (the damping's terms would add +0;
-            // without their serial sum the six components are independent)
-            for i in 3 * k..3 * k + 3 {
-                for (v, f, x) in [
-                    (&mut motion.vx[i], inp.fx[i], &mut motion.x[i]),
-                    (&mut motion.vy[i], inp.fy[i], &mut motion.y[i]),
-                ] {
-                    *v += (f - mu * *v) * dt / m;
-                    *x += *v * dt;
-                }
-            }
-            continue;
-        }
         if simple && row.is_none() {
-            // free and unloaded: no work of loads or contacts
+            // free and unloaded: no work of loads or contacts; undamped, no work at all (the
+            // damping's terms would add +0; without their serial sum the six components are
+            // independent)
             for i in 3 * k..3 * k + 3 {
                 for (v, f, x) in [
                     (&mut motion.vx[i], inp.fx[i], &mut motion.x[i]),
@@ -107,8 +96,10 @@ pub fn central_difference_update(
                 ] {
                     let v_old = *v;
                     *v += (f - mu * *v) * dt / m;
-                    let vm = 0.5 * (v_old + *v);
-                    damp += mu * vm * vm * dt;
+                    if damped {
+                        let vm = 0.5 * (v_old + *v);
+                        damp += mu * vm * vm * dt;
+                    }
                     *x += *v * dt;
                 }
             }
