@@ -104,6 +104,7 @@ pub fn joint_pass(
     // batches of LANES joints that are all undamaged and unbroken (the common case; full
     // law, no ties): the intact branch vectorised, a lane that left it by the scalar path
     let batched = inp.frozen_sigma_n.is_none() && inp.ties.is_none();
+    let far = x.len() >= PREFETCH_FROM_NODES;
     let mut done = 0;
     if batched {
         while done + LANES <= range.len() {
@@ -114,6 +115,16 @@ pub fn joint_pass(
                 }
                 done += LANES;
                 continue;
+            }
+            if far {
+                // face B's triangle lies anywhere along the joint order (face A's streams)
+                for j in
+                    first + done + JOINTS_AHEAD..(first + done + JOINTS_AHEAD + LANES).min(g.len())
+                {
+                    let b = g.nodes[j][2] as usize;
+                    prefetch(&x[b]);
+                    prefetch(&y[b]);
+                }
             }
             let mut px = [[0.0; LANES]; 4];
             let mut py = [[0.0; LANES]; 4];
@@ -146,6 +157,28 @@ pub fn joint_pass(
     for k in done..range.len() {
         joint_one(inp, first + k, k, damage, broken, slots, breaks);
     }
+}
+
+/// From this many nodes on (50,000 triangles: the positions no longer fit a core's cache) the
+/// passes prefetch what they gather: the joint pass the positions of face B's first node
+/// [`JOINTS_AHEAD`] joints ahead, the triangle pass the joint slots of its edges
+/// [`TRIANGLES_AHEAD`] triangles ahead. Measured at 10^6 triangles (one thread): joint pass
+/// 38-40 -> 30-31 ns per triangle, triangle pass 24-26 -> 23; at 10^4 it cost 1-3 ns.
+const PREFETCH_FROM_NODES: usize = 150_000;
+const JOINTS_AHEAD: usize = 32;
+const TRIANGLES_AHEAD: usize = 16;
+
+/// A hint to bring `v`'s cache line into the cache (no effect on any result).
+#[inline(always)]
+fn prefetch(v: &f64) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch hint reads nothing and cannot fault; the pointer is a reference's
+    unsafe {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        _mm_prefetch::<_MM_HINT_T0>(v as *const f64 as *const i8);
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = v;
 }
 
 /// Joint `j` (entry `k` of the range's state slices) by the scalar path of [`joint_pass`].
@@ -249,11 +282,20 @@ pub fn triangle_pass(
     );
     let g = inp.geom;
     let mut maxima = [0.0f64; 2];
+    let far = inp.x.len() >= PREFETCH_FROM_NODES;
     // the CST forces in batches of CST_LANES triangles (vectorised, bitwise the scalar
     // function's), the rest per triangle
     let mut k = 0;
     while k + CST_LANES <= n {
         let t0 = first + k;
+        if far {
+            let ahead = t0 + TRIANGLES_AHEAD;
+            for t in ahead..(ahead + CST_LANES).min(inp.edge_slot.len()) {
+                for r in inp.edge_slot[t] {
+                    prefetch(&inp.slots[(r >> 1) as usize][0]);
+                }
+            }
+        }
         let mut inv0 = [[0.0; 4]; CST_LANES];
         let mut area = [0.0; CST_LANES];
         let mut mats = [&inp.mats[0]; CST_LANES];
