@@ -159,12 +159,13 @@ pub fn joint_pass(
     }
 }
 
-/// From this many nodes on (50,000 triangles: the positions no longer fit a core's cache) the
-/// passes prefetch what they gather: the joint pass the positions of face B's first node
-/// [`JOINTS_AHEAD`] joints ahead, the triangle pass the joint slots of its edges
-/// [`TRIANGLES_AHEAD`] triangles ahead. Measured at 10^6 triangles (one thread): joint pass
-/// 38-40 -> 30-31 ns per triangle, triangle pass 24-26 -> 23; at 10^4 it cost 1-3 ns.
-const PREFETCH_FROM_NODES: usize = 150_000;
+/// From this many nodes on (200,000 triangles: the mechanical state, ~90 MB, leaves the
+/// last-level cache) the passes prefetch what they gather: the joint pass the positions of
+/// face B's first node [`JOINTS_AHEAD`] joints ahead, the triangle pass the joint slots of its
+/// edges [`TRIANGLES_AHEAD`] triangles ahead. Measured on one thread (BENCHMARKS.md, session
+/// 13): 10^6 triangles 12.5 -> 15.4 M triangle-steps/s (joint pass 41 -> 29 ns per triangle),
+/// 3 x 10^5 15.2 -> 16.2 M; at 10^5, where the state is cache-resident, it cost 7 %.
+const PREFETCH_FROM_NODES: usize = 600_000;
 const JOINTS_AHEAD: usize = 32;
 const TRIANGLES_AHEAD: usize = 16;
 
