@@ -1,4 +1,4 @@
-//! Command-line interface (clap): `run`, `verify`, `mesh`, `partition`, `bench`, `convert`. Parsing only;
+//! Command-line interface (clap): `run`, `verify`, `study`, `mesh`, `partition`, `bench`, `convert`. Parsing only;
 //! the commands live in `commands.rs`.
 
 use clap::{Args, Parser, Subcommand};
@@ -25,6 +25,10 @@ pub enum Command {
     Run(RunArgs),
     /// Run the verification cases and print case, check, value, tolerance, pass.
     Verify(VerifyArgs),
+    /// Run the sweep a case declares in its [study] table (every point timed, its error read
+    /// from the case's verification checks); write the table as JSON and the chart of error
+    /// against wall time (one series per method, the Pareto front, the default ringed) as PNG.
+    Study(StudyArgs),
     /// Build a case's mesh and report its quality; optionally write it (HDF5/XDMF).
     Mesh(MeshArgs),
     /// Partition a case's mesh into N parts and report sizes, cut joints, neighbours.
@@ -87,6 +91,25 @@ pub struct VerifyArgs {
     /// Run only the cases whose name contains this.
     #[arg(long)]
     pub only: Option<String>,
+}
+
+#[derive(Args, Debug)]
+pub struct StudyArgs {
+    /// The case file with a [study] table (TOML).
+    #[arg(required_unless_present = "replot")]
+    pub case: Option<PathBuf>,
+    /// Where the table and the chart go: `<dir>/<case>_study.json` and `.png`.
+    #[arg(long, default_value = "out/studies")]
+    pub output_dir: PathBuf,
+    /// Run only the series whose label contains this.
+    #[arg(long)]
+    pub only: Option<String>,
+    /// Run every point this many times and keep the fastest wall time (short points are noisy).
+    #[arg(long, default_value_t = 1)]
+    pub repeat: usize,
+    /// Draw the chart of a table written before (no runs); the PNG goes beside it.
+    #[arg(long, conflicts_with = "case")]
+    pub replot: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]

@@ -1,6 +1,6 @@
 //! The commands of the binary: each reads its inputs, calls the library, and prints on rank 0.
 
-use crate::cli::{Command, ConvertArgs, MeshArgs, PartitionArgs, RunArgs, VerifyArgs};
+use crate::cli::{Command, ConvertArgs, MeshArgs, PartitionArgs, RunArgs, StudyArgs, VerifyArgs};
 use crate::run_outputs;
 use fdemtm::case;
 use fdemtm::comm::Comm;
@@ -19,6 +19,7 @@ pub fn dispatch(comm: &Comm, cmd: &Command) -> Result<i32, String> {
     let done = match cmd {
         Command::Run(a) => return run(comm, a),
         Command::Verify(a) => verify_cmd(comm, a),
+        Command::Study(a) => study_cmd(comm, a),
         Command::Mesh(a) => mesh(comm, a),
         Command::Partition(a) => partition_cmd(comm, a),
         Command::Convert(a) => convert(comm, a),
@@ -287,6 +288,78 @@ fn verify_cmd(comm: &Comm, a: &VerifyArgs) -> Result<(), String> {
     let failed = rows.iter().filter(|r| !r.pass).count();
     if failed > 0 {
         return Err(format!("{failed} verification check(s) failed"));
+    }
+    Ok(())
+}
+
+fn study_cmd(comm: &Comm, a: &StudyArgs) -> Result<(), String> {
+    use fdemtm::io::study_chart::plot_study;
+    use fdemtm::study::StudyTable;
+    if let Some(table_path) = &a.replot {
+        let text = std::fs::read_to_string(table_path)
+            .map_err(|e| format!("{}: cannot read the study table: {e}", table_path.display()))?;
+        let table: StudyTable = serde_json::from_str(&text)
+            .map_err(|e| format!("{}: not a study table: {e}", table_path.display()))?;
+        if comm.is_root() {
+            let png = table_path.with_extension("png");
+            plot_study(&png, &table).map_err(|e| e.to_string())?;
+            say(comm, format!("chart: {}", png.display()));
+        }
+        return Ok(());
+    }
+    let case = a
+        .case
+        .as_ref()
+        .expect("clap requires the case without --replot");
+    let table = fdemtm::study::run(comm, case, a.only.as_deref(), a.repeat, true)?;
+    if comm.is_root() {
+        std::fs::create_dir_all(&a.output_dir)
+            .map_err(|e| format!("{}: cannot create: {e}", a.output_dir.display()))?;
+        let stem = a.output_dir.join(format!("{}_study", table.case));
+        let json = stem.with_extension("json");
+        let text = serde_json::to_string_pretty(&table).map_err(|e| e.to_string())?;
+        write_bytes_atomic(&json, text.as_bytes()).map_err(|e| e.to_string())?;
+        let png = stem.with_extension("png");
+        let chart = plot_study(&png, &table);
+        let failed = table.points.iter().filter(|p| p.failure.is_some()).count();
+        let mut on_front: Vec<_> = table.points.iter().filter(|p| p.pareto).collect();
+        on_front.sort_by(|a, b| a.wall_s.total_cmp(&b.wall_s));
+        let front: Vec<String> = on_front
+            .into_iter()
+            .map(|p| {
+                let knobs: Vec<String> = p
+                    .knobs
+                    .iter()
+                    .map(|(k, v)| format!("{} = {v}", k.rsplit('.').next().unwrap_or(k)))
+                    .collect();
+                format!(
+                    "  {} {}: error {:.3e} in {:.3} s{}",
+                    p.series,
+                    knobs.join(", "),
+                    p.error.unwrap_or(f64::NAN),
+                    p.wall_s,
+                    if p.default { " (default)" } else { "" }
+                )
+            })
+            .collect();
+        say(
+            comm,
+            format!(
+                "study {}: {} points ({failed} failed), table {}\nPareto front (fastest first by wall time):\n{}",
+                table.case,
+                table.points.len(),
+                json.display(),
+                front.join("\n")
+            ),
+        );
+        match chart {
+            Ok(()) => say(comm, format!("chart: {}", png.display())),
+            Err(e) => {
+                return Err(format!(
+                    "the study's table is written, its chart is not: {e}"
+                ))
+            }
+        }
     }
     Ok(())
 }

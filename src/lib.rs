@@ -22,6 +22,7 @@ pub mod solve;
 pub mod solver;
 pub mod stars;
 pub mod step;
+pub mod study;
 pub mod subdomain;
 pub mod thermal;
 pub mod thermal_lists;

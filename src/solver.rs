@@ -124,16 +124,28 @@ pub fn thermal_time_step(
             } else {
                 th.time_step
             };
-            match overrides.time_step.or(case_step) {
-                Some(dt) if dt > limit => Err(format!(
+            let dt = overrides
+                .time_step
+                .or(case_step)
+                .unwrap_or(th.safety * limit);
+            if dt > limit && th.check_time_step {
+                return Err(format!(
                     "{}: thermal.time_step = {dt:e} s is above the explicit stable limit \
                      {limit:.6e} s of this mesh: use at most that, a smaller step, or an \
                      implicit scheme",
                     scene.file.display()
-                )),
-                Some(dt) => Ok((dt, Some(limit))),
-                None => Ok((th.safety * limit, Some(limit))),
+                ));
             }
+            if dt > limit && comm.is_root() {
+                eprintln!(
+                    "warning: {}: the explicit heat step {dt:e} s is {:.3} times the stable \
+                     limit {limit:.6e} s (thermal.check_time_step = false): the scheme may \
+                     diverge",
+                    scene.file.display(),
+                    dt / limit
+                );
+            }
+            Ok((dt, Some(limit)))
         }
         _ => overrides
             .time_step

@@ -134,6 +134,8 @@ pub struct ThermalSetup {
     pub scheme: Scheme,
     pub time_step: Option<f64>,
     pub safety: f64,
+    /// Refuse an explicit step above the stable limit (`thermal.check_time_step`).
+    pub check_time_step: bool,
     pub initial_temperature: f64,
     pub tolerance: f64,
     pub max_iterations: usize,
@@ -467,8 +469,11 @@ impl Validator<'_> {
             )
         })?;
         v.positive_opt("time_step", th.time_step)?;
-        if !(th.safety > 0.0 && th.safety <= 1.0) {
-            return Err(v.err("safety", "must be in (0, 1]"));
+        if !(th.safety > 0.0 && (th.safety <= 1.0 || !th.check_time_step)) {
+            return Err(v.err(
+                "safety",
+                "must be in (0, 1] (above 1 only with check_time_step = false)",
+            ));
         }
         v.fraction("tolerance", th.tolerance)?;
         v.at_least_one("max_iterations", th.max_iterations as u64)?;
@@ -506,6 +511,7 @@ impl Validator<'_> {
             time_step: th.time_step,
             adaptive,
             safety: th.safety,
+            check_time_step: th.check_time_step,
             initial_temperature: th.initial_temperature,
             tolerance: th.tolerance,
             max_iterations: th.max_iterations,

@@ -38,6 +38,10 @@ pub struct CaseFile {
     #[serde(default)]
     pub output: OutputTable,
     pub verify: Option<VerifySpec>,
+    /// A sweep over the case's knobs (`fdemtm study`; `crate::study::spec` reads it, every
+    /// other command ignores it).
+    #[serde(rename = "study")]
+    pub _study: Option<toml::Value>,
 }
 
 #[derive(Deserialize, Debug, Clone)]
@@ -216,6 +220,11 @@ pub struct ThermalTable {
     /// Safety factor on the explicit stable step (default 0.9).
     #[serde(default = "safety")]
     pub safety: f64,
+    /// Refuse an explicit step above the stable limit (default true). Switching it off is
+    /// for stability studies (a step above the limit is then warned about and taken; `safety`
+    /// may exceed 1).
+    #[serde(default = "yes")]
+    pub check_time_step: bool,
     /// Initial temperature (K), default 0.
     #[serde(default)]
     pub initial_temperature: f64,

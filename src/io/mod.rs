@@ -11,6 +11,7 @@ pub mod hdf5_output;
 pub mod plot;
 pub mod run_files;
 pub mod run_plots;
+pub mod study_chart;
 pub mod units;
 pub mod vtu;
 pub mod xdmf;

@@ -53,7 +53,7 @@ impl Series {
 const SIZE: (u32, u32) = (1024, 720);
 
 /// Tableau-10 colours (readable on white, distinguishable).
-const PALETTE: [RGBColor; 10] = [
+pub(super) const PALETTE: [RGBColor; 10] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
     RGBColor(44, 160, 44),
@@ -173,6 +173,18 @@ pub fn plot_profiles(
         return Err(invalid("no finite points to plot".into()));
     };
 
+    write_png(path, |tmp| {
+        draw(tmp, title, x_label, y_label, series, xr, yr)
+    })
+}
+
+/// Runs `draw` on a temporary PNG beside `path` (`<stem>.tmp.png`: the encoder picks the
+/// format from the extension) and renames it to `path` when it succeeded; a failure leaves no
+/// file and names a missing font's Debian package.
+pub(super) fn write_png(
+    path: &Path,
+    draw: impl FnOnce(&Path) -> Result<(), Box<dyn std::error::Error>>,
+) -> Result<(), OutputError> {
     let guard = TempFileGuard::with_temp_path(path, temp_path_keep_extension(path));
     // a stale file or a planted link at the temporary name goes first (never followed)
     super::atomic::remove_if_present(guard.temp_path()).map_err(|source| OutputError::Io {
@@ -180,7 +192,7 @@ pub fn plot_profiles(
         what: "removing a stale file at the temporary name".into(),
         source,
     })?;
-    draw(guard.temp_path(), title, x_label, y_label, series, xr, yr).map_err(|e| {
+    draw(guard.temp_path()).map_err(|e| {
         let msg = e.to_string();
         let what = if msg.contains("Font loading error") {
             format!(

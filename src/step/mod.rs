@@ -10,6 +10,7 @@
 //! they are handed.
 
 mod start;
+pub mod tally;
 
 use crate::bookkeeping::split_thermal_nodes;
 use crate::case::{Coupling, MechanicsSetup, Scene, Scheme};
@@ -534,6 +535,7 @@ impl<'a> Run<'a> {
             });
         }
         summary.wall_s = self.wall_before + self.start.elapsed().as_secs_f64();
+        tally::record(summary.steps, summary.mechanical_steps);
         Finished {
             summary: self.summary,
             thermal: self.thermal,

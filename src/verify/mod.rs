@@ -12,6 +12,7 @@ pub mod mech_fracture;
 pub mod mech_loads;
 pub mod report;
 pub mod thermal_cases;
+pub mod thermal_stability;
 
 pub use report::{Check, Row};
 
@@ -67,6 +68,7 @@ pub fn run_case(comm: &Comm, scene: &Scene, opts: &VerifyOptions) -> Result<Vec<
         "steady_strip" => thermal_cases::steady_strip(comm, scene, spec, opts),
         "steady_annulus" => thermal_cases::steady_annulus(comm, scene, spec, opts),
         "transient_strip" => thermal_cases::transient_strip(comm, scene, spec, opts),
+        "heat_stability" => thermal_stability::heat_stability(comm, scene, spec, opts),
         // mechanics: each module dispatches on spec.kind itself
         "heated_block" | "bar_modulus" => mech_elastic::run(comm, scene, spec, opts),
         "hollow_cylinder_stress" | "thermal_cracking_cylinder" => {
@@ -81,7 +83,7 @@ pub fn run_case(comm: &Comm, scene: &Scene, opts: &VerifyOptions) -> Result<Vec<
             mech_contact::run(comm, scene, spec, opts)
         }
         other => Err(format!(
-            "{}: verify.kind = '{other}' is unknown (steady_strip, steady_annulus, transient_strip)",
+            "{}: verify.kind = '{other}' is unknown (steady_strip, steady_annulus, transient_strip, heat_stability, ...)",
             scene.file.display()
         )),
     }
