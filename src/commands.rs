@@ -345,11 +345,17 @@ fn study_cmd(comm: &Comm, a: &StudyArgs) -> Result<(), String> {
         say(
             comm,
             format!(
-                "study {}: {} points ({failed} failed), table {}\nPareto front (fastest first by wall time):\n{}",
+                "study {}: {} points ({failed} failed), table {}{}",
                 table.case,
                 table.points.len(),
                 json.display(),
-                front.join("\n")
+                match table.x {
+                    Some(_) => String::new(),
+                    None => format!(
+                        "\nPareto front (fastest first by wall time):\n{}",
+                        front.join("\n")
+                    ),
+                }
             ),
         );
         match chart {

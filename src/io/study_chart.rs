@@ -70,6 +70,10 @@ pub fn plot_study(path: &Path, table: &StudyTable) -> Result<(), OutputError> {
         // room on top for the diverged points' row
         y1 *= 30.0;
     }
+    if table.x.is_none() {
+        // room on top for the legend (the slow and wrong corner is rarely empty)
+        y1 *= 10.0;
+    }
     write_png(path, |tmp| draw(tmp, table, xr, (y0, y1)))
 }
 
