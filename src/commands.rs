@@ -63,6 +63,9 @@ fn say(comm: &Comm, s: impl AsRef<str>) {
 
 fn run(comm: &Comm, a: &RunArgs) -> Result<i32, String> {
     let mut scene = case::load(&a.case).map_err(|e| e.to_string())?;
+    for c in &scene.choices {
+        say(comm, c.clone());
+    }
     if let Some(d) = &a.output_dir {
         scene.output.directory = d.clone();
     }

@@ -286,3 +286,99 @@ fn bad_study_tables_are_refused_naming_the_key() {
         assert!(files_in(&out).is_empty(), "{all}");
     }
 }
+
+#[test]
+fn accuracy_targets_say_what_they_chose_and_refuse_bad_ones() {
+    let dir = tempdir();
+    let case = root().join("cases/verify/transient_strip_accuracy.toml");
+    let out = dir.path().join("out");
+    let o = fdemtm(
+        &[
+            "run",
+            case.to_str().unwrap(),
+            "--output-dir",
+            out.to_str().unwrap(),
+            "--quiet",
+            "--no-plots",
+        ],
+        dir.path(),
+    );
+    let all = text(&o);
+    assert!(o.status.success(), "{all}");
+    assert!(
+        all.contains("accuracy: temperature error <= 3e-4: thermal.scheme = "),
+        "{all}"
+    );
+    assert!(
+        all.contains("scaled by the heat's penetration depth"),
+        "{all}"
+    );
+    // a hand-set scheme stays, the rest is chosen for it
+    let text_in = std::fs::read_to_string(&case).unwrap();
+    let hand = text_in.replace("[thermal]\n", "[thermal]\nscheme = \"backward_euler\"\n");
+    let p = write(dir.path(), "hand.toml", &hand);
+    let o = fdemtm(
+        &[
+            "run",
+            p.to_str().unwrap(),
+            "--output-dir",
+            out.to_str().unwrap(),
+            "--quiet",
+            "--no-plots",
+        ],
+        dir.path(),
+    );
+    let all = text(&o);
+    assert!(o.status.success(), "{all}");
+    assert!(
+        all.contains("thermal.scheme = \"backward_euler\" (as the case sets it)")
+            && all.contains("front that meets it: backward Euler"),
+        "{all}"
+    );
+    // a target that no backward Euler point of the front reaches: refused with the reason
+    let p = write(
+        dir.path(),
+        "hand.toml",
+        &hand.replace("temperature = 3e-4", "temperature = 1e-4"),
+    );
+    let empty = dir.path().join("refused");
+    let o = fdemtm(
+        &[
+            "run",
+            p.to_str().unwrap(),
+            "--output-dir",
+            empty.to_str().unwrap(),
+            "--quiet",
+        ],
+        dir.path(),
+    );
+    let all = text(&o);
+    assert!(!o.status.success(), "{all}");
+    assert!(
+        all.contains("accuracy.temperature: no setting of the transient-heat front reaches a temperature error of 1e-4 with thermal.scheme = \"backward_euler\""),
+        "{all}"
+    );
+    assert!(files_in(&empty).is_empty(), "{all}");
+    for (bad, expect) in [
+        ("temperature = 3e-4", "temperature = -1.0"),
+        ("temperature = 3e-4", "speed = 1.0"),
+    ] {
+        let p = write(dir.path(), "bad.toml", &text_in.replace(bad, expect));
+        let empty = dir.path().join("empty");
+        let o = fdemtm(
+            &[
+                "run",
+                p.to_str().unwrap(),
+                "--output-dir",
+                empty.to_str().unwrap(),
+                "--quiet",
+            ],
+            dir.path(),
+        );
+        let all = text(&o);
+        assert!(!o.status.success(), "{all}");
+        assert!(all.contains("accuracy."), "{all}");
+        assert!(!all.contains("panicked"), "{all}");
+        assert!(files_in(&empty).is_empty(), "{all}");
+    }
+}

@@ -3,6 +3,7 @@
 //! names the file, the line and column where it can (from the TOML spans, `spans`) with that
 //! line, and the key. SI units throughout (see `UNITS.md`). No solving and no output here.
 
+mod accuracy;
 mod contact;
 mod features;
 mod mechanics;

@@ -192,6 +192,8 @@ pub struct Scene {
     pub verify: Option<VerifySpec>,
     /// The case file's text as read (checkpoints store it, restarts compare it).
     pub text: String,
+    /// What the accuracy targets (`[accuracy]`) chose, one sentence each.
+    pub choices: Vec<String>,
 }
 
 /// Reads and validates a case file.
@@ -207,10 +209,25 @@ pub fn load(path: &Path) -> Result<Scene, CaseError> {
 /// Validates case text as if read from `path` (relative paths resolve against its directory).
 pub fn load_str(text: &str, path: &Path) -> Result<Scene, CaseError> {
     let file = path.display().to_string();
-    let raw: CaseFile = toml::from_str(text).map_err(|e| {
+    let syntax = |e: toml::de::Error| {
         let place = e.span().map(|s| place_at(text, s.start));
         CaseError::at(&file, place, "", &e.message().trim().replace('\n', " "))
+    };
+    // accuracy targets complete the case from the measured fronts before it is read
+    let mut doc: toml::Table = toml::from_str(text).map_err(syntax)?;
+    let choices = super::accuracy::apply(&mut doc).map_err(|msg| CaseError {
+        file: file.clone(),
+        msg,
+        ..CaseError::default()
     })?;
+    let raw: CaseFile = match choices.is_empty() {
+        true => toml::from_str(text).map_err(syntax)?,
+        false => toml::Value::Table(doc).try_into().map_err(|e| CaseError {
+            file: file.clone(),
+            msg: format!("after the accuracy targets' choices: {}", e.message()),
+            ..CaseError::default()
+        })?,
+    };
     let v = Validator {
         file: &file,
         text,
@@ -453,6 +470,7 @@ pub fn load_str(text: &str, path: &Path) -> Result<Scene, CaseError> {
         output,
         verify: raw.verify.clone(),
         text: text.to_string(),
+        choices,
     })
 }
 
