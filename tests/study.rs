@@ -382,3 +382,42 @@ fn accuracy_targets_say_what_they_chose_and_refuse_bad_ones() {
         assert!(files_in(&empty).is_empty(), "{all}");
     }
 }
+
+#[test]
+fn central_difference_map_meets_the_damped_limit() {
+    let dir = tempdir();
+    let case = root().join("cases/verify/stability_central_difference.toml");
+    let out = dir.path().join("out");
+    let o = fdemtm(
+        &[
+            "study",
+            case.to_str().unwrap(),
+            "--output-dir",
+            out.to_str().unwrap(),
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let t = table(&out, "stability_central_difference");
+    assert_eq!(t.points.len(), 22);
+    let f = |p: &fdemtm::study::StudyPoint| p.knobs["verify.params.map_factor"].as_f64().unwrap();
+    for p in &t.points {
+        // every point's verdict is the theory's: sqrt(1 + zeta^2) - zeta of 2 / omega_max
+        assert!(p.pass && p.failure.is_none(), "{p:?}");
+        let limit = match p.series.as_str() {
+            "undamped" => 1.0,
+            s if s.starts_with("damping ratio 0.25") => (1.0f64 + 0.0625).sqrt() - 0.25,
+            _ => 2f64.sqrt() - 1.0,
+        };
+        let e = p.error.unwrap();
+        if f(p) < 0.98 * limit {
+            assert!(e <= 1.05, "{p:?}");
+        } else if f(p) > 1.02 * limit {
+            assert!(e >= 10.0, "{p:?}");
+        }
+        assert!(
+            p.checks[0].check.contains("theory: bounded") == (f(p) < 0.98 * limit),
+            "{p:?}"
+        );
+    }
+}

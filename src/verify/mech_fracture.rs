@@ -671,7 +671,7 @@ struct StabilityRun {
     /// Why the run stopped, where it did.
     error: Option<RunError>,
     /// (time, kinetic + elastic + joint, work of the loads).
-    energy: Vec<(f64, f64, f64)>,
+    energy: Vec<(f64, f64, f64, f64)>,
 }
 
 fn stability_run(comm: &Comm, scene: &Scene, dt: f64, steps: u64, check: bool) -> StabilityRun {
@@ -686,7 +686,14 @@ fn stability_run(comm: &Comm, scene: &Scene, dt: f64, steps: u64, check: bool) -
     let mut energy = Vec::new();
     let r = run_mech(comm, &s, &Overrides::default(), &mut |t, _, _, mech| {
         let e = mech.energies(comm);
-        energy.push((t, e.kinetic + e.elastic + e.joint, e.external_work));
+        // the work of the loads less what the damping dissipated (the energy a stable run
+        // holds at most)
+        energy.push((
+            t,
+            e.kinetic + e.elastic + e.joint,
+            e.external_work - e.damping,
+            e.external_work,
+        ));
         Ok(())
     });
     StabilityRun {
@@ -703,11 +710,11 @@ impl StabilityRun {
         if self.error.is_some() || n < 8 {
             return f64::INFINITY;
         }
-        let max = |r: &[(f64, f64, f64)]| r.iter().map(|e| e.1).fold(0.0, f64::max);
+        let max = |r: &[(f64, f64, f64, f64)]| r.iter().map(|e| e.1).fold(0.0, f64::max);
         max(&self.energy[3 * n / 4..]) / max(&self.energy[..n / 4])
     }
 
-    /// Largest |energy - work| over the largest work.
+    /// Largest |energy - (work - dissipated)| over the largest of the latter.
     fn balance(&self) -> f64 {
         if self.error.is_some() {
             return f64::INFINITY;
@@ -719,6 +726,18 @@ impl StabilityRun {
             .map(|e| (e.1 - e.2).abs())
             .fold(0.0, f64::max);
         d / w
+    }
+
+    /// The largest mechanical energy over the largest work of the loads (at most 1 in a stable
+    /// run, damped or not, up to the scheme's O(dt^2); infinite when the run failed or the
+    /// energy is not finite).
+    fn excess(&self) -> f64 {
+        if self.error.is_some() || self.energy.iter().any(|e| !e.1.is_finite()) {
+            return f64::INFINITY;
+        }
+        let e = self.energy.iter().map(|e| e.1).fold(0.0, f64::max);
+        let w = self.energy.iter().map(|e| e.3.abs()).fold(0.0, f64::max);
+        e / w
     }
 
     /// How far the run diverged: the energy balance error over the work (>> 1: diverged),
@@ -737,12 +756,107 @@ impl StabilityRun {
     }
 }
 
+/// The central difference's limit with explicit damping `a = mu / m` (the velocity before
+/// the update: `v += (f - mu v) dt / m`), over the undamped `2 / omega`: the roots of
+/// `z^2 - (2 - a dt - omega^2 dt^2) z + (1 - a dt)` stay in the unit circle while
+/// `omega^2 dt^2 < 4 - 2 a dt`, i.e. `dt omega / 2 < sqrt(1 + zeta^2) - zeta` with
+/// `zeta = a / (2 omega)` (and `a dt < 2`, which this implies). Exact per mode where the
+/// damping is proportional to the mass (equal node masses); the highest mode binds.
+pub fn damped_limit_factor(zeta: f64) -> f64 {
+    (1.0 + zeta * zeta).sqrt() - zeta
+}
+
+/// A point of the central difference's stability map (`verify.params.map_factor` set): the
+/// step at `map_factor` times the undamped measured limit `2 / omega_max`, damped at
+/// `verify.params.damping_ratio` (zeta at omega_max, by `mu = 2 zeta omega_max m`) with the
+/// step check off; the energy growth against the theory's verdict: bounded below 0.98 of the
+/// damped limit, diverging above 1.02 of it (equal node masses: a structured mesh), no
+/// verdict otherwise.
+fn stability_map(
+    comm: &Comm,
+    scene: &Scene,
+    spec: &VerifySpec,
+    factor: f64,
+) -> Result<Vec<Row>, String> {
+    let zeta = param_f64(scene, spec, "damping_ratio", 0.0)?;
+    let steps = param_f64(scene, spec, "map_steps", 2e4)? as u64;
+    let iterations = param_f64(scene, spec, "iterations", 3000.0)? as usize;
+    let diverged = param_f64(scene, spec, "diverged", 10.0)?;
+    if factor.is_nan() || factor <= 0.0 || zeta.is_nan() || zeta < 0.0 {
+        return Err(format!(
+            "{}: verify.params.map_factor must be > 0 and damping_ratio >= 0",
+            scene.file.display()
+        ));
+    }
+    let start = Instant::now();
+    // the critical damping coefficient of the case's rule, to turn zeta into its fraction
+    let mut unit = scene.clone();
+    if let Some(me) = unit.mechanics.as_mut() {
+        me.damping = Some(1.0);
+    }
+    let (sub, _) = distribute(comm, &unit, None)?;
+    let mut mech = assemble_mechanics(comm, &unit, &sub)?;
+    let mu_c = mech.settings.damping;
+    let w = omega_max_squared(comm, &mut mech, iterations).sqrt();
+    let n = 3 * mech.n_tri;
+    let free = (0..n).filter(|&i| mech.fixed_velocity(i).iter().any(|v| v.is_nan()));
+    let (m_lo, m_hi) = free.fold((f64::INFINITY, 0.0f64), |(lo, hi), i| {
+        let m = mech.node_mass(i);
+        (lo.min(m), hi.max(m))
+    });
+    let (m_lo, m_hi) = (comm.min(m_lo), comm.max(m_hi));
+    drop(mech);
+    let uniform = m_hi <= m_lo * (1.0 + 1e-9);
+    let mut s = scene.clone();
+    if let Some(me) = s.mechanics.as_mut() {
+        me.damping = Some(2.0 * zeta * w * m_lo / mu_c);
+    }
+    let limit = 2.0 / w;
+    let predicted = damped_limit_factor(zeta);
+    let run = stability_run(comm, &s, factor * limit, steps, false);
+    let verdict = match (uniform || zeta == 0.0, factor / predicted) {
+        (true, r) if r <= 0.98 => Some(true),
+        (true, r) if r >= 1.02 => Some(false),
+        _ => None,
+    };
+    // the largest energy over the largest work of the loads: at most 1 while stable (plus the
+    // scheme's O(dt^2)), >> 1 once a mode grows (a diverging damped run can blow up and decay
+    // again: a balance at the end would miss it)
+    let measure = run.excess();
+    let balance_tol = param_f64(scene, spec, "balance_tolerance", 0.05)?;
+    let (tolerance, how, name) = match verdict {
+        Some(true) => (1.0 + balance_tol, Check::AtMost, "bounded"),
+        Some(false) => (diverged, Check::AtLeast, "diverges"),
+        None => (
+            f64::INFINITY,
+            Check::AtMost,
+            "no verdict within 2 % of the limit",
+        ),
+    };
+    Ok(vec![Row::new(
+        &scene.name,
+        &format!(
+            "dt = {factor} x 2/omega_max ({limit:.3e} s), damping ratio {zeta} at omega_max \
+             (predicted limit {predicted:.4} x), {steps} steps: largest energy over \
+             the largest work of the loads (inf: stopped by the guard) (theory: {name})"
+        ),
+        measure,
+        tolerance,
+        how,
+        start.elapsed().as_secs_f64(),
+    )])
+}
+
 fn stability(
     comm: &Comm,
     scene: &Scene,
     spec: &VerifySpec,
     _opts: &VerifyOptions,
 ) -> Result<Vec<Row>, String> {
+    if param(spec, "map_factor").is_some() {
+        let f = param_f64(scene, spec, "map_factor", 1.0)?;
+        return stability_map(comm, scene, spec, f);
+    }
     let below = param_f64(scene, spec, "below", 0.95)?;
     let steps = param_f64(scene, spec, "steps", 1e5)? as u64;
     let refused = param_f64(scene, spec, "refused", 1.05)?;
@@ -854,6 +968,20 @@ fn stability(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn damped_limit_is_the_roots_in_the_unit_circle() {
+        // at the predicted step the characteristic roots of the highest mode reach |z| = 1
+        let w = 1.0;
+        for zeta in [0.0, 0.25, 1.0, 3.0] {
+            let a = 2.0 * zeta * w;
+            let dt = damped_limit_factor(zeta) * 2.0 / w;
+            let (b, c) = (2.0 - a * dt - w * w * dt * dt, 1.0 - a * dt);
+            // z^2 - b z + c: a root at -1 (b = -(1 + c))
+            assert!((b + 1.0 + c).abs() < 1e-12, "{zeta}: {b} {c}");
+        }
+        assert_eq!(damped_limit_factor(0.0), 1.0);
+    }
 
     #[test]
     fn softening_work_is_g() {
