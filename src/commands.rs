@@ -301,8 +301,12 @@ fn study_cmd(comm: &Comm, a: &StudyArgs) -> Result<(), String> {
     if let Some(table_path) = &a.replot {
         let text = std::fs::read_to_string(table_path)
             .map_err(|e| format!("{}: cannot read the study table: {e}", table_path.display()))?;
-        let table: StudyTable = serde_json::from_str(&text)
+        let mut table: StudyTable = serde_json::from_str(&text)
             .map_err(|e| format!("{}: not a study table: {e}", table_path.display()))?;
+        if table.x.is_none() {
+            // the front by the current rule (a table may be older than it)
+            fdemtm::study::mark_pareto(&mut table.points);
+        }
         if comm.is_root() {
             let png = table_path.with_extension("png");
             plot_study(&png, &table).map_err(|e| e.to_string())?;

@@ -223,10 +223,11 @@ fn speed_accuracy_sweep_table_front_and_replot() {
     let front: Vec<_> = t.points.iter().filter(|p| p.pareto).collect();
     assert!(!front.is_empty());
     for f in &front {
+        assert!(f.pass, "{f:?}");
         assert!(
             !t.points
                 .iter()
-                .any(|q| q.wall_s < f.wall_s && q.error < f.error),
+                .any(|q| q.pass && q.wall_s < f.wall_s && q.error < f.error),
             "{f:?}"
         );
     }

@@ -1,6 +1,6 @@
 //! The chart of a study (`fdemtm study`): error against wall time on log axes, one colour per
-//! series (filled: every check passed; hollow: some missed its tolerance), the Pareto front as
-//! a black line, the default setting ringed, the checks' tolerance as a grey line. Drawn from
+//! series (filled: every check passed; hollow: some missed its tolerance), the Pareto front of
+//! the passing points as a black line, the default setting ringed, the checks' tolerance as a grey line. Drawn from
 //! the study's table alone, so `fdemtm study --replot TABLE.json` redraws it.
 
 use std::path::Path;
@@ -236,6 +236,7 @@ mod tests {
             tolerance: Some(1e-2),
             x: None,
             x_label: None,
+            y_label: None,
             ranks: 1,
             points: vec![
                 point("a", 0.1, Some(1e-1)),

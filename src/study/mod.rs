@@ -154,6 +154,7 @@ pub fn run(
         tolerance,
         x: spec.x.clone(),
         x_label: spec.x_label.clone(),
+        y_label: spec.y_label.clone(),
         ranks: comm.size(),
         points,
     })

@@ -9,6 +9,7 @@
 //! set = { "verify.tolerance" = 1.0 }   # and set for every point
 //! x = "verify.params.step_factor"      # optional: chart against this knob, not wall time
 //! x_label = "step / stable limit"
+//! y_label = "..."                       # optional: the chart's y axis (default: the error text)
 //!
 //! [[study.series]]
 //! label = "backward Euler"
@@ -39,6 +40,7 @@ pub struct StudySpec {
     /// Chart against this knob (a stability map) instead of the wall time.
     pub x: Option<String>,
     pub x_label: Option<String>,
+    pub y_label: Option<String>,
 }
 
 /// One point of a series: its overrides in order (series keys, then knobs).
@@ -64,11 +66,14 @@ impl StudySpec {
             }
         };
         for k in st.keys() {
-            if !["title", "error", "remove", "set", "series", "x", "x_label"].contains(&k.as_str())
+            if ![
+                "title", "error", "remove", "set", "series", "x", "x_label", "y_label",
+            ]
+            .contains(&k.as_str())
             {
                 return Err(err(
                     k,
-                    "unknown key (title, error, remove, set, series, x, x_label)",
+                    "unknown key (title, error, remove, set, series, x, x_label, y_label)",
                 ));
             }
         }
@@ -158,6 +163,7 @@ impl StudySpec {
             }
         }
         let x_label = text("x_label", st)?;
+        let y_label = text("y_label", st)?;
         Ok(StudySpec {
             title,
             error,
@@ -166,6 +172,7 @@ impl StudySpec {
             series,
             x,
             x_label,
+            y_label,
         })
     }
 

@@ -57,6 +57,8 @@ pub struct StudyTable {
     pub x: Option<String>,
     #[serde(default)]
     pub x_label: Option<String>,
+    #[serde(default)]
+    pub y_label: Option<String>,
     pub ranks: usize,
     pub points: Vec<StudyPoint>,
 }
@@ -119,13 +121,14 @@ mod text_opt_f64 {
     }
 }
 
-/// Marks the Pareto front of (wall time, error) among the points with a positive finite error.
+/// Marks the Pareto front of (wall time, error) among the points that passed every check and
+/// have a positive finite error (a setting that misses a check is no choice, however fast).
 pub fn mark_pareto(points: &mut [StudyPoint]) {
     let keys: Vec<Option<(f64, f64)>> = points
         .iter()
         .map(|p| {
             p.error
-                .filter(|e| e.is_finite() && *e > 0.0)
+                .filter(|e| p.pass && e.is_finite() && *e > 0.0)
                 .map(|e| (p.wall_s, e))
         })
         .collect();
@@ -189,9 +192,11 @@ mod tests {
             point(4.0, Some(1e-3)),
             point(0.5, None),       // failed: never on the front
             point(2.0, Some(1e-2)), // equal to the second: both stay
+            point(0.1, Some(1e-4)), // fastest and best, but a check failed: not a choice
         ];
+        p[6].pass = false;
         mark_pareto(&mut p);
         let front: Vec<bool> = p.iter().map(|q| q.pareto).collect();
-        assert_eq!(front, [true, true, false, true, false, true]);
+        assert_eq!(front, [true, true, false, true, false, true, false]);
     }
 }
