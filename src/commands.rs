@@ -303,7 +303,7 @@ fn study_cmd(comm: &Comm, a: &StudyArgs) -> Result<(), String> {
             .map_err(|e| format!("{}: cannot read the study table: {e}", table_path.display()))?;
         let mut table: StudyTable = serde_json::from_str(&text)
             .map_err(|e| format!("{}: not a study table: {e}", table_path.display()))?;
-        if table.x.is_none() {
+        if table.x.is_none() && table.y.as_deref().is_none_or(|y| y == "error") {
             // the front by the current rule (a table may be older than it)
             fdemtm::study::mark_pareto(&mut table.points);
         }

@@ -422,3 +422,40 @@ fn central_difference_map_meets_the_damped_limit() {
         );
     }
 }
+
+#[test]
+fn relaxation_steps_against_damping_are_u_shaped() {
+    let dir = tempdir();
+    let case = root().join("cases/verify/relaxation_damping.toml");
+    let out = dir.path().join("out");
+    let o = fdemtm(
+        &[
+            "study",
+            case.to_str().unwrap(),
+            "--output-dir",
+            out.to_str().unwrap(),
+        ],
+        dir.path(),
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let t = table(&out, "relaxation_damping");
+    let steps = |d: f64| {
+        let p = t
+            .points
+            .iter()
+            .find(|p| p.knobs["mechanics.damping"].as_f64() == Some(d))
+            .unwrap();
+        assert!(p.pass, "{p:?}");
+        p.explicit_steps as f64
+    };
+    let min = t.points.iter().map(|p| p.explicit_steps).min().unwrap() as f64;
+    // the fewest steps near the slowest mode's critical damping (0.029 of mu_c here)
+    assert!(steps(0.01) == min || steps(0.03) == min, "{t:?}");
+    // too little: the slowest mode rings down at the damping's rate (steps ~ 1 / damping)
+    let under = steps(0.001) / steps(0.003);
+    assert!((2.0..=4.5).contains(&under), "{under}");
+    // too much: it creeps at omega_1^2 / damping (steps ~ damping)
+    let over = steps(1.0) / steps(0.3);
+    assert!((2.5..=4.5).contains(&over), "{over}");
+    assert!(steps(0.001) > 5.0 * min && steps(1.0) > 10.0 * min);
+}

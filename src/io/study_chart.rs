@@ -25,7 +25,12 @@ fn place(table: &StudyTable, p: &StudyPoint) -> Option<(f64, f64, bool)> {
         Some(k) => p.knobs.get(k)?.as_f64()?,
         None => p.wall_s,
     };
-    let e = p.error?;
+    let e = match table.y.as_deref() {
+        Some("explicit_steps") if p.failure.is_none() => p.explicit_steps as f64,
+        Some("heat_steps") if p.failure.is_none() => p.heat_steps as f64,
+        Some("explicit_steps" | "heat_steps") => return None,
+        _ => p.error?,
+    };
     if !(x > 0.0 && x.is_finite()) || e.is_nan() {
         return None;
     }
@@ -96,12 +101,17 @@ fn draw(
         (Some(k), None) => k.clone(),
         (None, None) => format!("wall time per point (s, {} rank(s))", table.ranks),
     };
-    let y_desc = match table.x {
-        Some(_) => format!(
-            "{} (0 drawn at {FLOOR:.0e}; crosses on top: diverged)",
-            table.error
-        ),
-        None => format!("error: {}", table.error),
+    let y = table
+        .y_label
+        .clone()
+        .or_else(|| table.y.clone())
+        .unwrap_or_else(|| table.error.clone());
+    let y_desc = match (&table.x, table.y.as_deref()) {
+        (Some(_), None | Some("error")) => {
+            format!("{y} (0 drawn at {FLOOR:.0e}; crosses on top: diverged)")
+        }
+        (Some(_), _) => y,
+        (None, _) => format!("error: {y}"),
     };
     chart
         .configure_mesh()
@@ -236,6 +246,7 @@ mod tests {
             tolerance: Some(1e-2),
             x: None,
             x_label: None,
+            y: None,
             y_label: None,
             ranks: 1,
             points: vec![

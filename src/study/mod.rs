@@ -144,7 +144,7 @@ pub fn run(
             pareto: false,
         });
     }
-    if spec.x.is_none() {
+    if spec.x.is_none() && spec.y.as_deref().is_none_or(|y| y == "error") {
         mark_pareto(&mut points);
     }
     Ok(StudyTable {
@@ -154,6 +154,7 @@ pub fn run(
         tolerance,
         x: spec.x.clone(),
         x_label: spec.x_label.clone(),
+        y: spec.y.clone(),
         y_label: spec.y_label.clone(),
         ranks: comm.size(),
         points,

@@ -9,6 +9,7 @@
 //! set = { "verify.tolerance" = 1.0 }   # and set for every point
 //! x = "verify.params.step_factor"      # optional: chart against this knob, not wall time
 //! x_label = "step / stable limit"
+//! y = "explicit_steps"                  # optional: chart this (error, explicit_steps, heat_steps)
 //! y_label = "..."                       # optional: the chart's y axis (default: the error text)
 //!
 //! [[study.series]]
@@ -40,6 +41,8 @@ pub struct StudySpec {
     /// Chart against this knob (a stability map) instead of the wall time.
     pub x: Option<String>,
     pub x_label: Option<String>,
+    /// What the chart's y axis shows: `error` (default), `explicit_steps` or `heat_steps`.
+    pub y: Option<String>,
     pub y_label: Option<String>,
 }
 
@@ -67,13 +70,13 @@ impl StudySpec {
         };
         for k in st.keys() {
             if ![
-                "title", "error", "remove", "set", "series", "x", "x_label", "y_label",
+                "title", "error", "remove", "set", "series", "x", "x_label", "y", "y_label",
             ]
             .contains(&k.as_str())
             {
                 return Err(err(
                     k,
-                    "unknown key (title, error, remove, set, series, x, x_label, y_label)",
+                    "unknown key (title, error, remove, set, series, x, x_label, y, y_label)",
                 ));
             }
         }
@@ -164,6 +167,15 @@ impl StudySpec {
         }
         let x_label = text("x_label", st)?;
         let y_label = text("y_label", st)?;
+        let y = text("y", st)?;
+        if let Some(y) = &y {
+            if !["error", "explicit_steps", "heat_steps"].contains(&y.as_str()) {
+                return Err(err(
+                    "y",
+                    &format!("'{y}' is none of error, explicit_steps, heat_steps"),
+                ));
+            }
+        }
         Ok(StudySpec {
             title,
             error,
@@ -172,6 +184,7 @@ impl StudySpec {
             series,
             x,
             x_label,
+            y,
             y_label,
         })
     }

@@ -57,6 +57,9 @@ pub struct StudyTable {
     pub x: Option<String>,
     #[serde(default)]
     pub x_label: Option<String>,
+    /// What the chart's y axis shows (`error` when None, `explicit_steps`, `heat_steps`).
+    #[serde(default)]
+    pub y: Option<String>,
     #[serde(default)]
     pub y_label: Option<String>,
     pub ranks: usize,
