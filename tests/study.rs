@@ -16,6 +16,19 @@ fn table(dir: &Path, case: &str) -> StudyTable {
     serde_json::from_str(&text).unwrap()
 }
 
+/// `fdemtm study CASE --output-dir OUT EXTRA..` in `dir`, asserted to succeed.
+fn study(dir: &Path, case: &Path, out: &Path, extra: &[&str]) {
+    let mut args = vec![
+        "study",
+        case.to_str().unwrap(),
+        "--output-dir",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let o = fdemtm(&args, dir);
+    assert!(o.status.success(), "{}", text(&o));
+}
+
 fn factor(p: &fdemtm::study::StudyPoint) -> f64 {
     p.knobs["verify.params.step_factor"].as_f64().unwrap()
 }
@@ -25,16 +38,7 @@ fn heat_stability_map_meets_the_theory_on_one_and_two_ranks() {
     let dir = tempdir();
     let case = root().join("cases/verify/heat_stability.toml");
     let out = dir.path().join("one");
-    let o = fdemtm(
-        &[
-            "study",
-            case.to_str().unwrap(),
-            "--output-dir",
-            out.to_str().unwrap(),
-        ],
-        dir.path(),
-    );
-    assert!(o.status.success(), "{}", text(&o));
+    study(dir.path(), &case, &out, &[]);
     let t = table(&out, "heat_stability");
     assert!(out.join("heat_stability_study.png").exists());
     assert_eq!(t.points.len(), 30);
@@ -144,18 +148,7 @@ fn speed_accuracy_sweep_table_front_and_replot() {
     let dir = tempdir();
     let case = write(dir.path(), "sweep.toml", &sweep_case());
     let out = dir.path().join("out");
-    let o = fdemtm(
-        &[
-            "study",
-            case.to_str().unwrap(),
-            "--output-dir",
-            out.to_str().unwrap(),
-            "--repeat",
-            "2",
-        ],
-        dir.path(),
-    );
-    assert!(o.status.success(), "{}", text(&o));
+    study(dir.path(), &case, &out, &["--repeat", "2"]);
     let t = table(&out, "transient_strip");
     assert_eq!(t.points.len(), 6);
     assert_eq!(t.tolerance, Some(1e-2));
@@ -389,16 +382,7 @@ fn central_difference_map_meets_the_damped_limit() {
     let dir = tempdir();
     let case = root().join("cases/verify/stability_central_difference.toml");
     let out = dir.path().join("out");
-    let o = fdemtm(
-        &[
-            "study",
-            case.to_str().unwrap(),
-            "--output-dir",
-            out.to_str().unwrap(),
-        ],
-        dir.path(),
-    );
-    assert!(o.status.success(), "{}", text(&o));
+    study(dir.path(), &case, &out, &[]);
     let t = table(&out, "stability_central_difference");
     assert_eq!(t.points.len(), 22);
     let f = |p: &fdemtm::study::StudyPoint| p.knobs["verify.params.map_factor"].as_f64().unwrap();
@@ -428,16 +412,7 @@ fn relaxation_steps_against_damping_are_u_shaped() {
     let dir = tempdir();
     let case = root().join("cases/verify/relaxation_damping.toml");
     let out = dir.path().join("out");
-    let o = fdemtm(
-        &[
-            "study",
-            case.to_str().unwrap(),
-            "--output-dir",
-            out.to_str().unwrap(),
-        ],
-        dir.path(),
-    );
-    assert!(o.status.success(), "{}", text(&o));
+    study(dir.path(), &case, &out, &[]);
     let t = table(&out, "relaxation_damping");
     let steps = |d: f64| {
         let p = t
