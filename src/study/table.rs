@@ -33,12 +33,14 @@ pub struct StudyPoint {
     pub failure: Option<String>,
     pub wall_s: f64,
     pub triangles: usize,
-    /// Heat steps and explicit mechanical steps of all the runs the point made.
+    /// Heat steps and explicit mechanical steps of the runs the point made that finished (a
+    /// failed run does not reach its summary), per repeat.
     pub heat_steps: u64,
     pub explicit_steps: u64,
     /// The point's settings are the case's own (after the study's `remove` and `set`).
     pub default: bool,
-    /// No other point is both faster and at most as wrong (or as fast and less wrong).
+    /// It passed every check and no other such point is both faster and at most as wrong (or
+    /// as fast and less wrong).
     pub pareto: bool,
 }
 
