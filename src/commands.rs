@@ -334,15 +334,10 @@ fn study_cmd(comm: &Comm, a: &StudyArgs) -> Result<(), String> {
         let front: Vec<String> = on_front
             .into_iter()
             .map(|p| {
-                let knobs: Vec<String> = p
-                    .knobs
-                    .iter()
-                    .map(|(k, v)| format!("{} = {v}", k.rsplit('.').next().unwrap_or(k)))
-                    .collect();
                 format!(
                     "  {} {}: error {:.3e} in {:.3} s{}",
                     p.series,
-                    knobs.join(", "),
+                    fdemtm::study::describe(&p.knobs),
                     p.error.unwrap_or(f64::NAN),
                     p.wall_s,
                     if p.default { " (default)" } else { "" }

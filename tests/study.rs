@@ -29,6 +29,23 @@ fn study(dir: &Path, case: &Path, out: &Path, extra: &[&str]) {
     assert!(o.status.success(), "{}", text(&o));
 }
 
+/// `fdemtm run CASE --output-dir OUT --quiet --no-plots` in `dir`: its output and whether it
+/// succeeded.
+fn run_quiet(dir: &Path, case: &Path, out: &Path) -> (String, bool) {
+    let o = fdemtm(
+        &[
+            "run",
+            case.to_str().unwrap(),
+            "--output-dir",
+            out.to_str().unwrap(),
+            "--quiet",
+            "--no-plots",
+        ],
+        dir,
+    );
+    (text(&o), o.status.success())
+}
+
 fn factor(p: &fdemtm::study::StudyPoint) -> f64 {
     p.knobs["verify.params.step_factor"].as_f64().unwrap()
 }
@@ -286,19 +303,8 @@ fn accuracy_targets_say_what_they_chose_and_refuse_bad_ones() {
     let dir = tempdir();
     let case = root().join("cases/verify/transient_strip_accuracy.toml");
     let out = dir.path().join("out");
-    let o = fdemtm(
-        &[
-            "run",
-            case.to_str().unwrap(),
-            "--output-dir",
-            out.to_str().unwrap(),
-            "--quiet",
-            "--no-plots",
-        ],
-        dir.path(),
-    );
-    let all = text(&o);
-    assert!(o.status.success(), "{all}");
+    let (all, ok) = run_quiet(dir.path(), &case, &out);
+    assert!(ok, "{all}");
     assert!(
         all.contains("accuracy: temperature error <= 3e-4: thermal.scheme = "),
         "{all}"
@@ -311,19 +317,8 @@ fn accuracy_targets_say_what_they_chose_and_refuse_bad_ones() {
     let text_in = std::fs::read_to_string(&case).unwrap();
     let hand = text_in.replace("[thermal]\n", "[thermal]\nscheme = \"backward_euler\"\n");
     let p = write(dir.path(), "hand.toml", &hand);
-    let o = fdemtm(
-        &[
-            "run",
-            p.to_str().unwrap(),
-            "--output-dir",
-            out.to_str().unwrap(),
-            "--quiet",
-            "--no-plots",
-        ],
-        dir.path(),
-    );
-    let all = text(&o);
-    assert!(o.status.success(), "{all}");
+    let (all, ok) = run_quiet(dir.path(), &p, &out);
+    assert!(ok, "{all}");
     assert!(
         all.contains("thermal.scheme = \"backward_euler\" (as the case sets it)")
             && all.contains("front that meets it: backward Euler"),
@@ -336,18 +331,8 @@ fn accuracy_targets_say_what_they_chose_and_refuse_bad_ones() {
         &hand.replace("temperature = 3e-4", "temperature = 1e-4"),
     );
     let empty = dir.path().join("refused");
-    let o = fdemtm(
-        &[
-            "run",
-            p.to_str().unwrap(),
-            "--output-dir",
-            empty.to_str().unwrap(),
-            "--quiet",
-        ],
-        dir.path(),
-    );
-    let all = text(&o);
-    assert!(!o.status.success(), "{all}");
+    let (all, ok) = run_quiet(dir.path(), &p, &empty);
+    assert!(!ok, "{all}");
     assert!(
         all.contains("accuracy.temperature: no setting of the transient-heat front reaches a temperature error of 1e-4 with thermal.scheme = \"backward_euler\""),
         "{all}"
@@ -359,18 +344,8 @@ fn accuracy_targets_say_what_they_chose_and_refuse_bad_ones() {
     ] {
         let p = write(dir.path(), "bad.toml", &text_in.replace(bad, expect));
         let empty = dir.path().join("empty");
-        let o = fdemtm(
-            &[
-                "run",
-                p.to_str().unwrap(),
-                "--output-dir",
-                empty.to_str().unwrap(),
-                "--quiet",
-            ],
-            dir.path(),
-        );
-        let all = text(&o);
-        assert!(!o.status.success(), "{all}");
+        let (all, ok) = run_quiet(dir.path(), &p, &empty);
+        assert!(!ok, "{all}");
         assert!(all.contains("accuracy."), "{all}");
         assert!(!all.contains("panicked"), "{all}");
         assert!(files_in(&empty).is_empty(), "{all}");

@@ -19,7 +19,7 @@
 //! them). What does not transfer: other boundary conditions, sources or geometry change the
 //! error; check the picked setting with a verification case where the scene matters.
 
-use crate::study::{keys, StudyPoint, StudyTable};
+use crate::study::{describe, keys, StudyPoint, StudyTable};
 use toml::{Table, Value};
 
 const HEAT_TABLE: &str = include_str!("../../docs/studies/transient_strip_study.json");
@@ -202,7 +202,7 @@ fn heat(doc: &mut Table, target: f64) -> Result<String, String> {
          penetration depth sqrt(kappa t_end) = {l:.3e} m against the strip's {l_ref:.3e} m)",
         said.join(", "),
         p.series,
-        describe(p),
+        describe(&p.knobs),
         p.error.unwrap_or(f64::NAN)
     );
     if let Some(v) = h.0.as_float().or(h.0.as_integer().map(|i| i as f64)) {
@@ -273,17 +273,9 @@ fn stress(doc: &mut Table, target: f64) -> Result<String, String> {
          the square root of the domain's area, {l:.3e} m against {l_ref:.3e} m)",
         said.join(", "),
         p.series,
-        describe(p),
+        describe(&p.knobs),
         p.error.unwrap_or(f64::NAN)
     ))
-}
-
-fn describe(p: &StudyPoint) -> String {
-    p.knobs
-        .iter()
-        .map(|(k, v)| format!("{} = {v}", k.rsplit('.').next().unwrap_or(k)))
-        .collect::<Vec<_>>()
-        .join(", ")
 }
 
 /// `x` to three significant digits (a readable case value).

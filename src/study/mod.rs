@@ -70,8 +70,12 @@ pub fn run(
             .iter()
             .all(|(k, v)| keys::get(&base, k).is_some_and(|b| keys::same(b, v)));
         let point_text = toml::to_string(&d).map_err(|e| format!("{file}: {e}"))?;
-        let scene = case::load_str(&point_text, path)
-            .map_err(|e| format!("study series '{label}', point {}: {e}", describe(&p.knobs)))?;
+        let scene = case::load_str(&point_text, path).map_err(|e| {
+            format!(
+                "study series '{label}', point {}: {e}",
+                describe_point(&p.knobs)
+            )
+        })?;
         name = scene.name.clone();
         let triangles = build_mesh(&scene)?.quality.n_triangles;
         let [h0, e0] = tally::steps_so_far();
@@ -121,7 +125,7 @@ pub fn run(
                 "study {name}: {}/{} {label} {}: {what}, {wall_s:.2} s{}",
                 i + 1,
                 todo.len(),
-                describe(&p.knobs),
+                describe_point(&p.knobs),
                 if default { " (default)" } else { "" }
             );
         }
@@ -174,16 +178,24 @@ fn base_case(doc: &Table, spec: &StudySpec) -> Result<Table, String> {
     Ok(base)
 }
 
-/// `key = value, ...` of a point's knobs (the last part of each dotted key).
-pub fn describe(knobs: &[(String, Value)]) -> String {
-    if knobs.is_empty() {
-        return "(no knobs)".into();
-    }
+/// `key = value, ...` of a point's knobs (the last part of each dotted key): for the knobs of a
+/// point to run (`(String, toml::Value)`) and of a point run (`StudyPoint::knobs`) alike.
+pub fn describe<'a, V: std::fmt::Display + 'a>(
+    knobs: impl IntoIterator<Item = (&'a String, &'a V)>,
+) -> String {
     knobs
-        .iter()
+        .into_iter()
         .map(|(k, v)| format!("{} = {v}", k.rsplit('.').next().unwrap_or(k)))
         .collect::<Vec<_>>()
         .join(", ")
+}
+
+/// [`describe`] of a point to run, `(no knobs)` where its series has none.
+fn describe_point(knobs: &[(String, Value)]) -> String {
+    match knobs.is_empty() {
+        true => "(no knobs)".into(),
+        false => describe(knobs.iter().map(|(k, v)| (k, v))),
+    }
 }
 
 fn json_of(v: &Value) -> serde_json::Value {
