@@ -91,6 +91,11 @@ pub struct VerifyArgs {
     /// Run only the cases whose name contains this.
     #[arg(long)]
     pub only: Option<String>,
+    /// Rewrite the verification tables of this markdown file (the README: between its
+    /// `<!-- verification table: GROUP -->` markers) from the rows, with the values the case
+    /// files accepted; all cases must run (no --only).
+    #[arg(long, conflicts_with = "only")]
+    pub write_tables: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]

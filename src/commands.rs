@@ -288,6 +288,16 @@ fn verify_cmd(comm: &Comm, a: &VerifyArgs) -> Result<(), String> {
     if let (Some(j), true) = (&a.json, comm.is_root()) {
         write_bytes_atomic(j, report::json(&rows).as_bytes()).map_err(|e| e.to_string())?;
     }
+    if let (Some(md), true) = (&a.write_tables, comm.is_root()) {
+        let text = std::fs::read_to_string(md).map_err(|e| format!("{}: {e}", md.display()))?;
+        let new =
+            report::with_tables(&text, &rows).map_err(|e| format!("{}: {e}", md.display()))?;
+        write_bytes_atomic(md, new.as_bytes()).map_err(|e| e.to_string())?;
+        say(
+            comm,
+            format!("verification tables written into {}", md.display()),
+        );
+    }
     let failed = rows.iter().filter(|r| !r.pass).count();
     if failed > 0 {
         return Err(format!("{failed} verification check(s) failed"));

@@ -93,6 +93,49 @@ fn verify_on(n: usize, only: Option<&str>) {
         }
         assert_eq!(r["pass"], serde_json::Value::Bool(true), "{r}");
     }
+    if only.is_none() && n == 2 {
+        accepted_and_tables_current(&rows);
+    }
+}
+
+/// Every check records its accepted value and has not drifted from it (5% of it plus 1% of
+/// the tolerance; JSON writes an infinite value as null); the README's verification tables
+/// are those `fdemtm verify --write-tables` makes from these rows.
+fn accepted_and_tables_current(rows: &[serde_json::Value]) {
+    let num = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::INFINITY);
+    let mut table_rows = Vec::new();
+    for r in rows {
+        let a = r.get("accepted").unwrap_or_else(|| {
+            panic!("no accepted value: record it (scripts/accept-verification): {r}")
+        });
+        let (v, a, tol) = (num(&r["value"]), num(a), num(&r["tolerance"]));
+        let same = (v.is_infinite() && v == a) || (v - a).abs() <= 0.05 * a.abs() + 0.01 * tol;
+        assert!(
+            same,
+            "drifted from its accepted value {a:e}: {r} (accept it again once understood)"
+        );
+        let how = match r["at_least"].as_bool().unwrap() {
+            true => fdemtm::verify::Check::AtLeast,
+            false => fdemtm::verify::Check::AtMost,
+        };
+        table_rows.push(
+            fdemtm::verify::Row::new(
+                r["case"].as_str().unwrap(),
+                r["check"].as_str().unwrap(),
+                v,
+                tol,
+                how,
+                0.0,
+            )
+            .with_accepted(Some(a)),
+        );
+    }
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let generated = fdemtm::verify::report::with_tables(&readme, &table_rows).unwrap();
+    assert!(
+        generated == readme,
+        "the README's verification tables are stale: run `fdemtm verify --write-tables README.md`"
+    );
 }
 
 #[test]

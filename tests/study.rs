@@ -145,7 +145,7 @@ fn sweep_case() -> String {
 [study]
 title = "small sweep"
 error = "relative L2 error"
-remove = ["thermal.adaptive", "verify.schemes", "verify.convergence_sizes", "verify.min_order"]
+remove = ["thermal.adaptive", "verify.run", "verify.order"]
 
 [[study.series]]
 label = "explicit"
@@ -175,23 +175,13 @@ fn speed_accuracy_sweep_table_front_and_replot() {
     assert_eq!(defaults.len(), 1);
     let d = defaults[0];
     assert_eq!(d.series, "backward Euler");
-    let plain = write(
-        dir.path(),
-        "plain.toml",
-        &sweep_case()[..sweep_case().find("[study]").unwrap()]
-            .replace(
-                "[thermal.adaptive]\ntolerance = 0.05\ninitial_step = 0.5\n",
-                "",
-            )
-            .replace(
-                "schemes = [\"explicit\", \"backward_euler\", \"crank_nicolson\"]\n",
-                "",
-            )
-            .replace(
-                "convergence_sizes = [0.01, 0.005, 0.0025]\nmin_order = 1.8\n",
-                "",
-            ),
-    );
+    // the case as written, with the study's removals
+    let mut doc: toml::Table = toml::from_str(&sweep_case()).unwrap();
+    for k in ["thermal.adaptive", "verify.run", "verify.order", "study"] {
+        fdemtm::study::keys::remove(&mut doc, k).unwrap();
+    }
+    fdemtm::study::without_accepted(&mut doc);
+    let plain = write(dir.path(), "plain.toml", &toml::to_string(&doc).unwrap());
     let cases = dir.path().join("plain");
     std::fs::create_dir(&cases).unwrap();
     std::fs::rename(&plain, cases.join("plain.toml")).unwrap();

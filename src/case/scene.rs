@@ -943,7 +943,10 @@ impl<'a> Validator<'a> {
     fn finite_numbers(&self) -> Result<(), CaseError> {
         fn walk(path: &str, v: &toml::Value) -> Option<(String, f64)> {
             match v {
-                toml::Value::Float(x) if !x.is_finite() => Some((path.to_string(), *x)),
+                // a verification's accepted value may be infinite (a divergence it asserts)
+                toml::Value::Float(x) if !x.is_finite() && !path.ends_with("accepted") => {
+                    Some((path.to_string(), *x))
+                }
                 toml::Value::Array(a) => a.iter().find_map(|e| walk(path, e)),
                 toml::Value::Table(t) => t.iter().find_map(|(k, e)| {
                     let p = if path.is_empty() {
@@ -1025,8 +1028,13 @@ impl<'a> Validator<'a> {
         for &h in spec.convergence_sizes.iter().flatten() {
             self.positive("convergence_sizes", h)?;
         }
-        for &t in spec.times.iter().flatten() {
-            self.non_negative("verify.times", t)?;
+        for c in &spec.checks {
+            for &t in c.times.iter().flatten() {
+                self.non_negative("verify.check.times", t)?;
+            }
+        }
+        for &h in spec.order.iter().flat_map(|o| &o.sizes) {
+            self.positive("verify.order.sizes", h)?;
         }
         Ok(())
     }

@@ -324,20 +324,27 @@ pub struct OutputTable {
 #[derive(Deserialize, Debug, Clone)]
 #[serde(deny_unknown_fields)]
 pub struct VerifySpec {
-    /// `steady_strip`, `steady_annulus`, `transient_strip`.
+    /// `field` (data: `crate::verify::field`) or an event case's driver.
     pub kind: String,
     /// Error tolerance of the main check.
     pub tolerance: f64,
-    /// Element sizes of a convergence study (coarse to fine).
+    /// Element sizes of an event case's generated meshes (the Brazilian disk), coarse to fine.
     pub convergence_sizes: Option<Vec<f64>>,
-    /// Minimum observed order of convergence.
-    pub min_order: Option<f64>,
-    /// Times at which a transient solution is compared (s).
-    pub times: Option<Vec<f64>>,
-    /// Schemes to run (transient cases), default the case's scheme.
-    pub schemes: Option<Vec<String>>,
     /// Case-specific parameters of the check (`[verify.params]`), read by the case's code.
     pub params: Option<toml::Table>,
+    /// Field cases (`kind = "field"`, `crate::verify::field`): the closed form's name, the
+    /// runs, the checks, the order study, the axis of `--plots`.
+    pub solution: Option<String>,
+    #[serde(default, rename = "run")]
+    pub runs: Vec<crate::verify::field::RunSpec>,
+    #[serde(default, rename = "check")]
+    pub checks: Vec<crate::verify::field::CheckSpec>,
+    pub order: Option<crate::verify::field::OrderSpec>,
+    pub plot: Option<String>,
+    /// Event (driver) cases: the values their checks gave when last accepted, one per check
+    /// in the driver's order (field cases keep theirs in each `[[verify.check]]`).
+    #[serde(default)]
+    pub accepted: Vec<f64>,
 }
 
 #[derive(Deserialize, Debug, Clone)]

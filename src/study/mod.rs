@@ -169,6 +169,7 @@ pub fn run(
 fn base_case(doc: &Table, spec: &StudySpec) -> Result<Table, String> {
     let mut base = doc.clone();
     base.remove("study");
+    without_accepted(&mut base);
     for k in &spec.remove {
         keys::remove(&mut base, k).map_err(|e| format!("study.remove: {e}"))?;
     }
@@ -176,6 +177,27 @@ fn base_case(doc: &Table, spec: &StudySpec) -> Result<Table, String> {
         keys::set(&mut base, k, v.clone()).map_err(|e| format!("study.set: {e}"))?;
     }
     Ok(base)
+}
+
+/// `doc` without the values its verification accepted (`verify.accepted` and every check's,
+/// order's and finest check's `accepted`): they are of the case as written, not of a point.
+pub fn without_accepted(doc: &mut Table) {
+    let Some(Value::Table(v)) = doc.get_mut("verify") else {
+        return;
+    };
+    v.remove("accepted");
+    let unset = |t: &mut Table| {
+        t.remove("accepted");
+    };
+    if let Some(Value::Array(a)) = v.get_mut("check") {
+        a.iter_mut().filter_map(Value::as_table_mut).for_each(unset);
+    }
+    if let Some(Value::Table(o)) = v.get_mut("order") {
+        o.remove("accepted");
+        if let Some(Value::Array(f)) = o.get_mut("finest") {
+            f.iter_mut().filter_map(Value::as_table_mut).for_each(unset);
+        }
+    }
 }
 
 /// `key = value, ...` of a point's knobs (the last part of each dotted key): for the knobs of a

@@ -1,34 +1,27 @@
-//! Hollow-cylinder mechanics verification cases (reference sheet 2.4):
-//!
-//! - `hollow_cylinder_stress`: steady radial conduction in an annulus with free surfaces; the
-//!   triangle stresses, rotated into (r, theta) at the centroid, averaged over the triangles
-//!   whose centroid lies in a thin band (inner surface, mid-wall, outer surface; width
-//!   `verify.params.band` element sizes) against Timoshenko's closed form averaged over the
-//!   same centroids, relative to the peak hoop stress; and the observed order in h of the
-//!   area-weighted L2 error of (sigma_r, sigma_theta).
-//! - `thermal_cracking_cylinder`: the inner (`verify.params.heated = "inner"`) or outer surface
-//!   heated slowly until the first joints break (the run stops there). Checks: the joint that
-//!   reaches the peak first and a breakage of the first breaking step lie at the opposite
-//!   surface; the heated-surface temperature of that step is within `tolerance` of the one
-//!   where the steady analytic hoop stress there reaches the tensile strength; the breakage
-//!   follows the peak closely; the relaxations before it converged; the heat field is
-//!   quasi-steady.
+//! The hollow-cylinder thermal-cracking verification case (reference sheet 2.4;
+//! `thermal_cracking_cylinder`): the inner (`verify.params.heated = "inner"`) or outer surface
+//! heated slowly until the first joints break (the run stops there). Checks: the joint that
+//! reaches the peak first and a breakage of the first breaking step lie at the opposite
+//! surface; the heated-surface temperature of that step is within `tolerance` of the one
+//! where the steady analytic hoop stress there reaches the tensile strength; the breakage
+//! follows the peak closely; the relaxations before it converged; the heat field is
+//! quasi-steady. (The cylinder's thermal stress itself is a field case:
+//! `cases/verify/hollow_cylinder_stress.toml`.)
 //!
 //! Analytic formulas (with unit tests) live in `mech_cylinder_analytic.rs`; ignored tests in
 //! `diag` reproduce the studies behind the case files. `FDEMTM_VERIFY_TRACE=1` prints the
-//! state at every output of the cracking case and the L2 errors of the stress study.
+//! state at every output of the cracking case.
 
 #[path = "mech_cylinder_analytic.rs"]
 pub mod analytic;
 
-use super::analytic::{annulus_steady, observed_order};
+use super::analytic::annulus_steady;
 use super::mech_common::{all_events, run_mech};
 use super::report::{Check, Row};
 use super::VerifyOptions;
-use crate::case::{Coupling, MeshSource, Scene, Scheme, VerifySpec};
+use crate::case::{Coupling, MeshSource, Scene, VerifySpec};
 use crate::comm::Comm;
 use crate::coupled::RunError;
-use crate::io::{plot_profiles, Series, SeriesStyle};
 use crate::mechanics::joint::{joint_response, with_offset, BreakMode};
 use crate::mechanics::material::Assignment;
 use crate::mechanics::problem::MechanicalProblem;
@@ -36,7 +29,7 @@ use crate::mesh::generate::Shape;
 use crate::solver::Overrides;
 use crate::thermal::problem::ThermalProblem;
 use crate::thermal::{BoundaryCondition, TimeFunction};
-use analytic::{cracking_temperature, inner_hot, thermal_modulus};
+use analytic::{cracking_temperature, thermal_modulus};
 use std::time::Instant;
 
 /// Runs the case of `spec.kind`.
@@ -46,14 +39,7 @@ pub fn run(
     spec: &VerifySpec,
     opts: &VerifyOptions,
 ) -> Result<Vec<Row>, String> {
-    match spec.kind.as_str() {
-        "hollow_cylinder_stress" => hollow_cylinder_stress(comm, scene, spec, opts),
-        "thermal_cracking_cylinder" => thermal_cracking(comm, scene, spec, opts),
-        other => Err(format!(
-            "{}: verify.kind = '{other}' is not a hollow-cylinder case",
-            scene.file.display()
-        )),
-    }
+    thermal_cracking(comm, scene, spec, opts)
 }
 
 // ----------------------------------------------------------------------------------------
@@ -160,300 +146,6 @@ fn area_centroid(mech: &MechanicalProblem, t: usize) -> (f64, f64, f64) {
     let (x, y) = (&mech.x0[3 * t..3 * t + 3], &mech.y0[3 * t..3 * t + 3]);
     let area = 0.5 * ((x[1] - x[0]) * (y[2] - y[0]) - (x[2] - x[0]) * (y[1] - y[0]));
     (area, (x[0] + x[1] + x[2]) / 3.0, (y[0] + y[1] + y[2]) / 3.0)
-}
-
-/// Equivalent equilateral edge length of the mesh, `sqrt(4 A / (sqrt 3 N))` (global).
-fn mesh_h(comm: &Comm, mech: &MechanicalProblem) -> f64 {
-    let mut s = [0.0, mech.n_tri as f64];
-    for t in 0..mech.n_tri {
-        s[0] += area_centroid(mech, t).0.abs();
-    }
-    comm.sum_slice(&mut s);
-    (4.0 * s[0] / (3f64.sqrt() * s[1])).sqrt()
-}
-
-// ----------------------------------------------------------------------------------------
-// hollow_cylinder_stress
-
-/// Sums of one band: count, numerical and analytic hoop and radial stress.
-const BAND_SUMS: usize = 5;
-
-/// What one run of the stress case measures (global).
-#[derive(Clone, Debug, Default)]
-struct StressResult {
-    /// Per band (inner, mid, outer): (numerical - analytic) mean hoop and radial stress over
-    /// the peak hoop stress, and the number of triangles.
-    bands: [(f64, f64, f64); 3],
-    /// Area-weighted L2 error of (sigma_r, sigma_theta) over the peak hoop stress.
-    l2: f64,
-    h: f64,
-    unconverged: u64,
-    mech_steps: u64,
-    /// (r, sigma_theta, sigma_r) of owned triangles, for plots.
-    points: Vec<f64>,
-}
-
-fn stress_run(
-    comm: &Comm,
-    scene: &Scene,
-    band: f64,
-    keep_points: bool,
-) -> Result<StressResult, String> {
-    let c = cylinder(scene)?;
-    if scene.thermal.as_ref().map(|t| t.scheme) != Some(Scheme::Steady) {
-        return Err(format!(
-            "{}: hollow_cylinder_stress needs the steady thermal scheme",
-            scene.file.display()
-        ));
-    }
-    let ti = temperature_on(scene, "inner")?;
-    let to = temperature_on(scene, "outer")?;
-    let (TimeFunction::Constant(ti), TimeFunction::Constant(to)) = (ti, to) else {
-        return Err(format!(
-            "{}: hollow_cylinder_stress needs constant temperatures on 'inner' and 'outer'",
-            scene.file.display()
-        ));
-    };
-    // a uniform rise stresses nothing: only the difference drives the stress
-    let dt = ti - to;
-    let exact = |r: f64| inner_hot(r, c.a, c.b, c.m, dt);
-    let peak = exact(c.a).1.abs().max(exact(c.b).1.abs());
-    let w = band * c.h;
-    let mid = 0.5 * (c.a + c.b);
-    let bands = [
-        (c.a, c.a + w),
-        (mid - 0.5 * w, mid + 0.5 * w),
-        (c.b - w, c.b),
-    ];
-    let mut out = StressResult::default();
-    let (_, summary) = run_mech(comm, scene, &Overrides::default(), &mut |_, _, _, mech| {
-        mech.update_fields();
-        let mut sums = [0.0; 3 * BAND_SUMS + 3];
-        for t in 0..mech.n_tri {
-            let (area, x, y) = area_centroid(mech, t);
-            let r = x.hypot(y);
-            let (cs, sn) = (x / r, y / r);
-            let (sxx, syy, sxy) = (mech.stress[0][t], mech.stress[1][t], mech.stress[2][t]);
-            let srr = sxx * cs * cs + syy * sn * sn + 2.0 * sxy * sn * cs;
-            let stt = sxx * sn * sn + syy * cs * cs - 2.0 * sxy * sn * cs;
-            let (er, et) = exact(r);
-            for (k, &(lo, hi)) in bands.iter().enumerate() {
-                if r >= lo && r <= hi {
-                    let s = &mut sums[BAND_SUMS * k..BAND_SUMS * (k + 1)];
-                    s[0] += 1.0;
-                    s[1] += stt;
-                    s[2] += et;
-                    s[3] += srr;
-                    s[4] += er;
-                }
-            }
-            let l2 = &mut sums[3 * BAND_SUMS..];
-            l2[0] += area.abs() * ((stt - et).powi(2) + (srr - er).powi(2));
-            l2[1] += area.abs();
-            if keep_points {
-                out.points.extend([r, stt, srr]);
-            }
-        }
-        comm.sum_slice(&mut sums);
-        for k in 0..3 {
-            let s = &sums[BAND_SUMS * k..BAND_SUMS * (k + 1)];
-            let n = s[0].max(1.0);
-            out.bands[k] = ((s[1] - s[2]) / n / peak, (s[3] - s[4]) / n / peak, s[0]);
-        }
-        out.l2 = (sums[3 * BAND_SUMS] / sums[3 * BAND_SUMS + 1]).sqrt() / peak;
-        out.h = mesh_h(comm, mech);
-        Ok(())
-    })?;
-    out.unconverged = summary.unconverged_relaxations;
-    out.mech_steps = summary.mechanical_steps;
-    Ok(out)
-}
-
-/// Plots the triangle stresses against the analytic curves (root writes).
-fn plot_stress(
-    comm: &Comm,
-    opts: &VerifyOptions,
-    scene: &Scene,
-    points: &[f64],
-    exact: &dyn Fn(f64) -> (f64, f64),
-) -> Result<(), String> {
-    let Some(dir) = &opts.plots else {
-        return Ok(());
-    };
-    let c = cylinder(scene)?;
-    if let Some(all) = comm.gather_to_root(points) {
-        let mp = 1e-6;
-        let tt: Vec<(f64, f64)> = all.chunks_exact(3).map(|p| (p[0], p[1] * mp)).collect();
-        let rr: Vec<(f64, f64)> = all.chunks_exact(3).map(|p| (p[0], p[2] * mp)).collect();
-        let line = |k: usize| -> Vec<(f64, f64)> {
-            (0..=200)
-                .map(|i| {
-                    let r = c.a + (c.b - c.a) * i as f64 / 200.0;
-                    let e = exact(r);
-                    (r, if k == 0 { e.1 } else { e.0 } * mp)
-                })
-                .collect()
-        };
-        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-        plot_profiles(
-            &dir.join(format!("{}.png", scene.name)),
-            &scene.name,
-            "r (m)",
-            "stress (MPa)",
-            &[
-                Series {
-                    label: "hoop, fdemtm (triangles)".into(),
-                    points: tt,
-                    style: SeriesStyle::Markers,
-                },
-                Series {
-                    label: "radial, fdemtm (triangles)".into(),
-                    points: rr,
-                    style: SeriesStyle::Markers,
-                },
-                Series {
-                    label: "hoop, analytic".into(),
-                    points: line(0),
-                    style: SeriesStyle::Line,
-                },
-                Series {
-                    label: "radial, analytic".into(),
-                    points: line(1),
-                    style: SeriesStyle::Line,
-                },
-            ],
-        )
-        .map_err(|e| e.to_string())?;
-    }
-    Ok(())
-}
-
-/// Hollow cylinder under the steady log temperature profile: band errors at the default mesh,
-/// observed order of the L2 stress error over `convergence_sizes`.
-fn hollow_cylinder_stress(
-    comm: &Comm,
-    scene: &Scene,
-    spec: &VerifySpec,
-    opts: &VerifyOptions,
-) -> Result<Vec<Row>, String> {
-    let start = Instant::now();
-    let c = cylinder(scene)?;
-    let band = param_f64(spec, "band", 0.5)?;
-    let r0 = stress_run(comm, scene, band, opts.plots.is_some())?;
-    if opts.plots.is_some() {
-        let (ti, to) = match (
-            temperature_on(scene, "inner")?,
-            temperature_on(scene, "outer")?,
-        ) {
-            (TimeFunction::Constant(i), TimeFunction::Constant(o)) => (i, o),
-            _ => unreachable!("checked by stress_run"),
-        };
-        plot_stress(comm, opts, scene, &r0.points, &|r| {
-            inner_hot(r, c.a, c.b, c.m, ti - to)
-        })?;
-    }
-    let wall0 = start.elapsed().as_secs_f64();
-    let mut rows = Vec::new();
-    let names = [
-        format!("inner surface (r - a <= {band} h)"),
-        "mid-wall".to_string(),
-        format!("outer surface (b - r <= {band} h)"),
-    ];
-    for (k, name) in names.iter().enumerate() {
-        let (et, er, n) = r0.bands[k];
-        if n < 1.0 {
-            return Err(format!(
-                "{}: no triangle centroid in the {name} band: widen verify.params.band",
-                scene.file.display()
-            ));
-        }
-        for (what, e) in [("hoop", et), ("radial", er)] {
-            rows.push(Row::new(
-                &scene.name,
-                &format!("{what} stress error / peak hoop, {name}"),
-                e.abs(),
-                spec.tolerance,
-                Check::AtMost,
-                wall0,
-            ));
-        }
-    }
-    rows.push(Row::new(
-        &scene.name,
-        "relaxations not converged",
-        r0.unconverged as f64,
-        0.0,
-        Check::AtMost,
-        wall0,
-    ));
-    if let Some(sizes) = &spec.convergence_sizes {
-        let t1 = Instant::now();
-        let (mut hs, mut es, mut bands) = (Vec::new(), Vec::new(), Vec::new());
-        for &h in sizes {
-            let r = if (h - c.h).abs() <= 1e-12 * c.h {
-                r0.clone()
-            } else {
-                stress_run(
-                    comm,
-                    &super::thermal_cases::with_size(scene, h),
-                    band,
-                    false,
-                )?
-            };
-            hs.push(r.h);
-            es.push(r.l2);
-            // the largest band error (hoop or radial, any band) of this mesh
-            bands.push(
-                r.bands
-                    .iter()
-                    .flat_map(|b| [b.0.abs(), b.1.abs()])
-                    .fold(0.0f64, f64::max),
-            );
-        }
-        if trace() && comm.is_root() {
-            for (h, e) in hs.iter().zip(&es) {
-                eprintln!(
-                    "{}: h = {h:.4e} m: L2 stress error / peak = {e:.4e}",
-                    scene.name
-                );
-            }
-        }
-        rows.push(Row::new(
-            &scene.name,
-            &format!(
-                "observed order in h of the L2 stress error ({} meshes)",
-                sizes.len()
-            ),
-            observed_order(&hs, &es),
-            spec.min_order.unwrap_or(0.8),
-            Check::AtLeast,
-            t1.elapsed().as_secs_f64(),
-        ));
-        // no floor: the errors at the finest mesh themselves (`finest_band`, `finest_l2` in
-        // [verify.params]): the largest band error, and the L2 error (first order in h: the
-        // CST's own error, 1.3% of the peak at h = 2.5 mm)
-        let finest = (0..hs.len()).min_by(|&a, &b| hs[a].total_cmp(&hs[b]));
-        for (key, what, values) in [
-            ("finest_band", "largest band stress error", &bands),
-            ("finest_l2", "L2 stress error", &es),
-        ] {
-            let tol = param_f64(spec, key, f64::NAN)?;
-            if let (false, Some(k)) = (tol.is_nan(), finest) {
-                rows.push(Row::new(
-                    &scene.name,
-                    &format!(
-                        "{what} / peak hoop at the finest mesh (h = {:.2e} m)",
-                        hs[k]
-                    ),
-                    values[k],
-                    tol,
-                    Check::AtMost,
-                    t1.elapsed().as_secs_f64(),
-                ));
-            }
-        }
-    }
-    Ok(rows)
 }
 
 // ----------------------------------------------------------------------------------------

@@ -4,14 +4,14 @@
 //! errors are reduced across ranks.
 
 pub mod analytic;
+pub mod field;
 pub mod mech_common;
 pub mod mech_contact;
 pub mod mech_cylinder;
-pub mod mech_elastic;
 pub mod mech_fracture;
-pub mod mech_loads;
+pub mod probes;
 pub mod report;
-pub mod thermal_cases;
+pub mod solutions;
 pub mod thermal_stability;
 
 pub use report::{Check, Row};
@@ -64,17 +64,10 @@ pub fn run_case(comm: &Comm, scene: &Scene, opts: &VerifyOptions) -> Result<Vec<
             scene.file.display()
         )
     })?;
-    match spec.kind.as_str() {
-        "steady_strip" => thermal_cases::steady_strip(comm, scene, spec, opts),
-        "steady_annulus" => thermal_cases::steady_annulus(comm, scene, spec, opts),
-        "transient_strip" => thermal_cases::transient_strip(comm, scene, spec, opts),
+    let mut rows = match spec.kind.as_str() {
+        "field" => field::run(comm, scene, spec, opts),
         "heat_stability" => thermal_stability::heat_stability(comm, scene, spec, opts),
-        // mechanics: each module dispatches on spec.kind itself
-        "heated_block" | "bar_modulus" => mech_elastic::run(comm, scene, spec, opts),
-        "hollow_cylinder_stress" | "thermal_cracking_cylinder" => {
-            mech_cylinder::run(comm, scene, spec, opts)
-        }
-        "gravity_column" | "pressure_block" => mech_loads::run(comm, scene, spec, opts),
+        "thermal_cracking_cylinder" => mech_cylinder::run(comm, scene, spec, opts),
         "joint_separation" | "brazilian_disk" | "stability" => {
             mech_fracture::run(comm, scene, spec, opts)
         }
@@ -83,8 +76,11 @@ pub fn run_case(comm: &Comm, scene: &Scene, opts: &VerifyOptions) -> Result<Vec<
             mech_contact::run(comm, scene, spec, opts)
         }
         other => Err(format!(
-            "{}: verify.kind = '{other}' is unknown (steady_strip, steady_annulus, transient_strip, heat_stability, ...)",
+            "{}: verify.kind = '{other}' is unknown (field, heat_stability, thermal_cracking_cylinder, joint_separation, \
+             brazilian_disk, stability, contact_collision, contact_incline, contact_stack, contact_brazilian, contact_heat)",
             scene.file.display()
         )),
-    }
+    }?;
+    field::mark_accepted(spec, &mut rows);
+    Ok(rows)
 }
