@@ -10,7 +10,9 @@ pub mod mech_cylinder;
 pub mod mech_elastic;
 pub mod mech_fracture;
 pub mod mech_loads;
+pub mod penalty_map;
 pub mod report;
+pub mod snap_back;
 pub mod thermal_cases;
 pub mod thermal_stability;
 
@@ -82,6 +84,8 @@ pub fn run_case(comm: &Comm, scene: &Scene, opts: &VerifyOptions) -> Result<Vec<
         | "contact_heat" => {
             mech_contact::run(comm, scene, spec, opts)
         }
+        "penalty_map" => penalty_map::run(comm, scene, spec, opts),
+        "snap_back" => snap_back::run(comm, scene, spec, opts),
         other => Err(format!(
             "{}: verify.kind = '{other}' is unknown (steady_strip, steady_annulus, transient_strip, heat_stability, ...)",
             scene.file.display()
