@@ -66,11 +66,13 @@ fn joint_penalty_map_modulus_deficit_falls_as_one_over_p_and_the_step_guard_is_s
     for w in deficit.windows(2) {
         assert!(w[1] < w[0] && w[1] > 0.0, "{deficit:?}");
     }
-    for (k, f) in factors.iter().enumerate().skip(2) {
+    for (k, f) in factors.iter().enumerate().skip(2).take(2) {
         let c1 = deficit[k] * f;
-        assert!((c1 / 1.765 - 1.0).abs() < 0.03, "c1 at {f} E: {c1}");
+        assert!((c1 / 1.765 - 1.0).abs() < 0.01, "c1 at {f} E: {c1}");
     }
-    let slope = (deficit[4] / deficit[3]).log10();
+    // at 10^4 E the deficit is near what the residual tolerance resolves (1.73e-4 here)
+    assert!((deficit[4] * 1e4 / 1.765 - 1.0).abs() < 0.3, "{deficit:?}");
+    let slope = (deficit[3] / deficit[2]).log10();
     assert!((slope + 1.0).abs() < 2e-2, "deficit slope {slope}");
     // E_app -> E
     assert!(value(&rows, &["(the largest): |E_app / E - 1|"]) < 1e-3);
@@ -78,7 +80,7 @@ fn joint_penalty_map_modulus_deficit_falls_as_one_over_p_and_the_step_guard_is_s
     let slope = (limit[4] / limit[3]).log10();
     assert!((slope + 0.5).abs() < 2e-2, "limit slope {slope}");
     assert!(value(&rows, &["slope of the measured limit", "1000 E .. 10000 E"]) < 2e-2);
-    assert!(value(&rows, &["slope of E / E_app - 1", "1000 E .. 10000 E"]) < 2e-2);
+    assert!(value(&rows, &["slope of E / E_app - 1", "100 E .. 1000 E"]) < 2e-2);
     // the guard's estimate never exceeds the measured limit, at any penalty (0.69-0.76)
     for f in factors {
         let r = value(&rows, &[&format!("p = {f} E: estimate"), "guard is safe"]);

@@ -400,10 +400,27 @@ fn joint_rows(scene: &Scene, spec: &VerifySpec, points: &[JointPoint]) -> Result
     // the slopes over the largest penalties
     let mut by_p: Vec<&JointPoint> = points.iter().collect();
     by_p.sort_by(|a, b| a.factor.total_cmp(&b.factor));
-    let last = |k: usize| &by_p[by_p.len() - k..];
+    // the deficit's slope over the largest penalties whose deficit the solver resolves
+    // (`modulus_slope_max`: at 10^4 E the deficit, 1.8e-4, is within a few times the error
+    // a relative residual of 1e-6 leaves in E_app, 3e-6 to 4e-5 with the rank count)
+    let resolved_max = param_f64(scene, spec, "modulus_slope_max", f64::INFINITY)?;
+    let resolved: Vec<&JointPoint> = by_p
+        .iter()
+        .copied()
+        .filter(|p| p.factor <= resolved_max)
+        .collect();
+    if resolved.len() < 3 {
+        return Err(format!(
+            "{}: verify.params.modulus_slope_max leaves fewer than three penalties for the \
+             modulus slope",
+            scene.file.display()
+        ));
+    }
+    let span_of =
+        |pts: &[&JointPoint]| format!("{} E .. {} E", pts[0].factor, pts[pts.len() - 1].factor);
     for k in [2, 3] {
-        let pts = last(k);
-        let span = format!("{} E .. {} E", pts[0].factor, pts[pts.len() - 1].factor);
+        let pts = &resolved[resolved.len() - k..];
+        let span = span_of(pts);
         let d: Vec<(f64, f64)> = pts
             .iter()
             .map(|p| (p.factor, 1.0 / p.modulus - 1.0))
@@ -420,6 +437,8 @@ fn joint_rows(scene: &Scene, spec: &VerifySpec, points: &[JointPoint]) -> Result
             Check::AtMost,
             wall,
         ));
+        let pts = &by_p[by_p.len() - k..];
+        let span = span_of(pts);
         let l: Vec<(f64, f64)> = pts.iter().map(|p| (p.factor, p.limit)).collect();
         let slope = log_slope(&l);
         rows.push(Row::new(
