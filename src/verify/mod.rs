@@ -9,8 +9,10 @@ pub mod mech_common;
 pub mod mech_contact;
 pub mod mech_cylinder;
 pub mod mech_fracture;
+pub mod penalty_map;
 pub mod probes;
 pub mod report;
+pub mod snap_back;
 pub mod solutions;
 pub mod thermal_stability;
 
@@ -75,9 +77,11 @@ pub fn run_case(comm: &Comm, scene: &Scene, opts: &VerifyOptions) -> Result<Vec<
         | "contact_heat" => {
             mech_contact::run(comm, scene, spec, opts)
         }
+        "penalty_map" => penalty_map::run(comm, scene, spec, opts),
+        "snap_back" => snap_back::run(comm, scene, spec, opts),
         other => Err(format!(
             "{}: verify.kind = '{other}' is unknown (field, heat_stability, thermal_cracking_cylinder, joint_separation, \
-             brazilian_disk, stability, contact_collision, contact_incline, contact_stack, contact_brazilian, contact_heat)",
+             brazilian_disk, stability, contact_collision, contact_incline, contact_stack, contact_brazilian, contact_heat, penalty_map, snap_back)",
             scene.file.display()
         )),
     }?;
