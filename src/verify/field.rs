@@ -113,12 +113,25 @@ pub struct FinestSpec {
 }
 
 /// Marks a driver case's rows with the values its `verify.accepted` list gives, one per row
-/// in the order the driver reports them; a list of another length is stale and marks none.
-pub fn mark_accepted(spec: &VerifySpec, rows: &mut [Row]) {
-    if spec.kind != "field" && spec.accepted.len() == rows.len() {
-        for (r, v) in rows.iter_mut().zip(&spec.accepted) {
-            r.accepted = Some(*v);
+/// in the order the driver reports them; a list of another length is stale: it marks none and
+/// says so (rank 0).
+pub fn mark_accepted(comm: &Comm, scene: &Scene, spec: &VerifySpec, rows: &mut [Row]) {
+    if spec.kind == "field" || spec.accepted.is_empty() {
+        return;
+    }
+    if spec.accepted.len() != rows.len() {
+        if comm.is_root() {
+            eprintln!(
+                "warning: {}: verify.accepted holds {} values for the {} checks reported: stale, record them again (scripts/accept-verification)",
+                scene.file.display(),
+                spec.accepted.len(),
+                rows.len()
+            );
         }
+        return;
+    }
+    for (r, v) in rows.iter_mut().zip(&spec.accepted) {
+        r.accepted = Some(*v);
     }
 }
 
@@ -214,7 +227,7 @@ fn measure(
                 })
             },
         )?;
-        probes::Summary::Coupled(s)
+        probes::Summary::Coupled(Box::new(s))
     } else {
         let (sub, _) = crate::model::distribute(comm, scene, None)?;
         let (s, _) = crate::solver::run_thermal(
@@ -234,7 +247,7 @@ fn measure(
                 })
             },
         )?;
-        probes::Summary::Heat(s)
+        probes::Summary::Heat(Box::new(s))
     };
     for (&k, c) in idx.iter().zip(&checks) {
         if c.measure.is_summary() {
@@ -395,7 +408,9 @@ fn order_rows(
     let mut at_sizes = Vec::new();
     for &h in &order.sizes {
         // the run at the case's own size is the one measured already
-        let reuse = nominal.is_some_and(|n| (n - h).abs() <= 1e-12 * n)
+        let own_size = !runs[r].set.contains_key("mesh.element_size");
+        let reuse = own_size
+            && nominal.is_some_and(|n| (n - h).abs() <= 1e-12 * n)
             && idx.iter().all(|&k| !measured[r].values[k].is_empty());
         let m = match reuse {
             true => None,

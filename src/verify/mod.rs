@@ -85,6 +85,6 @@ pub fn run_case(comm: &Comm, scene: &Scene, opts: &VerifyOptions) -> Result<Vec<
             scene.file.display()
         )),
     }?;
-    field::mark_accepted(spec, &mut rows);
+    field::mark_accepted(comm, scene, spec, &mut rows);
     Ok(rows)
 }

@@ -77,8 +77,8 @@ pub struct State<'a> {
 
 /// A run's summary.
 pub enum Summary {
-    Heat(RunSummary),
-    Coupled(CoupledSummary),
+    Heat(Box<RunSummary>),
+    Coupled(Box<CoupledSummary>),
 }
 
 fn need<'a, T>(v: Option<&'a T>, what: &str, c: &CheckSpec) -> Result<&'a T, String> {

@@ -66,7 +66,8 @@ impl Row {
     pub fn drifted(&self) -> bool {
         self.accepted.is_some_and(|a| {
             let both_inf = a.is_infinite() && self.value == a;
-            !both_inf && !((self.value - a).abs() <= 0.05 * a.abs() + 0.01 * self.tolerance.abs())
+            let d = (self.value - a).abs();
+            !both_inf && (d.is_nan() || d > 0.05 * a.abs() + 0.01 * self.tolerance.abs())
         })
     }
 }
