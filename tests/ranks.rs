@@ -93,7 +93,7 @@ fn verify_on(n: usize, only: Option<&str>) {
         }
         assert_eq!(r["pass"], serde_json::Value::Bool(true), "{r}");
     }
-    if only.is_none() && n == 2 {
+    if only.is_none() && n == 1 {
         accepted_and_tables_current(&rows);
     }
 }
@@ -136,6 +136,14 @@ fn accepted_and_tables_current(rows: &[serde_json::Value]) {
         generated == readme,
         "the README's verification tables are stale: run `fdemtm verify --write-tables README.md`"
     );
+}
+
+/// The accepted values are those of 1 rank (Newton paths agree on other rank counts only to
+/// their solver tolerance: the joint penalty map's deficit at 10^4 E is 1.73e-4 on 1 and 3
+/// ranks, 1.34e-4 on 2).
+#[test]
+fn verification_values_are_the_accepted_ones_and_the_readme_tables_current_on_1_rank() {
+    verify_on(1, None);
 }
 
 #[test]
