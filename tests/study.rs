@@ -149,6 +149,7 @@ remove = ["thermal.adaptive", "verify.run", "verify.order"]
 
 [[study.series]]
 label = "explicit"
+remove = ["thermal.time_step"]
 set = {{ "thermal.scheme" = "explicit" }}
 knobs = {{ "mesh.element_size" = [0.01, 0.005] }}
 

@@ -61,14 +61,19 @@ pub fn run(
     for (i, p) in todo.iter().enumerate() {
         let label = &spec.series[p.series].label;
         let mut d = base.clone();
+        let removed = &spec.series[p.series].remove;
+        for k in removed {
+            keys::remove(&mut d, k)
+                .map_err(|e| format!("{file}: study series '{label}': remove: {e}"))?;
+        }
         for (k, v) in &p.overrides {
             keys::set(&mut d, k, v.clone())
                 .map_err(|e| format!("{file}: study series '{label}': {e}"))?;
         }
-        let default = p
-            .overrides
-            .iter()
-            .all(|(k, v)| keys::get(&base, k).is_some_and(|b| keys::same(b, v)));
+        let default = removed.is_empty()
+            && p.overrides
+                .iter()
+                .all(|(k, v)| keys::get(&base, k).is_some_and(|b| keys::same(b, v)));
         let point_text = toml::to_string(&d).map_err(|e| format!("{file}: {e}"))?;
         let scene = case::load_str(&point_text, path).map_err(|e| {
             format!(

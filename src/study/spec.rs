@@ -14,6 +14,7 @@
 //!
 //! [[study.series]]
 //! label = "backward Euler"
+//! remove = ["thermal.adaptive"]       # optional: dotted keys taken out for this series
 //! set = { "thermal.scheme" = "backward_euler" }
 //! knobs = { "mesh.element_size" = [0.01, 0.005], "thermal.time_step" = [8.0, 2.0] }
 //! ```
@@ -26,6 +27,8 @@ use toml::{Table, Value};
 #[derive(Clone, Debug, PartialEq)]
 pub struct SeriesSpec {
     pub label: String,
+    /// Dotted keys taken out of the case for this series' points (before its `set`).
+    pub remove: Vec<String>,
     pub set: Vec<(String, Value)>,
     pub knobs: Vec<(String, Vec<Value>)>,
 }
@@ -123,13 +126,25 @@ impl StudySpec {
                 return Err(e("", "must be a table"));
             };
             for k in t.keys() {
-                if !["label", "set", "knobs"].contains(&k.as_str()) {
-                    return Err(e(k, "unknown key (label, set, knobs)"));
+                if !["label", "remove", "set", "knobs"].contains(&k.as_str()) {
+                    return Err(e(k, "unknown key (label, remove, set, knobs)"));
                 }
             }
             let label = match t.get("label") {
                 Some(Value::String(s)) if !s.is_empty() => s.clone(),
                 _ => return Err(e("label", "is required (a non-empty string)")),
+            };
+            let remove = match t.get("remove") {
+                None => Vec::new(),
+                Some(Value::Array(a)) => a
+                    .iter()
+                    .map(|v| {
+                        v.as_str()
+                            .map(String::from)
+                            .ok_or_else(|| e("remove", "must be an array of dotted keys"))
+                    })
+                    .collect::<Result<_, _>>()?,
+                Some(_) => return Err(e("remove", "must be an array of dotted keys")),
             };
             let set = pairs(t.get("set"), &|w| e("set", w))?;
             let knobs = match t.get("knobs") {
@@ -146,7 +161,12 @@ impl StudySpec {
                     .collect::<Result<_, _>>()?,
                 Some(_) => return Err(e("knobs", "must be a table of arrays")),
             };
-            series.push(SeriesSpec { label, set, knobs });
+            series.push(SeriesSpec {
+                label,
+                remove,
+                set,
+                knobs,
+            });
         }
         let mut labels: Vec<&str> = series.iter().map(|s| s.label.as_str()).collect();
         labels.sort_unstable();
