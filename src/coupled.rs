@@ -434,6 +434,7 @@ pub fn assemble_mechanics(
                 buffer: c.buffer * h,
                 domain: [lo[0], lo[1], hi[0], hi[1]],
                 max_extent: c.max_extent,
+                stick_in_equilibrium: c.stick_in_equilibrium,
             })
         }
     };

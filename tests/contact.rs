@@ -273,6 +273,14 @@ fn bad_contact_input_is_refused_before_any_output() {
         ("friction = -0.1", vec!["`friction`"]),
         ("max_extent = 0.5", vec!["`max_extent`", ">= 1"]),
         ("conductance = -1.0", vec!["`conductance`"]),
+        (
+            "equilibrium_friction = \"slip\"",
+            vec![
+                "`equilibrium_friction`",
+                "\"stick\" or \"held\"",
+                "got \"slip\"",
+            ],
+        ),
     ] {
         let t = cracking_contact("out", line);
         let mut n = vec!["case.toml:39"];

@@ -20,6 +20,9 @@ pub struct ContactSetup {
     /// Conductance of closed crack faces (W/(m^2 K)); `None`: the gap conductance.
     pub conductance: Option<f64>,
     pub max_extent: f64,
+    /// Friction sticks elastically in a Newton equilibrium (`equilibrium_friction =
+    /// "stick"`, the default) or is held at its history (`"held"`).
+    pub stick_in_equilibrium: bool,
 }
 
 /// Checks `physics.contact` against the `[contact]` table and validates the table.
@@ -77,6 +80,16 @@ pub(super) fn setup(
             ));
         }
     }
+    let stick_in_equilibrium = match c.equilibrium_friction.as_deref() {
+        None | Some("stick") => true,
+        Some("held") => false,
+        Some(o) => {
+            return Err(v.err(
+                "equilibrium_friction",
+                &format!("must be \"stick\" or \"held\", got \"{o}\""),
+            ))
+        }
+    };
     Ok(Some(ContactSetup {
         penalty: c.penalty,
         tangential_penalty: c.tangential_penalty,
@@ -85,6 +98,7 @@ pub(super) fn setup(
         buffer,
         conductance: c.conductance,
         max_extent,
+        stick_in_equilibrium,
     }))
 }
 

@@ -533,6 +533,11 @@ pub struct ContactTable {
     /// (default 10).
     #[serde(default = "contact_extent")]
     pub max_extent: f64,
+    /// Friction in a Newton equilibrium: `stick` (default: the history plus the elastic
+    /// stick of the slip since the last converged load level, capped at Coulomb, its stiffness
+    /// in the tangent with that of contacts at zero gap) or `held` (the history held through
+    /// the equilibrium: no tangential stiffness; cheaper where no body rests on friction).
+    pub equilibrium_friction: Option<String>,
 }
 
 fn contact_buffer() -> f64 {

@@ -99,6 +99,8 @@ pub struct ContactSettings {
     /// fragment may go before the run stops.
     pub domain: [f64; 4],
     pub max_extent: f64,
+    /// Friction sticks elastically in a Newton equilibrium (else it is held at its history).
+    pub stick_in_equilibrium: bool,
 }
 
 /// Counters and timers of the contact phases.
@@ -211,6 +213,13 @@ pub struct ContactSet {
     pub pairs: Vec<[u32; 2]>,
     pub pair_gid: Vec<[u64; 2]>,
     pub history: Vec<[f64; 2]>,
+    /// Quasi-static friction (the Newton equilibrium): the evaluation takes the nodes'
+    /// velocity fields as their displacements since the last converged equilibrium and a unit
+    /// step, so a pair's friction is its committed `history` plus the elastic stick of the
+    /// slip since then, capped at Coulomb (a return mapping); it writes `trial` and leaves
+    /// `history` alone until [`ContactSet::commit_friction`]. No contact damping.
+    quasi_static: bool,
+    trial: Vec<[f64; 2]>,
     pub touching: Vec<bool>,
     /// Per pair the forces on the nodes of its two triangles: 12 values (slot `2p`: a's
     /// three nodes, slot `2p + 1`: b's).
@@ -245,6 +254,8 @@ impl ContactSet {
             pairs: Vec::new(),
             pair_gid: Vec::new(),
             history: Vec::new(),
+            quasi_static: false,
+            trial: Vec::new(),
             touching: Vec::new(),
             contrib: Vec::new(),
             src_ptr: vec![0; n_tri + 1],
@@ -262,6 +273,41 @@ impl ContactSet {
     /// Marks the participants and candidates out of date (joints broke).
     pub fn invalidate(&mut self) {
         self.dirty = true;
+    }
+
+    /// Switches quasi-static friction on or off (see the `quasi_static` field; on only where
+    /// the settings let friction stick in an equilibrium); switching drops any uncommitted
+    /// trial.
+    pub fn set_quasi_static(&mut self, on: bool) {
+        self.quasi_static = on && self.settings.stick_in_equilibrium;
+        self.trial.clear();
+    }
+
+    /// Whether the evaluation is quasi-static (velocities are displacements since the last
+    /// converged equilibrium).
+    pub fn is_quasi_static(&self) -> bool {
+        self.quasi_static
+    }
+
+    /// Makes the friction of the last quasi-static evaluation the pairs' history (a converged
+    /// load level: the slip since the last one becomes history). A no-op outside the
+    /// quasi-static mode or before its first evaluation.
+    pub fn commit_friction(&mut self) {
+        if self.quasi_static && self.trial.len() == self.history.len() {
+            self.history.copy_from_slice(&self.trial);
+        }
+    }
+
+    /// The law and friction step of an evaluation: quasi-static without damping at a unit
+    /// step (its velocities are displacements), dynamic as given.
+    fn law_and_step(&self, dt: f64) -> (ContactLaw, f64) {
+        let mut law = self.settings.law;
+        if self.quasi_static {
+            law.damping_ratio = 0.0;
+            (law, 1.0)
+        } else {
+            (law, dt)
+        }
     }
 
     /// The pairs that carry friction history, as rows `[gid a, gid b, h0, h1]` (for a
@@ -348,7 +394,7 @@ impl ContactSet {
         // narrow phase: each pair writes its own slots and history
         let t1 = Instant::now();
         let n = m.n_tri;
-        let law = self.settings.law;
+        let (law, dt) = self.law_and_step(dt);
         let (x, y, vx, vy) = (&*x, &*y, &*vx, &*vy);
         let bodies = Bodies {
             n_tri: n,
@@ -360,9 +406,19 @@ impl ContactSet {
         };
         let tri = |t: u32| bodies.triangle(t, [x, y], Some([vx, vy]));
         self.contrib.resize(12 * self.pairs.len(), 0.0);
+        // dynamic: the history moves on; quasi-static: the trial does, from the history
+        if self.quasi_static {
+            self.trial.clear();
+            self.trial.extend_from_slice(&self.history);
+        }
+        let written = if self.quasi_static {
+            &mut self.trial
+        } else {
+            &mut self.history
+        };
         self.contrib
             .par_chunks_mut(12)
-            .zip(self.history.par_iter_mut())
+            .zip(written.par_iter_mut())
             .zip(self.touching.par_iter_mut())
             .zip(self.pairs.par_iter())
             .with_min_len(256)
@@ -383,11 +439,14 @@ impl ContactSet {
     }
 
     /// The stiffness `-df/dx` of every pair that touched at the last evaluation, by central
-    /// differences of the pair kernel at positions `x`, `y` with velocities zero and no
-    /// friction increment, not symmetrised (the Newton equilibrium's contact tangent): 12 x 12,
-    /// rows and columns a's nodes then b's, x and y interleaved. Parallel over the touching
-    /// pairs.
+    /// differences of the pair kernel at positions `x`, `y`, not symmetrised (the Newton
+    /// equilibrium's contact tangent): 12 x 12, rows and columns a's nodes then b's, x and y
+    /// interleaved. Quasi-static (the Newton path), the velocities `v` are the displacements
+    /// since the last converged equilibrium and move with the positions, so the tangent holds
+    /// the elastic stick and, at the Coulomb cap, the slip's dependence on the normal force;
+    /// otherwise velocities are zero and friction is held. Parallel over the touching pairs.
     /// `n_tri`, `mass`, `size`: the owned triangles (as in `MechanicsView`).
+    #[allow(clippy::too_many_arguments)]
     pub fn pair_tangents(
         &self,
         n_tri: usize,
@@ -395,8 +454,10 @@ impl ContactSet {
         size: &[f64],
         x: &[f64],
         y: &[f64],
+        v: [&[f64]; 2],
     ) -> Vec<([u32; 2], [f64; 144])> {
-        let law = self.settings.law;
+        let (law, dt) = self.law_and_step(0.0);
+        let quasi_static = self.quasi_static;
         let bodies = Bodies {
             n_tri,
             mass,
@@ -405,12 +466,15 @@ impl ContactSet {
             ghost_size: &self.ghost_size,
             first_ghost: self.first_ghost,
         };
-        let tri = |t: u32| bodies.triangle(t, [x, y], None);
+        let tri = |t: u32| bodies.triangle(t, [x, y], quasi_static.then_some(v));
         let (pairs, touching, history) = (&self.pairs, &self.touching, &self.history);
+        // quasi-static, every candidate: a pair at zero gap (the faces of a fracture or of a fresh crack)
+        // touches at one side of the difference and gets half its stiffness, so a body held
+        // only by such contacts is not a free rigid body to the linear step
         (0..pairs.len())
             .into_par_iter()
-            .filter(|&k| touching[k])
-            .map(|k| {
+            .filter(|&k| quasi_static || touching[k])
+            .filter_map(|k| {
                 let [a, b] = pairs[k];
                 let (ta, tb) = (tri(a), tri(b));
                 let eps = 1e-8 * ta.size.min(tb.size);
@@ -422,10 +486,12 @@ impl ContactSet {
                         let c = (col % 6) / 2;
                         if col % 2 == 0 {
                             t.x[c] += s;
+                            t.vx[c] += if quasi_static { s } else { 0.0 };
                         } else {
                             t.y[c] += s;
+                            t.vy[c] += if quasi_static { s } else { 0.0 };
                         }
-                        pair_response(&law, &pa, &pb, history[k], 0.0).force
+                        pair_response(&law, &pa, &pb, history[k], dt).force
                     };
                     let (fp, fm) = (f(eps), f(-eps));
                     for row in 0..12 {
@@ -433,7 +499,7 @@ impl ContactSet {
                         kb[12 * row + col] = -(fp[q][r] - fm[q][r]) / (2.0 * eps);
                     }
                 }
-                ([a, b], kb)
+                kb.iter().any(|&v| v != 0.0).then_some(([a, b], kb))
             })
             .collect()
     }

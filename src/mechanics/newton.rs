@@ -29,7 +29,10 @@
 //! and the potential contact are not gradients of an energy: their symmetric part made Newton
 //! stagnate in crack cascades, measured in BENCHMARKS.md): no second copy of the
 //! physics. Contact pairs whose partner triangle is another rank's contribute only their own
-//! rows; friction enters with its held history (no stick stiffness). Each linear step is a
+//! rows; friction is quasi-static (`MechanicalProblem::begin_static_friction`): each pair's
+//! history plus the elastic stick of its slip since the last converged load level, capped at
+//! Coulomb, committed when a level converges, its tangent by the same central difference
+//! (the stick stiffness, and at the cap the slip force's dependence on the normal force). Each linear step is a
 //! direct factorisation (MUMPS) or GMRES + GAMG (`crate::solve`; `NewtonSettings::direct`,
 //! chosen by `mechanics.linear_solver`); where GMRES misses its tolerance the rest of the
 //! equilibrium is solved by MUMPS. Rigid-body freedom (a free body, a fragment) is regularised by a relative diagonal
@@ -428,9 +431,14 @@ impl NewtonSolver {
             let row_of = |node: usize, c: usize| -> i32 {
                 self.row.get(2 * node + c).copied().unwrap_or(-1)
             };
-            for ([a, b], kb) in
-                cs.pair_tangents(n, &mech.geom.mass, &mech.geom.size, &mech.x, &mech.y)
-            {
+            for ([a, b], kb) in cs.pair_tangents(
+                n,
+                &mech.geom.mass,
+                &mech.geom.size,
+                &mech.x,
+                &mech.y,
+                [&mech.vx, &mech.vy],
+            ) {
                 let nodes: [usize; 6] = std::array::from_fn(|q| {
                     let t = if q < 3 { a } else { b } as usize;
                     3 * t + q % 3
@@ -1097,6 +1105,8 @@ pub fn newton_equilibrium(
         .unwrap_or_else(|| vec![0.0; target.len()]);
     // no load change (an equilibrium handed back by the relaxation): no sub-steps to take
     let constant_load = dt_load == 0.0 && !comm.any(from != target);
+    // friction sticks elastically from here, its history committed at each converged level
+    mech.begin_static_friction();
     let mut stats = EquilibriumStats::default();
     let mut broke_total = 0usize;
     let (mut lambda, mut step) = (0.0f64, 1.0f64);
@@ -1131,6 +1141,7 @@ pub fn newton_equilibrium(
             Settle::Settled(b) => {
                 broke_total += b;
                 stats.load_steps += 1;
+                mech.commit_static_friction();
                 lambda = next;
                 if lambda >= 1.0 {
                     stats.converged = true;
@@ -1159,6 +1170,7 @@ pub fn newton_equilibrium(
         // the forces at the full load, for the relaxation that takes over
         mech.compute_forces(comm, time);
     }
+    mech.end_static_friction();
     stats.residual = mech.relative_residual(comm);
     // work of the loads and supports over the displacement of this equilibrium
     let mut work = 0.0;

@@ -133,6 +133,9 @@ pub struct MechanicalProblem {
     base_len: usize,
     /// The last step taken (for the friction increment).
     last_dt: f64,
+    /// Quasi-static friction (Newton): the owned nodes' positions at the last converged
+    /// equilibrium, from which the contact's slip is measured (None: dynamic friction).
+    friction_ref: Option<(Vec<f64>, Vec<f64>)>,
     /// Loads and supports, held where a node has one (`conditions.rs`).
     pub conditions: NodeConditions,
     /// The owned nodes with a prescribed velocity, ascending.
@@ -288,6 +291,7 @@ impl MechanicalProblem {
             contact: settings.contact.map(|c| ContactSet::new(c, n)),
             base_len: n_nodes,
             last_dt: 0.0,
+            friction_ref: None,
             fx: vec![0.0; 3 * n],
             fy: vec![0.0; 3 * n],
             conditions: NodeConditions::default(),
@@ -567,6 +571,42 @@ impl MechanicalProblem {
             .map_or(0.0, |c| c.law.penalty.max(c.law.tangential_penalty))
     }
 
+    /// Starts quasi-static friction (an equilibrium by Newton): from here the contact pairs'
+    /// friction is their history plus the elastic stick of the slip since the positions now,
+    /// capped at Coulomb, and their tangent holds that stick. A no-op without contact or where
+    /// the case holds friction in equilibria (`contact.equilibrium_friction = "held"`).
+    pub fn begin_static_friction(&mut self) {
+        if let Some(cs) = self.contact.as_mut() {
+            cs.set_quasi_static(true);
+            if !cs.is_quasi_static() {
+                return;
+            }
+            let n = 3 * self.n_tri;
+            self.friction_ref = Some((self.x[..n].to_vec(), self.y[..n].to_vec()));
+        }
+    }
+
+    /// A load level converged: the friction of the last evaluation becomes the pairs'
+    /// history and the slip is measured from the positions now.
+    pub fn commit_static_friction(&mut self) {
+        if let (Some(cs), Some((rx, ry))) = (self.contact.as_mut(), self.friction_ref.as_mut()) {
+            cs.commit_friction();
+            let n = rx.len();
+            rx.copy_from_slice(&self.x[..n]);
+            ry.copy_from_slice(&self.y[..n]);
+        }
+    }
+
+    /// Ends quasi-static friction, keeping the friction of the last evaluation as history
+    /// (where the relaxation takes over, it goes on from the forces it was handed).
+    pub fn end_static_friction(&mut self) {
+        self.commit_static_friction();
+        if let Some(cs) = self.contact.as_mut() {
+            cs.set_quasi_static(false);
+        }
+        self.friction_ref = None;
+    }
+
     /// Forward phase: positions of ghost triangles' nodes from their owners.
     pub fn forward_positions(&mut self, comm: &Comm) {
         let t = Instant::now();
@@ -647,6 +687,17 @@ impl MechanicalProblem {
                 x0: &self.x0,
                 y0: &self.y0,
             };
+            // quasi-static friction: the velocity fields carry the displacements since the
+            // last converged equilibrium (the contact ghosts' arrive with the forward phase)
+            if let Some((rx, ry)) = self.friction_ref.as_ref() {
+                let m = rx.len();
+                for (v, (&x, &r)) in self.vx[..m].iter_mut().zip(self.x.iter().zip(rx)) {
+                    *v = x - r;
+                }
+                for (v, (&y, &r)) in self.vy[..m].iter_mut().zip(self.y.iter().zip(ry)) {
+                    *v = y - r;
+                }
+            }
             let state = NodeState {
                 x: &mut self.x,
                 y: &mut self.y,

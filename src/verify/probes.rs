@@ -46,6 +46,8 @@ pub enum Measure {
     HeatBalance,
     /// Equilibria (relaxations or Newton) that missed their tolerance (summary).
     Unconverged,
+    /// Newton equilibria handed to the damped relaxation (summary).
+    Fallbacks,
     /// Heat steps taken; tolerance: the fixed step's count (summary).
     HeatSteps,
 }
@@ -55,7 +57,7 @@ impl Measure {
     pub fn is_summary(self) -> bool {
         matches!(
             self,
-            Measure::HeatBalance | Measure::Unconverged | Measure::HeatSteps
+            Measure::HeatBalance | Measure::Unconverged | Measure::Fallbacks | Measure::HeatSteps
         )
     }
 
@@ -268,7 +270,7 @@ pub fn evaluate(comm: &Comm, st: &mut State, sol: &Solution, c: &CheckSpec) -> R
             let h = (2.0 * area / sub.n_triangles_global as f64).sqrt();
             comm.max(unb) / (scale(&c.scale)? * h)
         }
-        Measure::HeatBalance | Measure::Unconverged | Measure::HeatSteps => {
+        Measure::HeatBalance | Measure::Unconverged | Measure::Fallbacks | Measure::HeatSteps => {
             unreachable!("summary measures")
         }
     })
@@ -280,6 +282,7 @@ pub fn from_summary(s: &Summary, m: Measure) -> Result<f64, String> {
         (Measure::HeatBalance, Summary::Heat(s)) => s.heat_imbalance,
         (Measure::HeatSteps, Summary::Heat(s)) => s.steps as f64,
         (Measure::Unconverged, Summary::Coupled(s)) => s.unconverged_relaxations as f64,
+        (Measure::Fallbacks, Summary::Coupled(s)) => s.fallbacks as f64,
         (m, _) => return Err(format!("the measure {m:?} does not apply to this run")),
     })
 }
