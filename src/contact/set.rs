@@ -289,6 +289,12 @@ impl ContactSet {
         self.quasi_static
     }
 
+    /// Forward phase of node fields onto the contact ghosts (collective): entries of owned
+    /// nodes to the ghost slots of the last evaluation's halo, as the positions go.
+    pub fn forward_node_fields(&mut self, comm: &Comm, fields: &mut [&mut [f64]]) {
+        self.halo.forward_fields(comm, fields);
+    }
+
     /// Makes the friction of the last quasi-static evaluation the pairs' history (a converged
     /// load level: the slip since the last one becomes history). A no-op outside the
     /// quasi-static mode or before its first evaluation.

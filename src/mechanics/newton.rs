@@ -233,6 +233,10 @@ impl NewtonSolver {
             }
         }
         let mut system = SparseSystem::new(comm, 2, 6 * n, &d_nnz, &o_nnz)?;
+        if mech.contact.is_some() {
+            // a contact pair across ranks is held by one of them, which adds both sides' rows
+            system.allow_off_process_rows()?;
+        }
         // the tangent is not symmetric (co-rotated joints, potential contact)
         system.use_gmres();
         system.set_options_prefix("mech_");
@@ -425,11 +429,30 @@ impl NewtonSolver {
                 }
             }
         }
-        // contacts touching at the last evaluation: rows of this rank's nodes, columns whose
-        // PETSc row is known here (a contact ghost's is not: its coupling is left out)
-        if let Some(cs) = mech.contact.as_ref() {
+        // contacts touching at the last evaluation. Quasi-static friction (stick), without
+        // ties: every row and column of the pair, a contact ghost's PETSc rows forwarded from
+        // its owner (collective), so that a body held across ranks by friction is held in the
+        // tangent too; otherwise rows of this rank's nodes and columns whose PETSc row is
+        // known here (a contact ghost's coupling left out)
+        let v_floor = v.floor;
+        if let Some(cs) = mech.contact.as_mut() {
+            let both_sides = cs.is_quasi_static() && mech.ties.is_none();
+            let ghost_rows = both_sides.then(|| {
+                let len = mech.x.len();
+                let (mut gx, mut gy) = (vec![-1.0; len], vec![-1.0; len]);
+                for i in 0..3 * n {
+                    gx[i] = self.row[2 * i] as f64;
+                    gy[i] = self.row[2 * i + 1] as f64;
+                }
+                cs.forward_node_fields(comm, &mut [&mut gx, &mut gy]);
+                [gx, gy]
+            });
+            let known = self.row.len() / 2;
             let row_of = |node: usize, c: usize| -> i32 {
-                self.row.get(2 * node + c).copied().unwrap_or(-1)
+                match &ghost_rows {
+                    Some(g) if node >= known => g[c][node] as i32,
+                    _ => self.row.get(2 * node + c).copied().unwrap_or(-1),
+                }
             };
             for ([a, b], kb) in cs.pair_tangents(
                 n,
@@ -444,12 +467,17 @@ impl NewtonSolver {
                     3 * t + q % 3
                 });
                 let cols: [i32; 12] = std::array::from_fn(|q| row_of(nodes[q / 2], q % 2));
-                let rows: [i32; 12] =
-                    std::array::from_fn(|q| if nodes[q / 2] < 3 * n { cols[q] } else { -1 });
+                let rows: [i32; 12] = std::array::from_fn(|q| {
+                    if both_sides || nodes[q / 2] < 3 * n {
+                        cols[q]
+                    } else {
+                        -1
+                    }
+                });
                 self.system.add(&rows, &cols, &kb)?;
             }
         }
-        let floor_now = v.floor && comm.any(floored);
+        let floor_now = v_floor && comm.any(floored);
         if let Some(t) = mech.ties.as_mut() {
             return self.finish_tied(comm, t, &mech.x, &mech.y, &diag, shift, floor_now);
         }
