@@ -28,8 +28,9 @@
 //! `ContactSet::pair_tangents`), element by element and not symmetrised (the co-rotated joints
 //! and the potential contact are not gradients of an energy: their symmetric part made Newton
 //! stagnate in crack cascades, measured in BENCHMARKS.md): no second copy of the
-//! physics. Contact pairs whose partner triangle is another rank's contribute only their own
-//! rows; friction is quasi-static (`MechanicalProblem::begin_static_friction`): each pair's
+//! physics. A contact pair whose partner triangle is another rank's adds both triangles' rows
+//! (the partner's PETSc rows forwarded by the contact halo) where friction sticks, only its
+//! own rows where friction is held (`contact.equilibrium_friction`); friction is quasi-static (`MechanicalProblem::begin_static_friction`): each pair's
 //! history plus the elastic stick of its slip since the last converged load level, capped at
 //! Coulomb, committed when a level converges, its tangent by the same central difference
 //! (the stick stiffness, and at the cap the slip force's dependence on the normal force). Each linear step is a
