@@ -444,13 +444,14 @@ impl ContactSet {
         self.stats.exchange += t2.elapsed().as_secs_f64();
     }
 
-    /// The stiffness `-df/dx` of every pair that touched at the last evaluation, by central
+    /// The stiffness `-df/dx` of every pair that touched at the last evaluation (quasi-static:
+    /// of every candidate pair with a nonzero difference, so pairs at zero gap too), by central
     /// differences of the pair kernel at positions `x`, `y`, not symmetrised (the Newton
     /// equilibrium's contact tangent): 12 x 12, rows and columns a's nodes then b's, x and y
     /// interleaved. Quasi-static (the Newton path), the velocities `v` are the displacements
     /// since the last converged equilibrium and move with the positions, so the tangent holds
     /// the elastic stick and, at the Coulomb cap, the slip's dependence on the normal force;
-    /// otherwise velocities are zero and friction is held. Parallel over the touching pairs.
+    /// otherwise velocities are zero and friction is held. Parallel over the pairs.
     /// `n_tri`, `mass`, `size`: the owned triangles (as in `MechanicsView`).
     #[allow(clippy::too_many_arguments)]
     pub fn pair_tangents(
