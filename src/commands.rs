@@ -734,7 +734,8 @@ fn run_mechanics(
             comm,
             format!(
                 "equilibrium: Newton ({}, PETSc): {} equilibria, {} damage passes ({} more \
-                 rounds in crack cascades, {} passes stagnating near equilibrium in them), \
+                 rounds in crack cascades, {} passes stagnating near equilibrium in them, {} \
+                 with Anderson-mixed damage), \
                  {} Newton iterations ({:.1} per equilibrium; {} tangents assembled), {} linear \
                  iterations ({:.1} per \
                  Newton iteration; {} direct solves), {} fallbacks to relaxation ({} handed \
@@ -751,6 +752,7 @@ fn run_mechanics(
                 s.damage_passes,
                 s.cascade_rounds,
                 s.inexact_passes,
+                s.mixed_passes,
                 s.newton_iterations,
                 s.newton_iterations as f64 / s.equilibria.max(1) as f64,
                 s.tangent_assemblies,
@@ -903,7 +905,7 @@ fn write_summary_json(
     let mut heat_steps: Vec<u64> = s.crack_events.iter().map(|e| e.at.heat_step).collect();
     heat_steps.dedup();
     let heat_steps_with_cracks = heat_steps.len();
-    let v = serde_json::json!({
+    let mut v = serde_json::json!({
         "triangles": sub.n_triangles_global,
         "joints": joints,
         "ranks": comm.size(),
@@ -952,5 +954,7 @@ fn write_summary_json(
         "heat_step_control": s.adaptive,
         "heat_steps_with_cracks": heat_steps_with_cracks,
     });
+    // (beside the literal: one more key there passes serde_json's macro recursion limit)
+    v["mixed_passes"] = s.mixed_passes.into();
     paths.write(&v)
 }

@@ -59,6 +59,10 @@ pub struct CoupledSummary {
     /// damage updated all the same.
     #[serde(default)]
     pub inexact_passes: u64,
+    /// Newton: damage passes solved with an Anderson-mixed damage
+    /// (`mechanics.damage_acceleration`).
+    #[serde(default)]
+    pub mixed_passes: u64,
     /// Fallbacks whose relaxation handed back to Newton once the cascade had arrested, and
     /// Newton then converged (the others relaxed to the tolerance).
     #[serde(default)]
@@ -157,6 +161,7 @@ impl CoupledSummary {
         self.tangent_assemblies += st.assemblies;
         self.cascade_rounds += st.cascade_rounds;
         self.inexact_passes += st.inexact_passes;
+        self.mixed_passes += st.mixed_passes;
         self.assembly_s += st.assembly_s;
         self.linear_s += st.linear_s;
     }

@@ -195,6 +195,11 @@ fn bad_mechanical_materials_are_refused_before_any_step() {
         ),
         (
             "plane = \"stress\"",
+            "plane = \"stress\"\ndamage_acceleration = \"aitken\"",
+            vec!["`damage_acceleration`", "expected anderson or none"],
+        ),
+        (
+            "plane = \"stress\"",
             "plane = \"stress\"\nmax_damage_passes = 0",
             vec!["`max_damage_passes`", "must be at least 1"],
         ),

@@ -38,6 +38,10 @@ pub enum Equilibrium {
 
 pub use crate::mechanics::newton::TangentReuse;
 
+/// Whether the damage passes are Anderson-accelerated unless a case says
+/// (`mechanics.damage_acceleration`).
+pub const DEFAULT_DAMAGE_ACCELERATION: bool = false;
+
 /// The validated mechanics set-up.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MechanicsSetup {
@@ -59,6 +63,8 @@ pub struct MechanicsSetup {
     pub max_damage_passes: usize,
     /// Newton: when iterations may solve with an earlier iterate's tangent (`reuse_tangent`).
     pub reuse_tangent: TangentReuse,
+    /// Newton: Anderson acceleration of the damage passes (`damage_acceleration`).
+    pub damage_acceleration: bool,
     pub gravity: [f64; 2],
     pub initial_stress: [f64; 3],
     pub check_time_step: bool,
@@ -216,6 +222,12 @@ pub(super) fn setup(
             ("never", TangentReuse::Never),
         ],
     )?;
+    let damage_acceleration = v.keyword(
+        "damage_acceleration",
+        m.damage_acceleration.as_deref(),
+        DEFAULT_DAMAGE_ACCELERATION,
+        &[("anderson", true), ("none", false)],
+    )?;
     if let Some(t) = m.reference_temperature {
         v.temperature("reference_temperature", t)?;
     }
@@ -256,6 +268,7 @@ pub(super) fn setup(
         damage_tolerance: m.damage_tolerance,
         max_damage_passes: m.max_damage_passes,
         reuse_tangent,
+        damage_acceleration,
         gravity: m.gravity.unwrap_or([0.0, 0.0]),
         initial_stress: m.initial_stress.unwrap_or([0.0; 3]),
         check_time_step: m.check_time_step,

@@ -394,6 +394,8 @@ pub struct MechanicsTable {
     /// reused) while that lowers the residual by half per iteration: `intact` (default: while
     /// no joint is damaged), `always` or `never`.
     pub reuse_tangent: Option<String>,
+    /// Newton: Anderson acceleration of the damage passes' fixed point, `anderson` or `none`.
+    pub damage_acceleration: Option<String>,
     /// Gravity (m/s^2), default none.
     #[serde(default, deserialize_with = "exact_opt::<_, 2>")]
     pub gravity: Option<[f64; 2]>,

@@ -7,6 +7,7 @@
 
 pub mod conditions;
 pub mod cst;
+pub mod damage_mixing;
 pub mod forces;
 pub mod integrate;
 pub mod joint;

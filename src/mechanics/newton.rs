@@ -10,7 +10,9 @@
 //! has an equilibrium; Newton solves it; then the damage is updated once from the converged
 //! positions (growth, breakage, crack events, as the explicit path does at every step). Passes
 //! repeat until none breaks a joint nor grows a damage by more than `damage_tolerance` (a
-//! staggered fixed point, monotonic because damage never decreases); a last solve then makes
+//! staggered fixed point, monotonic because damage never decreases; with
+//! `NewtonSettings::damage_acceleration` the next pass's damage is Anderson-mixed from the last
+//! passes, `damage_mixing`); a last solve then makes
 //! the state an equilibrium with the damage it reports. A crack cascade (unstable growth: the
 //! passes keep breaking joints at a constant load) goes on from where its passes are, in up
 //! to `CASCADE_ROUNDS` rounds of `max_passes`. A pass inside a cascade (a further round, or
@@ -54,6 +56,7 @@
 //! depend on the partition).
 
 use super::cst::{cst_response, CstGeometry};
+use super::damage_mixing::DamageMixing;
 use super::joint::{
     joint_compression, joint_response_frozen, with_offset, JointGeometry, JointState, GAUSS_XI,
 };
@@ -110,6 +113,8 @@ pub struct NewtonSettings {
     /// factorisation or multigrid reused) while that lowers the residual by `LAG_RATE` per
     /// step.
     pub reuse_tangent: TangentReuse,
+    /// Anderson acceleration of the damage passes (`damage_mixing`).
+    pub damage_acceleration: bool,
 }
 
 impl Default for NewtonSettings {
@@ -125,6 +130,7 @@ impl Default for NewtonSettings {
             max_passes: 60,
             direct: false,
             reuse_tangent: TangentReuse::Never,
+            damage_acceleration: false,
         }
     }
 }
@@ -152,6 +158,8 @@ pub struct EquilibriumStats {
     /// Passes inside a cascade that stagnated short of the tolerance, their damage updated
     /// all the same.
     pub inexact_passes: u64,
+    /// Passes solved with a mixed damage (Anderson acceleration).
+    pub mixed_passes: u64,
     /// Load sub-steps accepted.
     pub load_steps: u64,
     /// Linear solves by the direct factorisation (all of them with `direct`, else those after
@@ -1028,6 +1036,18 @@ fn settle_damage(
     let n = 3 * mech.n_tri;
     let nj = mech.joints.len();
     let mut broke_total = 0usize;
+    let owned: Vec<bool> = (0..nj)
+        .map(|j| (mech.joint_tri[j][0] as usize) < mech.n_tri)
+        .collect();
+    let mut mixing = solver
+        .settings
+        .damage_acceleration
+        .then(|| DamageMixing::new(owned.clone()));
+    // the largest growth of the last pass (a mixed pass that grew more restarts the mixing)
+    let mut last_grown = f64::INFINITY;
+    // the law's damage the mixed damage of the current pass came from (a failed pass puts it
+    // back: no damage committed that no equilibrium gave)
+    let mut from_law: Option<Vec<f64>> = None;
     for k in 0..solver.settings.max_passes {
         stats.passes += 1;
         let (px, py) = (mech.x[..n].to_vec(), mech.y[..n].to_vec());
@@ -1046,6 +1066,9 @@ fn settle_damage(
             // state that is not an equilibrium
             mech.x[..n].copy_from_slice(&px);
             mech.y[..n].copy_from_slice(&py);
+            if let Some(d) = from_law.take() {
+                mech.state.damage.copy_from_slice(&d);
+            }
             return Ok(Settle::Failed(broke_total));
         }
         // the damage update from the converged positions (growth and breakage)
@@ -1055,7 +1078,7 @@ fn settle_damage(
         mech.steps += 1;
         broke_total += broke;
         let grown = (0..nj)
-            .filter(|&j| (mech.joint_tri[j][0] as usize) < mech.n_tri)
+            .filter(|&j| owned[j])
             .map(|j| mech.state.damage[j] - before[j])
             .fold(0.0f64, f64::max);
         let grown = comm.max(grown);
@@ -1087,6 +1110,22 @@ fn settle_damage(
             mech.frozen_damage = false;
             return Ok(Settle::Settled(broke_total));
         }
+        // the next pass's damage: the law's, or mixed with the passes before (not after the
+        // last pass: a cascade that runs out keeps the law's damage)
+        from_law = None;
+        if let Some(m) = mixing
+            .as_mut()
+            .filter(|_| k + 1 < solver.settings.max_passes)
+        {
+            if broke_any || grown > last_grown {
+                m.reset();
+            } else if let Some(next) = m.mix(comm, &before, &mech.state.damage, &mech.state.broken)
+            {
+                from_law = Some(std::mem::replace(&mut mech.state.damage, next));
+                stats.mixed_passes += 1;
+            }
+        }
+        last_grown = grown;
     }
     Ok(Settle::RanOut(broke_total))
 }

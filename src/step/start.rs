@@ -293,6 +293,7 @@ impl<'a> Mechanics<'a> {
                     damage_tolerance: me.damage_tolerance,
                     max_passes: me.max_damage_passes,
                     reuse_tangent: me.reuse_tangent,
+                    damage_acceleration: me.damage_acceleration,
                     direct: direct_linear_solves(me.linear_solver, sub.n_triangles_global, tied),
                     ..Default::default()
                 },
