@@ -5,8 +5,9 @@ network, and a connectivity measure of the bore.
 
     python3 scripts/study_wellbore.py out/studies/wellbore_network docs/studies
 
-Connectivity: the joints on the network's segments (/mesh/fractures) and the broken joints
-(/cracks) are edges of a graph over the mesh vertices; the measure is the length of that
+Connectivity: the joints on the network's segments (/mesh/fractures, found through a grid of
+the joints' midpoints) and the broken joints (/cracks, in the order they broke) are edges of a
+graph over the mesh vertices, joined by one union-find over the run; the measure is the length of that
 graph's part connected to the bore (the `hole` boundary's vertices), network and new cracks
 counted apart, and whether it reaches the outer edges. Before the run it is the network's own
 (the bore's connection through the fractures that cut it).
@@ -27,57 +28,93 @@ from study_plots import open_run, summary_numbers  # noqa: E402
 PREFIX = "wellbore_network"
 
 
-class Graph:
-    """Union-find over the mesh vertices named by their rounded coordinates."""
-
-    def __init__(self, scale):
-        self.ids, self.parent, self.scale = {}, [], scale
-
-    def key(self, p):
-        k = (round(p[0] / self.scale), round(p[1] / self.scale))
-        if k not in self.ids:
-            self.ids[k] = len(self.parent)
-            self.parent.append(len(self.parent))
-        return self.ids[k]
-
-    def find(self, i):
-        while self.parent[i] != i:
-            self.parent[i] = self.parent[self.parent[i]]
-            i = self.parent[i]
-        return i
-
-    def union(self, a, b):
-        a, b = self.find(a), self.find(b)
-        if a != b:
-            self.parent[a] = b
+def vertex_ids(points, scale):
+    """Ids of `points` ([x, y] rows) as mesh vertices: points within `scale` of each other
+    (rounded to it) share one. Returns the ids and their count."""
+    keys = np.round(np.asarray(points, float).reshape(-1, 2) / scale).astype(np.int64)
+    if not len(keys):
+        return np.zeros(0, np.int64), 0
+    uniq, inv = np.unique(keys, axis=0, return_inverse=True)
+    return inv.reshape(-1), len(uniq)
 
 
 def network_joints(joints, fractures, tol):
-    """Rows of `joints` ([gid, x0, y0, x1, y1]) whose midpoints lie on a fracture segment."""
+    """Rows of `joints` ([gid, x0, y0, x1, y1]) whose midpoints lie within `tol` of a fracture
+    segment. The midpoints are binned on a grid of about a joint's length, and each segment is
+    tested against the bins along it only: O(joints + network length / bin), not joints x
+    segments."""
+    if not len(fractures) or not len(joints):
+        return joints[:0]
     mid = 0.5 * (joints[:, 1:3] + joints[:, 3:5])
+    cell = max(float(np.median(np.hypot(joints[:, 3] - joints[:, 1],
+                                        joints[:, 4] - joints[:, 2]))), 4.0 * tol)
+    lo = mid.min(axis=0)
+    ij = np.floor((mid - lo) / cell).astype(np.int64)
+    width = int(ij[:, 0].max()) + 3
+    key = (ij[:, 1] + 1) * width + (ij[:, 0] + 1)
+    order = np.argsort(key, kind="stable")
+    sorted_keys = key[order]
     on = np.zeros(len(joints), bool)
     for x0, y0, x1, y1 in fractures:
-        d = np.array([x1 - x0, y1 - y0])
+        a, d = np.array([x0, y0]), np.array([x1 - x0, y1 - y0])
+        length = float(np.hypot(*d))
+        # the bins along the segment (samples half a bin apart) and their neighbours
+        n = int(np.ceil(length / (0.5 * cell))) + 1
+        pts = a + np.linspace(0.0, 1.0, n)[:, None] * d
+        c = np.floor((pts - lo) / cell).astype(np.int64)
+        near = np.unique(np.concatenate([
+            (c[:, 1] + 1 + dy) * width + (c[:, 0] + 1 + dx)
+            for dx in (-1, 0, 1) for dy in (-1, 0, 1)]))
+        first = np.searchsorted(sorted_keys, near, "left")
+        last = np.searchsorted(sorted_keys, near, "right")
+        cand = np.concatenate([order[f:l] for f, l in zip(first, last)] or [np.zeros(0, int)])
+        if not len(cand):
+            continue
         L2 = d @ d
-        t = np.clip(((mid - [x0, y0]) @ d) / L2, 0.0, 1.0)
-        dist = np.linalg.norm(mid - ([x0, y0] + t[:, None] * d), axis=1)
-        on |= dist < tol
+        t = np.clip(((mid[cand] - a) @ d) / L2, 0.0, 1.0) if L2 > 0 else np.zeros(len(cand))
+        dist = np.linalg.norm(mid[cand] - (a + t[:, None] * d), axis=1)
+        on[cand[dist < tol]] = True
     return joints[on]
 
 
-def connected(segments, bore, outer, scale):
-    """Length of `segments` ([x0, y0, x1, y1] rows) connected to the `bore` vertices, and
-    whether that part also touches an `outer` vertex."""
-    g = Graph(scale)
-    ends = [(g.key(s[:2]), g.key(s[2:])) for s in segments]
-    for a, b in ends:
-        g.union(a, b)
-    bore_roots = {g.find(g.key(p)) for p in bore}
-    lengths = np.hypot(segments[:, 2] - segments[:, 0], segments[:, 3] - segments[:, 1]) \
-        if len(segments) else np.zeros(0)
-    on = np.array([g.find(a) in bore_roots for a, _ in ends], bool)
-    reaches = any(g.find(g.key(p)) in bore_roots for p in outer)
-    return lengths, on, reaches
+class Connectivity:
+    """Union-find over the mesh vertices, fed edge by edge in time order: the network's
+    segments first, then the cracks as they broke. `measure` gives, for the edges fed so far,
+    which are connected to the bore and whether the bore reaches an outer edge (vectorised
+    over the vertices: O(V log V) per output time, the unions O(E) in all)."""
+
+    def __init__(self, ends, bore, outer, n):
+        self.parent = np.arange(n)
+        self.ends, self.bore, self.outer = ends, bore, outer
+        self.fed = 0
+
+    def find(self, i):
+        p = self.parent
+        while p[i] != i:
+            p[i] = p[p[i]]
+            i = p[i]
+        return i
+
+    def feed(self, upto):
+        """Unions the edges `fed..upto`."""
+        for a, b in self.ends[self.fed:upto]:
+            ra, rb = self.find(a), self.find(b)
+            if ra != rb:
+                self.parent[ra] = rb
+        self.fed = max(self.fed, upto)
+
+    def measure(self):
+        """Which fed edges are connected to the bore, and whether an outer vertex is."""
+        r = self.parent.copy()
+        while True:  # pointer jumping to the roots
+            nr = r[r]
+            if np.array_equal(nr, r):
+                break
+            r = nr
+        bore_roots = np.unique(r[self.bore])
+        on = np.isin(r[self.ends[:self.fed, 0]], bore_roots)
+        reaches = bool(np.isin(r[self.outer], bore_roots).any())
+        return on, reaches
 
 
 def main():
@@ -95,19 +132,25 @@ def main():
     hole = names.index("hole")
     bore = np.concatenate([edges[edges[:, 0] == hole, 1:3], edges[edges[:, 0] == hole, 3:5]])
     outer = np.concatenate([edges[edges[:, 0] != hole, 1:3], edges[edges[:, 0] != hole, 3:5]])
-    c = run.cracks
+    c = run.cracks.sort_values("time", kind="stable")
     cracks = c[["x0", "y0", "x1", "y1"]].to_numpy()
+    crack_times = c["time"].to_numpy()
     times = np.unique(np.concatenate([[0.0], run.history["time"].to_numpy()]))
+    segs = np.concatenate([net, cracks])
+    lengths = np.hypot(segs[:, 2] - segs[:, 0], segs[:, 3] - segs[:, 1])
+    ids, n = vertex_ids(np.concatenate([segs.reshape(-1, 2), bore, outer]), scale)
+    m = 2 * len(segs)
+    graph = Connectivity(ids[:m].reshape(-1, 2), ids[m:m + len(bore)], ids[m + len(bore):], n)
     series = []
     for t in times:
-        segs = np.concatenate([net, cracks[c["time"].to_numpy() <= t]])
-        lengths, on, reaches = connected(segs, bore, outer, scale)
-        is_net = np.arange(len(segs)) < len(net)
+        graph.feed(len(net) + int(np.searchsorted(crack_times, t, "right")))
+        on, reaches = graph.measure()
+        is_net = np.arange(graph.fed) < len(net)
         series.append({
             "time_s": float(t),
-            "crack_events": int((c["time"] <= t).sum()),
-            "connected_network_m": float(lengths[on & is_net].sum()),
-            "connected_cracks_m": float(lengths[on & ~is_net].sum()),
+            "crack_events": int((crack_times <= t).sum()),
+            "connected_network_m": float(lengths[:graph.fed][on & is_net].sum()),
+            "connected_cracks_m": float(lengths[:graph.fed][on & ~is_net].sum()),
             "bore_reaches_outer_edge": bool(reaches),
         })
     s = run.summary

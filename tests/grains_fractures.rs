@@ -524,3 +524,59 @@ assert abs(L - want) < 1e-9 * want, (L, want, r)
         h5.display()
     ));
 }
+
+/// The wellbore figure script's two scaled parts against their brute-force forms: the grid
+/// search for the network's joints finds what the all-pairs test finds, and the union-find fed
+/// in time order measures at each time what a graph built afresh from that time's edges does.
+#[test]
+fn wellbore_script_network_search_and_connectivity_match_brute_force() {
+    let script = format!(
+        r#"
+import sys, numpy as np
+sys.path.insert(0, '{}')
+import study_wellbore as w
+rng = np.random.default_rng(3)
+nj, h = 20000, 0.01
+a = rng.uniform(0, 1, (nj, 2)); ang = rng.uniform(0, np.pi, nj)
+joints = np.column_stack([np.arange(nj), a, a + h * np.stack([np.cos(ang), np.sin(ang)], 1)])
+f0 = rng.uniform(0, 1, (40, 2)); fa = rng.uniform(0, np.pi, 40); fl = rng.uniform(0.05, 0.5, 40)
+fr = np.column_stack([f0, f0 + fl[:, None] * np.stack([np.cos(fa), np.sin(fa)], 1)])
+tol = 0.3 * h
+mid = 0.5 * (joints[:, 1:3] + joints[:, 3:5]); on = np.zeros(nj, bool)
+for x0, y0, x1, y1 in fr:
+    d = np.array([x1 - x0, y1 - y0])
+    t = np.clip(((mid - [x0, y0]) @ d) / (d @ d), 0.0, 1.0)
+    on |= np.linalg.norm(mid - ([x0, y0] + t[:, None] * d), axis=1) < tol
+found = w.network_joints(joints, fr, tol)
+assert len(found) > 100 and np.array_equal(found, joints[on]), (len(found), on.sum())
+# a lattice of vertices, edges in time order, the bore at vertex 0, outer vertices the last row
+n = 15
+pts = np.array([[i, j] for j in range(n) for i in range(n)], float) * 0.1
+ids, count = w.vertex_ids(pts, 1e-3)
+assert count == n * n and len(set(ids.tolist())) == n * n
+k = 300
+ends = rng.integers(0, n * n, (k, 2))
+bore, outer = np.array([0]), np.arange(n * (n - 1), n * n)
+g = w.Connectivity(ends, bore, outer, n * n)
+for upto in [0, 40, 120, 300]:
+    g.feed(upto)
+    on, reaches = g.measure()
+    fresh = w.Connectivity(ends[:upto], bore, outer, n * n)
+    fresh.feed(upto)
+    parent = list(range(n * n))
+    def find(i):
+        while parent[i] != i:
+            i = parent[i]
+        return i
+    for x, y in ends[:upto]:
+        parent[find(x)] = find(y)
+    want = np.array([find(x) == find(0) for x, _ in ends[:upto]], bool)
+    assert np.array_equal(on, want), upto
+    assert reaches == any(find(o) == find(0) for o in outer), upto
+    assert np.array_equal(fresh.measure()[0], want), upto
+print('ok')
+"#,
+        root().join("scripts").display()
+    );
+    assert_eq!(python_ok(&script).trim(), "ok");
+}
