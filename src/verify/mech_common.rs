@@ -71,6 +71,24 @@ pub fn param_f64(scene: &Scene, spec: &VerifySpec, key: &str, default: f64) -> R
     }
 }
 
+/// A string `[verify.params]` value, or `default` when absent.
+pub fn param_str(
+    scene: &Scene,
+    spec: &VerifySpec,
+    key: &str,
+    default: &str,
+) -> Result<String, String> {
+    match param(spec, key) {
+        None => Ok(default.to_string()),
+        Some(v) => v.as_str().map(str::to_string).ok_or_else(|| {
+            format!(
+                "{}: verify.params.{key} must be a string, got {v}",
+                scene.file.display()
+            )
+        }),
+    }
+}
+
 /// The row that fails a case whose relaxations did not all reach the tolerance.
 pub fn unconverged_row(case: &str, summary: &crate::coupled::CoupledSummary, wall: f64) -> Row {
     Row::new(

@@ -16,7 +16,7 @@
 pub mod analytic;
 
 use super::analytic::annulus_steady;
-use super::mech_common::{all_events, run_mech};
+use super::mech_common::{all_events, param_f64, param_str, run_mech};
 use super::report::{Check, Row};
 use super::VerifyOptions;
 use crate::case::{Coupling, MeshSource, Scene, VerifySpec};
@@ -122,23 +122,6 @@ fn temperature_on(scene: &Scene, name: &str) -> Result<TimeFunction, String> {
                 scene.file.display()
             )
         })
-}
-
-fn param_f64(spec: &VerifySpec, key: &str, default: f64) -> Result<f64, String> {
-    match spec.params.as_ref().and_then(|p| p.get(key)) {
-        None => Ok(default),
-        Some(v) => v
-            .as_float()
-            .or_else(|| v.as_integer().map(|i| i as f64))
-            .ok_or_else(|| format!("verify.params.{key} must be a number")),
-    }
-}
-
-fn param_str(spec: &VerifySpec, key: &str) -> Option<String> {
-    spec.params
-        .as_ref()
-        .and_then(|p| p.get(key))
-        .and_then(|v| v.as_str().map(String::from))
 }
 
 /// Signed area of owned triangle `t` (initial coordinates) and its centroid.
@@ -273,9 +256,9 @@ fn thermal_cracking(
             "{file}: thermal_cracking_cylinder compares with a uniform strength: no Weibull"
         ));
     }
-    let heated_inside = match param_str(spec, "heated").as_deref() {
-        Some("inner") => true,
-        Some("outer") => false,
+    let heated_inside = match param_str(scene, spec, "heated", "")?.as_str() {
+        "inner" => true,
+        "outer" => false,
         _ => {
             return Err(format!(
                 "{file}: verify.params.heated must be \"inner\" or \"outer\""
@@ -297,9 +280,9 @@ fn thermal_cracking(
     let ft = scene.materials[0]
         .tensile_strength
         .ok_or_else(|| format!("{file}: material.tensile_strength needed"))?;
-    let max_distance = param_f64(spec, "max_distance", 1.5)?;
-    let max_excess = param_f64(spec, "max_excess", 0.05)?;
-    let max_lag = param_f64(spec, "max_lag", 0.01)?;
+    let max_distance = param_f64(scene, spec, "max_distance", 1.5)?;
+    let max_excess = param_f64(scene, spec, "max_excess", 0.05)?;
+    let max_lag = param_f64(scene, spec, "max_lag", 0.01)?;
     let tolerance = scene
         .mechanics
         .as_ref()

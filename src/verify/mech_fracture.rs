@@ -13,7 +13,7 @@
 //!   `2 / omega_max` (power iteration on the linearised mass-scaled stiffness) against
 //!   `MechanicalProblem::stable_time_step`.
 
-use super::mech_common::{all_events, boundary, param, param_f64, run_mech};
+use super::mech_common::{all_events, boundary, param, param_f64, param_str, run_mech};
 use super::report::{Check, Row};
 use super::VerifyOptions;
 use crate::case::{MeshSource, Scene, VerifySpec};
@@ -48,18 +48,6 @@ pub fn run(
 
 // ---------------------------------------------------------------------------------------------
 // parameters
-
-fn param_str(scene: &Scene, spec: &VerifySpec, key: &str, default: &str) -> Result<String, String> {
-    match param(spec, key) {
-        None => Ok(default.to_string()),
-        Some(v) => v.as_str().map(str::to_string).ok_or_else(|| {
-            format!(
-                "{}: verify.params.{key} must be a string, got {v}",
-                scene.file.display()
-            )
-        }),
-    }
-}
 
 fn material_value(scene: &Scene, key: &str, v: Option<f64>) -> Result<f64, String> {
     v.ok_or_else(|| {
@@ -99,7 +87,11 @@ pub fn work_from(samples: &[(f64, f64)], from: usize) -> f64 {
 
 /// Joints on the line `x = interface_x` (initial midpoint within `tol`), owned by this rank:
 /// (local joint, length, sign): sign +1 when the joint's triangle `a` lies at `x < x_i`.
-fn interface_joints(mech: &MechanicalProblem, x_i: f64, tol: f64) -> Vec<(usize, f64, f64)> {
+pub(super) fn interface_joints(
+    mech: &MechanicalProblem,
+    x_i: f64,
+    tol: f64,
+) -> Vec<(usize, f64, f64)> {
     let mut v = Vec::new();
     for j in 0..mech.joints.len() {
         let [ta, _] = mech.joint_tri[j];
@@ -120,7 +112,7 @@ fn interface_joints(mech: &MechanicalProblem, x_i: f64, tol: f64) -> Vec<(usize,
 
 /// Length-weighted mean gap of the interface joints (face B minus face A, A at x < x_i) in
 /// component `dir` (0: x, 1: y), global; and the total length.
-fn mean_gap(
+pub(super) fn mean_gap(
     comm: &Comm,
     mech: &MechanicalProblem,
     joints: &[(usize, f64, f64)],
@@ -326,6 +318,12 @@ fn joint_separation(
 pub fn law_stress(u: f64, h: f64, strength: f64, g: f64, penalty: f64) -> f64 {
     let up = 2.0 * h * strength / penalty;
     let ur = up + g / (SOFTENING_AREA * strength);
+    law_on_opening(u, up, ur, strength)
+}
+
+/// The joint law on monotonic opening `u` with its peak opening `up` and residual opening
+/// `ur` given: the parabola to `up`, `strength f(D)` to `ur`, 0 beyond.
+pub fn law_on_opening(u: f64, up: f64, ur: f64, strength: f64) -> f64 {
     if u <= 0.0 {
         0.0
     } else if u < up {

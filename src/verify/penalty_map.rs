@@ -27,11 +27,11 @@
 //! `[study]` chart); without it, the whole map and its verdicts.
 //!
 //! Owns nothing of the physics: it runs the scene through `mech_common::run_mech` and reads
-//! the mechanical problem; the boundary mean displacement and the interface forces are the
-//! few lines of `mech_elastic` and `mech_contact` copied here (those modules are being
-//! rewritten).
+//! the mechanical problem; the boundary mean displacement is `probes`', the interface forces
+//! the few lines of `mech_contact` copied here.
 
-use super::mech_common::{boundary, param, param_f64, run_mech};
+use super::mech_common::{boundary, param, param_f64, param_str, run_mech};
+use super::probes::boundary_mean_displacement_of;
 use super::report::{Check, Row};
 use super::VerifyOptions;
 use crate::case::{Scene, VerifySpec};
@@ -102,18 +102,6 @@ pub fn run(
 // ---------------------------------------------------------------------------------------------
 // parameters
 
-fn param_str(scene: &Scene, spec: &VerifySpec, key: &str, default: &str) -> Result<String, String> {
-    match param(spec, key) {
-        None => Ok(default.to_string()),
-        Some(v) => v.as_str().map(str::to_string).ok_or_else(|| {
-            format!(
-                "{}: verify.params.{key} must be a string, got {v}",
-                scene.file.display()
-            )
-        }),
-    }
-}
-
 fn param_list(scene: &Scene, spec: &VerifySpec, key: &str) -> Result<Vec<f64>, String> {
     let bad = || {
         format!(
@@ -158,31 +146,6 @@ pub fn log_slope(points: &[(f64, f64)]) -> f64 {
     let sxy: f64 = lx.iter().zip(&ly).map(|(x, y)| (x - mx) * (y - my)).sum();
     let sxx: f64 = lx.iter().map(|x| (x - mx) * (x - mx)).sum();
     sxy / sxx
-}
-
-/// Length-weighted mean displacement of the nodes of boundary `b`, global (the few lines of
-/// `mech_elastic::boundary_mean_displacement`).
-fn boundary_mean_displacement(
-    comm: &Comm,
-    sub: &Subdomain,
-    mech: &MechanicalProblem,
-    b: usize,
-) -> [f64; 2] {
-    let mut s = [0.0; 3];
-    for e in sub
-        .boundary_edges
-        .iter()
-        .filter(|e| e.boundary as usize == b)
-    {
-        let t = e.tri as usize;
-        let (i, j) = (3 * t + e.edge as usize, 3 * t + (e.edge as usize + 1) % 3);
-        let len = (mech.x0[j] - mech.x0[i]).hypot(mech.y0[j] - mech.y0[i]);
-        s[0] += len * 0.5 * ((mech.x[i] - mech.x0[i]) + (mech.x[j] - mech.x0[j]));
-        s[1] += len * 0.5 * ((mech.y[i] - mech.y0[i]) + (mech.y[j] - mech.y0[j]));
-        s[2] += len;
-    }
-    comm.sum_slice(&mut s);
-    [s[0] / s[2], s[1] / s[2]]
 }
 
 /// Global x extent of the initial mesh.
@@ -276,8 +239,8 @@ fn joint_point(
         if t < end {
             return Ok(());
         }
-        let a = boundary_mean_displacement(comm, sub, mech, boundary(sub, &fixed_x)?);
-        let b = boundary_mean_displacement(comm, sub, mech, boundary(sub, &loaded)?);
+        let a = boundary_mean_displacement_of(comm, sub, mech, boundary(sub, &fixed_x)?);
+        let b = boundary_mean_displacement_of(comm, sub, mech, boundary(sub, &loaded)?);
         let strain = (b[0] - a[0]) / x_extent(comm, sub);
         modulus = traction / strain / e;
         Ok(())

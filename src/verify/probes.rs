@@ -402,6 +402,17 @@ fn boundary_mean_displacement(
     name: &str,
 ) -> Result<[f64; 2], String> {
     let b = super::mech_common::boundary(sub, name)?;
+    Ok(boundary_mean_displacement_of(comm, sub, m, b))
+}
+
+/// Length-weighted mean displacement `[ux, uy]` of boundary `b` (edge midpoints; global,
+/// collective).
+pub fn boundary_mean_displacement_of(
+    comm: &Comm,
+    sub: &Subdomain,
+    m: &MechanicalProblem,
+    b: usize,
+) -> [f64; 2] {
     let mut s = [0.0; 3];
     for e in sub
         .boundary_edges
@@ -416,7 +427,7 @@ fn boundary_mean_displacement(
         s[2] += len;
     }
     comm.sum_slice(&mut s);
-    Ok([s[0] / s[2], s[1] / s[2]])
+    [s[0] / s[2], s[1] / s[2]]
 }
 
 /// (axis value, temperature or hoop stress, radial stress) of this rank's corners or

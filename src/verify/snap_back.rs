@@ -28,10 +28,12 @@
 //! `u` on the far branch (the series model with the bar's compliance measured before the
 //! peak).
 //!
-//! The interface joints and their mean opening are the few lines of `mech_fracture`'s
-//! `interface_joints` / `mean_gap`, copied here (that module is being rewritten).
+//! The interface joints and their mean opening are `mech_fracture`'s `interface_joints` /
+//! `mean_gap`; the boundary mean displacement is `probes`'.
 
 use super::mech_common::{boundary, param, param_f64, run_mech};
+use super::mech_fracture::{interface_joints, law_on_opening, mean_gap};
+use super::probes::boundary_mean_displacement_of;
 use super::report::{Check, Row};
 use super::VerifyOptions;
 use crate::case::{Scene, VerifySpec};
@@ -39,7 +41,7 @@ use crate::comm::Comm;
 use crate::coupled::CoupledSummary;
 use crate::mechanics::joint::softening;
 use crate::mechanics::material::SOFTENING_AREA;
-use crate::mechanics::problem::{MechanicalCondition, MechanicalProblem};
+use crate::mechanics::problem::MechanicalCondition;
 use crate::model::distribute;
 use crate::solver::Overrides;
 use std::time::Instant;
@@ -57,21 +59,6 @@ pub fn steepest_softening() -> (f64, f64) {
         .fold((0.0, 0.0), |a, b| if b.0 > a.0 { b } else { a })
 }
 
-/// The joint law on monotonic opening (the sheet's: parabola to `o_t = 2 h f_t / p`,
-/// `f_t f(D)` to `o_r = o_t + G / (0.38631 f_t)`), as `mech_fracture::law_stress`.
-fn law(w: f64, o_t: f64, o_r: f64, f_t: f64) -> f64 {
-    if w <= 0.0 {
-        0.0
-    } else if w < o_t {
-        let r = w / o_t;
-        f_t * (2.0 * r - r * r)
-    } else if w < o_r {
-        f_t * softening((w - o_t) / (o_r - o_t))
-    } else {
-        0.0
-    }
-}
-
 /// The energy a snap-back releases beyond the joint's law (per unit thickness) in the series
 /// model `u(w) = c sigma(w) + w` (`c = C H`: the bar's compliance times the joint length) of
 /// a joint line of length `h_len`: from the first turning point `w_1` of `u` on the softening
@@ -79,7 +66,7 @@ fn law(w: f64, o_t: f64, o_r: f64, f_t: f64) -> f64 {
 pub fn snap_back_loss(c: f64, h_len: f64, o_t: f64, o_r: f64, f_t: f64) -> f64 {
     let n = 200_000;
     let dw = (o_r - o_t) / n as f64;
-    let u = |w: f64| c * law(w, o_t, o_r, f_t) + w;
+    let u = |w: f64| c * law_on_opening(w, o_t, o_r, f_t) + w;
     let Some(i1) = (1..n).find(|&i| u(o_t + (i + 1) as f64 * dw) < u(o_t + i as f64 * dw)) else {
         return 0.0;
     };
@@ -89,9 +76,12 @@ pub fn snap_back_loss(c: f64, h_len: f64, o_t: f64, o_r: f64, f_t: f64) -> f64 {
         .find(|&i| u(o_t + i as f64 * dw) >= u1)
         .unwrap_or(n);
     let w2 = o_t + i2 as f64 * dw;
-    let (s1, s2) = (law(w1, o_t, o_r, f_t), law(w2, o_t, o_r, f_t));
+    let (s1, s2) = (
+        law_on_opening(w1, o_t, o_r, f_t),
+        law_on_opening(w2, o_t, o_r, f_t),
+    );
     let joint: f64 = (i1..i2)
-        .map(|i| law(o_t + (i as f64 + 0.5) * dw, o_t, o_r, f_t) * dw)
+        .map(|i| law_on_opening(o_t + (i as f64 + 0.5) * dw, o_t, o_r, f_t) * dw)
         .sum();
     h_len * (c * (s1 * s1 - s2 * s2) / 2.0 - joint)
 }
@@ -422,9 +412,10 @@ fn run_bar(comm: &Comm, scene: &Scene, loaded: &str, fixed: &str, x_i: f64) -> R
                 joints = Some(js);
             }
             let js = joints.as_ref().expect("interface joints");
-            let u = mean_x(comm, sub, mech, bl) - mean_x(comm, sub, mech, bf);
+            let u = boundary_mean_displacement_of(comm, sub, mech, bl)[0]
+                - boundary_mean_displacement_of(comm, sub, mech, bf)[0];
             let f = mech.boundary_reaction(comm, bl)[0];
-            let w = mean_opening(comm, mech, js);
+            let w = mean_gap(comm, mech, js, 0).0;
             broken = comm.sum_u64(js.iter().filter(|j| mech.state.broken[j.0]).count() as u64);
             samples.push((u, f, w));
             Ok(())
@@ -438,68 +429,6 @@ fn run_bar(comm: &Comm, scene: &Scene, loaded: &str, fixed: &str, x_i: f64) -> R
         length,
         broken,
     })
-}
-
-/// Length-weighted mean x displacement of boundary `b`, global.
-fn mean_x(
-    comm: &Comm,
-    sub: &crate::subdomain::Subdomain,
-    mech: &MechanicalProblem,
-    b: usize,
-) -> f64 {
-    let mut s = [0.0; 2];
-    for e in sub
-        .boundary_edges
-        .iter()
-        .filter(|e| e.boundary as usize == b)
-    {
-        let t = e.tri as usize;
-        let (i, j) = (3 * t + e.edge as usize, 3 * t + (e.edge as usize + 1) % 3);
-        let len = (mech.x0[j] - mech.x0[i]).hypot(mech.y0[j] - mech.y0[i]);
-        s[0] += len * 0.5 * ((mech.x[i] - mech.x0[i]) + (mech.x[j] - mech.x0[j]));
-        s[1] += len;
-    }
-    comm.sum_slice(&mut s);
-    s[0] / s[1]
-}
-
-/// Joints on the line `x = x_i` owned by this rank: (local joint, length, sign +1 when its
-/// triangle `a` lies at `x < x_i`) (copied from `mech_fracture::interface_joints`).
-fn interface_joints(mech: &MechanicalProblem, x_i: f64, tol: f64) -> Vec<(usize, f64, f64)> {
-    let mut v = Vec::new();
-    for j in 0..mech.joints.len() {
-        let [ta, _] = mech.joint_tri[j];
-        if ta as usize >= mech.n_tri {
-            continue;
-        }
-        let nd = mech.joints.nodes[j];
-        let xm = 0.5 * (mech.x0[nd[0] as usize] + mech.x0[nd[1] as usize]);
-        if (xm - x_i).abs() > tol {
-            continue;
-        }
-        let ta = 3 * ta as usize;
-        let xc = (mech.x0[ta] + mech.x0[ta + 1] + mech.x0[ta + 2]) / 3.0;
-        v.push((j, mech.joints.h[j], if xc < x_i { 1.0 } else { -1.0 }));
-    }
-    v
-}
-
-/// Length-weighted mean x gap of the interface joints (face B minus face A), global (copied
-/// from `mech_fracture::mean_gap`).
-fn mean_opening(comm: &Comm, mech: &MechanicalProblem, joints: &[(usize, f64, f64)]) -> f64 {
-    let mut s = [0.0, 0.0];
-    for &(j, h, sign) in joints {
-        let nd = mech.joints.nodes[j].map(|v| v as usize);
-        let g = 0.5 * ((mech.x[nd[2]] - mech.x[nd[0]]) + (mech.x[nd[3]] - mech.x[nd[1]]));
-        s[0] += h * sign * g;
-        s[1] += h;
-    }
-    comm.sum_slice(&mut s);
-    if s[1] > 0.0 {
-        s[0] / s[1]
-    } else {
-        0.0
-    }
 }
 
 #[cfg(test)]
