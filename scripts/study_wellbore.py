@@ -7,8 +7,8 @@ network, and a connectivity measure of the bore.
 
 Connectivity: the joints on the network's segments (/mesh/fractures, found through a grid of
 the joints' midpoints) and the broken joints (/cracks, in the order they broke) are edges of a
-graph over the mesh vertices, joined by one union-find over the run; the measure is the length of that
-graph's part connected to the bore (the `hole` boundary's vertices), network and new cracks
+graph over the mesh vertices, joined by one union-find over the run; the measure is the length
+of that graph's part connected to the bore (the `hole` boundary's vertices), network and new cracks
 counted apart, and whether it reaches the outer edges. Before the run it is the network's own
 (the bore's connection through the fractures that cut it).
 

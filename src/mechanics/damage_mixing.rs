@@ -18,8 +18,9 @@
 //! What it changes (measured, BENCHMARKS.md): 30-70% fewer passes; the fixed point reached is
 //! a neighbour of the plain passes' one, not the same (softening equilibria are not unique,
 //! and an overshoot of the mixing is kept by irreversibility): on the softening test plate
-//! the total damage lands within 1% of the plain passes' at a tight tolerance, and the main
-//! scene and the cooled wellbore broke the same joints. Off by default.
+//! the total damage lands within 1% of the plain passes' at a tight tolerance; the main scene
+//! at 1,382 triangles and the cooled wellbore at 2,942 broke the same joints, the main scene at
+//! 358 triangles one more (28 against 27). Off by default.
 //!
 //! Dot products are over owned joints (one global reduction of a few numbers); the mixing
 //! coefficients are then the same on every rank, and every rank applies them to its owned

@@ -1043,7 +1043,8 @@ fn settle_damage(
         .settings
         .damage_acceleration
         .then(|| DamageMixing::new(owned.clone()));
-    // the largest growth of the last pass (a mixed pass that grew more restarts the mixing)
+    // the largest growth of the last pass (a pass that grew more restarts the mixing: the
+    // growth is accelerating towards a breakage, where mixing would point back)
     let mut last_grown = f64::INFINITY;
     // the law's damage the mixed damage of the current pass came from (a failed pass puts it
     // back: no damage committed that no equilibrium gave)
