@@ -43,8 +43,6 @@ const REACH: f64 = 20.0;
 /// The mixing's state over the passes of one load level.
 pub struct DamageMixing {
     depth: usize,
-    /// Joints whose first triangle is owned (the dot products' terms).
-    owned: Vec<bool>,
     /// The last pass's `G(x)` and residual `f = G(x) - x`.
     last: Option<(Vec<f64>, Vec<f64>)>,
     /// Differences of consecutive residuals and of consecutive `G(x)`, newest last.
@@ -52,12 +50,17 @@ pub struct DamageMixing {
     d_g: VecDeque<Vec<f64>>,
 }
 
+impl Default for DamageMixing {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
 impl DamageMixing {
-    /// An empty history; `owned[j]` where this rank owns joint `j`.
-    pub fn new(owned: Vec<bool>) -> Self {
+    /// An empty history.
+    pub fn new() -> Self {
         DamageMixing {
             depth: DEPTH,
-            owned,
             last: None,
             d_f: VecDeque::new(),
             d_g: VecDeque::new(),
@@ -72,9 +75,16 @@ impl DamageMixing {
     }
 
     /// The damage for the next pass (collective): `x` the damage the pass was solved with,
-    /// `g` the law's damage from its equilibrium, `broken` the joints broken for good. None
-    /// while the history holds a single pass (the next pass takes `g`).
-    pub fn mix(&mut self, comm: &Comm, x: &[f64], g: &[f64], broken: &[bool]) -> Option<Vec<f64>> {
+    /// `g` the law's damage from its equilibrium, `broken` the joints broken for good, `owned`
+    /// the joints whose first triangle this rank owns (the dot products' terms). None while
+    /// the history holds a single pass (the next pass takes `g`).
+    pub fn mix(
+        &mut self,
+        comm: &Comm,
+        (x, g): (&[f64], &[f64]),
+        broken: &[bool],
+        owned: &[bool],
+    ) -> Option<Vec<f64>> {
         let f: Vec<f64> = g.iter().zip(x).map(|(a, b)| a - b).collect();
         let (g_last, f_last) = self.last.replace((g.to_vec(), f.clone()))?;
         self.d_f
@@ -88,7 +98,6 @@ impl DamageMixing {
         let m = self.d_f.len();
         // the normal equations' entries (upper triangle) and right-hand side, one reduction
         let mut dots = vec![0.0; m * (m + 1) / 2 + m];
-        let owned = &self.owned;
         let dot = |a: &[f64], b: &[f64]| -> f64 {
             a.iter()
                 .zip(b)
@@ -177,14 +186,14 @@ mod tests {
                 }
                 let next = mixing
                     .as_deref_mut()
-                    .and_then(|m| m.mix(&comm, &x, &g, &vec![false; n]));
+                    .and_then(|m| m.mix(&comm, (&x, &g), &vec![false; n], &vec![true; n]));
                 x = next.unwrap_or(g);
             }
             panic!("no settling in 1000 passes");
         };
         let err = |x: &[f64]| (0..n).map(|i| (x[i] - target[i]).abs()).fold(0.0, f64::max);
         let (plain, xp) = settle(None);
-        let mut m = DamageMixing::new(vec![true; n]);
+        let mut m = DamageMixing::new();
         let (mixed, xm) = settle(Some(&mut m));
         assert!(plain > 80, "{plain} plain passes");
         assert!(err(&xp) < 1e-4, "plain error {}", err(&xp));
@@ -200,17 +209,17 @@ mod tests {
     #[test]
     fn mixing_is_monotone_and_bounded() {
         let comm = Comm::Serial;
-        let mut mixing = DamageMixing::new(vec![true; 4]);
+        let mut mixing = DamageMixing::new();
         // a growing joint 0, one that settled (1), a broken one (2), one near breakage (3)
         let x1 = [0.2, 0.3, 0.5, 0.9];
         let g1 = [0.3, 0.3, 1.0, 0.95];
         assert!(mixing
-            .mix(&comm, &x1, &g1, &[false, false, true, false])
+            .mix(&comm, (&x1, &g1), &[false, false, true, false], &[true; 4])
             .is_none());
         let x2 = g1;
         let g2 = [0.35, 0.3, 1.0, 0.99];
         let next = mixing
-            .mix(&comm, &x2, &g2, &[false, false, true, false])
+            .mix(&comm, (&x2, &g2), &[false, false, true, false], &[true; 4])
             .expect("two passes mix");
         assert!(
             next[0] >= 0.35 && next[0] <= 0.35 + REACH * 0.05,

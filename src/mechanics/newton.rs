@@ -1039,10 +1039,7 @@ fn settle_damage(
     let owned: Vec<bool> = (0..nj)
         .map(|j| (mech.joint_tri[j][0] as usize) < mech.n_tri)
         .collect();
-    let mut mixing = solver
-        .settings
-        .damage_acceleration
-        .then(|| DamageMixing::new(owned.clone()));
+    let mut mixing = solver.settings.damage_acceleration.then(DamageMixing::new);
     // the largest growth of the last pass (a pass that grew more restarts the mixing: the
     // growth is accelerating towards a breakage, where mixing would point back)
     let mut last_grown = f64::INFINITY;
@@ -1120,8 +1117,12 @@ fn settle_damage(
         {
             if broke_any || grown > last_grown {
                 m.reset();
-            } else if let Some(next) = m.mix(comm, &before, &mech.state.damage, &mech.state.broken)
-            {
+            } else if let Some(next) = m.mix(
+                comm,
+                (&before, &mech.state.damage),
+                &mech.state.broken,
+                &owned,
+            ) {
                 from_law = Some(std::mem::replace(&mut mech.state.damage, next));
                 stats.mixed_passes += 1;
             }
