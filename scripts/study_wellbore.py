@@ -13,7 +13,8 @@ counted apart, and whether it reaches the outer edges. Before the run it is the 
 (the bore's connection through the fractures that cut it).
 
 Writes wellbore_network_cracks.png (network grey, new cracks red, at the end),
-wellbore_network_connectivity.png (crack events and the connected length against time) and
+wellbore_network_connectivity.png (crack events and the connected length against time: at
+every output, marked, and at up to 200 crack events between them) and
 wellbore_network_result.json."""
 
 import json
@@ -26,6 +27,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from study_plots import open_run, summary_numbers  # noqa: E402
 
 PREFIX = "wellbore_network"
+
+# crack events at which the connectivity is measured besides the outputs, at most
+EVENT_SAMPLES = 200
 
 
 def vertex_ids(points, scale):
@@ -135,7 +139,11 @@ def main():
     c = run.cracks.sort_values("time", kind="stable")
     cracks = c[["x0", "y0", "x1", "y1"]].to_numpy()
     crack_times = c["time"].to_numpy()
-    times = np.unique(np.concatenate([[0.0], run.history["time"].to_numpy()]))
+    outputs = np.unique(np.concatenate([[0.0], run.history["time"].to_numpy()]))
+    # the measure at every output and at up to EVENT_SAMPLES crack events between them (each
+    # measure costs O(vertices): at every event of a large run it would grow as their product)
+    sampled = crack_times[::max(1, len(crack_times) // EVENT_SAMPLES)]
+    times = np.unique(np.concatenate([outputs, sampled]))
     segs = np.concatenate([net, cracks])
     lengths = np.hypot(segs[:, 2] - segs[:, 0], segs[:, 3] - segs[:, 1])
     ids, n = vertex_ids(np.concatenate([segs.reshape(-1, 2), bore, outer]), scale)
@@ -147,6 +155,7 @@ def main():
         on, reaches = graph.measure()
         is_net = np.arange(graph.fed) < len(net)
         series.append({
+            "output": bool(np.isin(t, outputs)),
             "time_s": float(t),
             "crack_events": int((crack_times <= t).sum()),
             "connected_network_m": float(lengths[:graph.fed][on & is_net].sum()),
@@ -161,7 +170,8 @@ def main():
         "crack_events": int(len(c)),
         "crack_length_m": float(c["length"].sum()),
         "first_crack_time_s": float(c["time"].min()) if len(c) else None,
-        "series": series,
+        "series": [r for r in series if r["output"]],
+        "series_at_events": [r for r in series if not r["output"]],
     })
     (out / f"{PREFIX}_result.json").write_text(json.dumps(res, indent=1) + "\n")
     import matplotlib
@@ -189,14 +199,18 @@ def main():
     plt.close(fig)
     fig, ax = plt.subplots(figsize=(7, 4.2))
     t = [r["time_s"] for r in series]
-    ax.plot(t, [r["connected_network_m"] for r in series], "o-", color="0.4",
-            label="network connected to the bore [m]")
-    ax.plot(t, [r["connected_cracks_m"] for r in series], "o-", color="r",
-            label="new cracks connected to the bore [m]")
+    at_out = [r for r in series if r["output"]]
+    for key, colour, label in [("connected_network_m", "0.4", "network connected to the bore [m]"),
+                               ("connected_cracks_m", "r", "new cracks connected to the bore [m]")]:
+        ax.plot(t, [r[key] for r in series], "-", color=colour, label=label)
+        ax.plot([r["time_s"] for r in at_out], [r[key] for r in at_out], "o", color=colour)
     ax.set_xlabel("time [s]")
     ax.set_ylabel("length [m]")
     ax2 = ax.twinx()
-    ax2.step(t, [r["crack_events"] for r in series], "k--", where="post", label="crack events")
+    end = float(max(t[-1], crack_times[-1] if len(crack_times) else 0.0))
+    ax2.step(np.concatenate([[0.0], crack_times, [end]]),
+             np.concatenate([[0], np.arange(1, len(crack_times) + 1), [len(crack_times)]]),
+             "k--", where="post", label="crack events")
     ax2.set_ylabel("crack events")
     ax.legend(loc="upper left", fontsize=8)
     ax2.legend(loc="lower right", fontsize=8)
@@ -205,7 +219,7 @@ def main():
     plt.close(fig)
     print(json.dumps({k: v for k, v in res.items() if k != "series"}, indent=1))
     print("time_s crack_events connected_network_m connected_cracks_m reaches_outer")
-    for r in series:
+    for r in at_out:
         print(f"{r['time_s']:8.0f} {r['crack_events']:6d} {r['connected_network_m']:8.3f} "
               f"{r['connected_cracks_m']:8.3f} {r['bore_reaches_outer_edge']}")
 
