@@ -519,36 +519,14 @@ impl ContactSet {
     }
 
     /// The deepest interpenetration (m) among this rank's touching pairs at positions `x`,
-    /// `y` (the node arrays the set was evaluated on): for every vertex of one triangle inside
-    /// the other, its distance to the other's nearest edge.
+    /// `y` (the node arrays the set was evaluated on): `pair_penetration` of each.
     pub fn max_penetration(&self, x: &[f64], y: &[f64]) -> f64 {
-        let mut worst = 0.0f64;
-        for (k, &[a, b]) in self.pairs.iter().enumerate() {
-            if !self.touching[k] {
-                continue;
-            }
-            for (p, q) in [(a, b), (b, a)] {
-                let (p, q) = (3 * p as usize, 3 * q as usize);
-                for v in p..p + 3 {
-                    // distance inside q: the smallest signed distance to q's edges
-                    let mut depth = f64::INFINITY;
-                    for e in 0..3 {
-                        let (i, j) = (q + e, q + (e + 1) % 3);
-                        let (dx, dy) = (x[j] - x[i], y[j] - y[i]);
-                        let len = dx.hypot(dy);
-                        if len <= 0.0 {
-                            depth = f64::NEG_INFINITY;
-                            break;
-                        }
-                        // inward normal of a counter-clockwise edge: (-dy, dx) / len
-                        let d = (-(x[v] - x[i]) * dy + (y[v] - y[i]) * dx) / len;
-                        depth = depth.min(d);
-                    }
-                    worst = worst.max(depth);
-                }
-            }
-        }
-        worst
+        self.pairs
+            .iter()
+            .zip(&self.touching)
+            .filter(|(_, &t)| t)
+            .map(|(&pair, _)| pair_penetration(pair, x, y))
+            .fold(0.0f64, f64::max)
     }
 
     /// Borders phase and broad phase (collective).
@@ -912,4 +890,31 @@ impl ContactSet {
         self.stats.ghosts = self.ghost_gid.len();
         self.stats.pairs = npairs;
     }
+}
+
+/// The deepest interpenetration (m) of triangles `a` and `b` at positions `x`, `y`: for every
+/// vertex of one inside the other, its distance to the other's nearest edge (0 where none is
+/// inside).
+pub fn pair_penetration([a, b]: [u32; 2], x: &[f64], y: &[f64]) -> f64 {
+    let mut worst = 0.0f64;
+    for (p, q) in [(a, b), (b, a)] {
+        let (p, q) = (3 * p as usize, 3 * q as usize);
+        for v in p..p + 3 {
+            // distance inside q: the smallest signed distance to q's edges
+            let mut depth = f64::INFINITY;
+            for e in 0..3 {
+                let (i, j) = (q + e, q + (e + 1) % 3);
+                let (dx, dy) = (x[j] - x[i], y[j] - y[i]);
+                let len = dx.hypot(dy);
+                if len <= 0.0 {
+                    depth = f64::NEG_INFINITY;
+                    break;
+                }
+                // inward normal of a counter-clockwise edge: (-dy, dx) / len
+                depth = depth.min((-(x[v] - x[i]) * dy + (y[v] - y[i]) * dx) / len);
+            }
+            worst = worst.max(depth);
+        }
+    }
+    worst
 }

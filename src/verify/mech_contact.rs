@@ -338,43 +338,7 @@ fn stack(comm: &Comm, scene: &Scene, spec: &VerifySpec) -> Result<Vec<Row>, Stri
     let mut h = 0.0;
     let (_, summary) = run_mech(comm, scene, &Overrides::default(), &mut |_, sub, _, m| {
         h = mean_size(comm, sub);
-        let cy = |t: u32| {
-            let i = 3 * t as usize;
-            (m.y[i] + m.y[i + 1] + m.y[i + 2]) / 3.0
-        };
-        // weight above each interface (initial areas)
-        let mut w = vec![0.0; levels.len()];
-        for t in 0..m.n_tri {
-            let p = &sub.node_xy[3 * t..3 * t + 3];
-            let yc = (p[0][1] + p[1][1] + p[2][1]) / 3.0;
-            for (k, &y) in levels.iter().enumerate() {
-                if yc > y {
-                    w[k] += rho * g * sub.triangle_area(t);
-                }
-            }
-        }
-        comm.sum_slice(&mut w);
-        // the force on the upper triangle of every pair straddling an interface
-        let mut f = vec![0.0; levels.len()];
-        if let Some(c) = &m.contact {
-            for (p, &[a, b]) in c.pairs.iter().enumerate() {
-                if !c.touching[p] {
-                    continue;
-                }
-                let (ya, yb) = (cy(a), cy(b));
-                let fa = c.pair_force(p);
-                for (k, &y) in levels.iter().enumerate() {
-                    if ya > y && yb < y {
-                        f[k] += fa[1];
-                    } else if yb > y && ya < y {
-                        f[k] -= fa[1];
-                    }
-                }
-            }
-        }
-        comm.sum_slice(&mut f);
-        forces = f;
-        weights = w;
+        (weights, forces) = interface_loads(comm, sub, m, &levels, rho * g);
         depth = contact_state(comm, m).1;
         Ok(())
     })?;
@@ -401,6 +365,54 @@ fn stack(comm: &Comm, scene: &Scene, spec: &VerifySpec) -> Result<Vec<Row>, Stri
     ));
     rows.push(unconverged_row(case, &summary, wall));
     Ok(rows)
+}
+
+/// The weight above each interface `levels` (y; initial areas times `rho_g`) and the contact
+/// force across it (the y forces on the upper triangles of the touching pairs that straddle
+/// it), global (collective). Shared with the contact penalty map.
+pub fn interface_loads(
+    comm: &Comm,
+    sub: &Subdomain,
+    m: &MechanicalProblem,
+    levels: &[f64],
+    rho_g: f64,
+) -> (Vec<f64>, Vec<f64>) {
+    let mut w = vec![0.0; levels.len()];
+    for t in 0..m.n_tri {
+        let p = &sub.node_xy[3 * t..3 * t + 3];
+        let yc = (p[0][1] + p[1][1] + p[2][1]) / 3.0;
+        for (k, &y) in levels.iter().enumerate() {
+            if yc > y {
+                w[k] += rho_g * sub.triangle_area(t);
+            }
+        }
+    }
+    comm.sum_slice(&mut w);
+    let mut f = vec![0.0; levels.len()];
+    if let Some(c) = &m.contact {
+        for (p, &[a, b]) in c.pairs.iter().enumerate() {
+            if !c.touching[p] {
+                continue;
+            }
+            let (ya, yb) = (centroid_y(m, a), centroid_y(m, b));
+            let fa = c.pair_force(p);
+            for (k, &y) in levels.iter().enumerate() {
+                if ya > y && yb < y {
+                    f[k] += fa[1];
+                } else if yb > y && ya < y {
+                    f[k] -= fa[1];
+                }
+            }
+        }
+    }
+    comm.sum_slice(&mut f);
+    (w, f)
+}
+
+/// The current y of triangle `t`'s centroid.
+pub fn centroid_y(m: &MechanicalProblem, t: u32) -> f64 {
+    let i = 3 * t as usize;
+    (m.y[i] + m.y[i + 1] + m.y[i + 2]) / 3.0
 }
 
 fn brazilian(comm: &Comm, scene: &Scene, spec: &VerifySpec) -> Result<Vec<Row>, String> {

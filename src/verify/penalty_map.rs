@@ -31,11 +31,13 @@
 //! the few lines of `mech_contact` copied here.
 
 use super::mech_common::{boundary, param, param_f64, param_str, run_mech};
+use super::mech_contact::{centroid_y, interface_loads};
 use super::probes::boundary_mean_displacement_of;
 use super::report::{Check, Row};
 use super::VerifyOptions;
 use crate::case::{Scene, VerifySpec};
 use crate::comm::Comm;
+use crate::contact::set::pair_penetration;
 use crate::coupled::{assemble_mechanics, mean_size, RunError};
 use crate::mechanics::problem::{MechanicalCondition, MechanicalProblem};
 use crate::model::distribute;
@@ -536,59 +538,28 @@ fn contact_point(
         }
     };
     let mut h = 0.0;
-    // the weight above each interface and the contact force across it (the few lines of
-    // mech_contact::stack)
+    // the weight above each interface and the contact force across it
     let run = run_mech(comm, &s, &Overrides::default(), &mut |_, sub, _, m| {
         h = mean_size(comm, sub);
-        let cy = |t: u32| {
-            let i = 3 * t as usize;
-            (m.y[i] + m.y[i + 1] + m.y[i + 2]) / 3.0
-        };
-        let mut w = vec![0.0; levels.len()];
-        for t in 0..m.n_tri {
-            let p = &sub.node_xy[3 * t..3 * t + 3];
-            let yc = (p[0][1] + p[1][1] + p[2][1]) / 3.0;
-            for (k, &y) in levels.iter().enumerate() {
-                if yc > y {
-                    w[k] += rho * g * sub.triangle_area(t);
-                }
-            }
-        }
-        comm.sum_slice(&mut w);
-        let mut fk = vec![0.0; levels.len()];
+        (weights, forces) = interface_loads(comm, sub, m, &levels, rho * g);
         let mut d = 0.0;
         let mut weighted = [0.0; 2];
         if let Some(c) = &m.contact {
             // pairs across an interface only: triangles of one block that touch at a corner
             // overlap by the joints' compliance, not the contact's
             for (p, &[a, b]) in c.pairs.iter().enumerate() {
-                let (ya, yb) = (cy(a), cy(b));
+                let (ya, yb) = (centroid_y(m, a), centroid_y(m, b));
                 let across = levels.iter().any(|&y| (ya - y) * (yb - y) < 0.0);
                 if c.touching[p] && across {
                     let f = c.pair_force(p);
                     let f = f[0].hypot(f[1]);
-                    let dp = pair_depth([a, b], &m.x, &m.y);
+                    let dp = pair_penetration([a, b], &m.x, &m.y);
                     weighted[0] += f * dp;
                     weighted[1] += f;
                     d = f64::max(d, dp);
                 }
             }
-            for (p, &[a, b]) in c.pairs.iter().enumerate() {
-                if !c.touching[p] {
-                    continue;
-                }
-                let (ya, yb) = (cy(a), cy(b));
-                let fa = c.pair_force(p);
-                for (k, &y) in levels.iter().enumerate() {
-                    if ya > y && yb < y {
-                        fk[k] += fa[1];
-                    } else if yb > y && ya < y {
-                        fk[k] -= fa[1];
-                    }
-                }
-            }
         }
-        comm.sum_slice(&mut fk);
         comm.sum_slice(&mut weighted);
         mean_depth = weighted[0] / weighted[1];
         let mut c = 0.0;
@@ -599,8 +570,6 @@ fn contact_point(
             c += face_mean_uy(comm, sub, m, bl, range) - face_mean_uy(comm, sub, m, bu, range);
         }
         closure = c / faces.len() as f64;
-        forces = fk;
-        weights = w;
         depth = comm.max(d);
         Ok(())
     });
@@ -669,31 +638,6 @@ fn face_mean_uy(comm: &Comm, sub: &Subdomain, m: &MechanicalProblem, b: usize, r
     }
     comm.sum_slice(&mut s);
     s[0] / s[1]
-}
-
-/// The deepest interpenetration (m) of one pair of triangles: for every vertex of one inside
-/// the other, its distance to the other's nearest edge (the lines of
-/// `ContactSet::max_penetration` for one pair).
-fn pair_depth([a, b]: [u32; 2], x: &[f64], y: &[f64]) -> f64 {
-    let mut worst = 0.0f64;
-    for (p, q) in [(a, b), (b, a)] {
-        let (p, q) = (3 * p as usize, 3 * q as usize);
-        for v in p..p + 3 {
-            let mut depth = f64::INFINITY;
-            for e in 0..3 {
-                let (i, j) = (q + e, q + (e + 1) % 3);
-                let (dx, dy) = (x[j] - x[i], y[j] - y[i]);
-                let len = dx.hypot(dy);
-                if len <= 0.0 {
-                    depth = f64::NEG_INFINITY;
-                    break;
-                }
-                depth = depth.min((-(x[v] - x[i]) * dy + (y[v] - y[i]) * dx) / len);
-            }
-            worst = worst.max(depth);
-        }
-    }
-    worst
 }
 
 fn contact_point_rows(case: &str, tol: f64, p: &ContactPoint, rows: &mut Vec<Row>) {
