@@ -27,8 +27,9 @@
 //! `[study]` chart); without it, the whole map and its verdicts.
 //!
 //! Owns nothing of the physics: it runs the scene through `mech_common::run_mech` and reads
-//! the mechanical problem; the boundary mean displacement is `probes`', the interface forces
-//! the few lines of `mech_contact` copied here.
+//! the mechanical problem; the boundary mean displacement is `probes`', the weight and
+//! contact force across each interface `mech_contact::interface_loads`, a pair's penetration
+//! `contact::set::pair_penetration`.
 
 use super::mech_common::{boundary, param, param_f64, param_str, run_mech};
 use super::mech_contact::{centroid_y, interface_loads};
