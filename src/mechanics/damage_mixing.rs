@@ -42,7 +42,6 @@ const REACH: f64 = 20.0;
 
 /// The mixing's state over the passes of one load level.
 pub struct DamageMixing {
-    depth: usize,
     /// The last pass's `G(x)` and residual `f = G(x) - x`.
     last: Option<(Vec<f64>, Vec<f64>)>,
     /// Differences of consecutive residuals and of consecutive `G(x)`, newest last.
@@ -60,7 +59,6 @@ impl DamageMixing {
     /// An empty history.
     pub fn new() -> Self {
         DamageMixing {
-            depth: DEPTH,
             last: None,
             d_f: VecDeque::new(),
             d_g: VecDeque::new(),
@@ -91,7 +89,7 @@ impl DamageMixing {
             .push_back(f.iter().zip(&f_last).map(|(a, b)| a - b).collect());
         self.d_g
             .push_back(g.iter().zip(&g_last).map(|(a, b)| a - b).collect());
-        if self.d_f.len() > self.depth {
+        if self.d_f.len() > DEPTH {
             self.d_f.pop_front();
             self.d_g.pop_front();
         }
