@@ -142,7 +142,7 @@ def main():
     outputs = np.unique(np.concatenate([[0.0], run.history["time"].to_numpy()]))
     # the measure at every output and at up to EVENT_SAMPLES crack events between them (each
     # measure costs O(vertices): at every event of a large run it would grow as their product)
-    sampled = crack_times[::max(1, len(crack_times) // EVENT_SAMPLES)]
+    sampled = crack_times[::max(1, -(-len(crack_times) // EVENT_SAMPLES))]  # ceil: <= EVENT_SAMPLES
     times = np.unique(np.concatenate([outputs, sampled]))
     segs = np.concatenate([net, cracks])
     lengths = np.hypot(segs[:, 2] - segs[:, 0], segs[:, 3] - segs[:, 1])
