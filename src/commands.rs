@@ -954,6 +954,9 @@ fn write_summary_json(
         "heat_step_control": s.adaptive,
         "heat_steps_with_cracks": heat_steps_with_cracks,
     });
+    // the Newton system's pattern: rebuilt for new contact pairs, grown beyond it (0 expected)
+    v["tangent_pattern_rebuilds"] = s.pattern_rebuilds.into();
+    v["tangent_pattern_growths"] = s.pattern_growths.into();
     // (beside the literal: one more key there passes serde_json's macro recursion limit)
     v["mixed_passes"] = s.mixed_passes.into();
     paths.write(&v)

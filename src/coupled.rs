@@ -55,6 +55,13 @@ pub struct CoupledSummary {
     /// Newton: further rounds of damage passes that crack cascades took at one load level.
     #[serde(default)]
     pub cascade_rounds: u64,
+    /// Newton: systems built again for contact pairs outside the preallocated pattern, and
+    /// assemblies' growths of the matrix storage beyond it (0 expected: each is a copy of
+    /// the whole matrix).
+    #[serde(default)]
+    pub pattern_rebuilds: u64,
+    #[serde(default)]
+    pub pattern_growths: u64,
     /// Newton: passes inside cascades that stagnated short of the tolerance and had their
     /// damage updated all the same.
     #[serde(default)]
@@ -160,6 +167,8 @@ impl CoupledSummary {
         self.direct_solves += st.direct_solves;
         self.tangent_assemblies += st.assemblies;
         self.cascade_rounds += st.cascade_rounds;
+        self.pattern_rebuilds += st.pattern_rebuilds;
+        self.pattern_growths += st.pattern_growths;
         self.inexact_passes += st.inexact_passes;
         self.mixed_passes += st.mixed_passes;
         self.assembly_s += st.assembly_s;

@@ -466,3 +466,46 @@ fn blocks_at_rest_stay_at_rest() {
     assert!(value_after(&s, "contact work ").abs() < 1e-20, "{s}");
     assert!(value_after(&s, "kinetic ") < 1e-12, "{s}");
 }
+
+/// The cooled wellbore's fracture network (the study case at element 0.05 m, to the first
+/// heat step): its faces are in contact from t = 0, so the first Newton assemblies meet every
+/// candidate pair at once. The tangent's preallocation holds them (pairs that straddle ranks
+/// included: their rows are another rank's), so no assembly grows the matrix (PETSc would
+/// copy the whole matrix for each row that overflows).
+#[test]
+fn newton_tangent_preallocation_holds_the_contact_pairs_on_1_and_2_ranks() {
+    let d = tempdir();
+    let study = std::fs::read_to_string(root().join("cases/studies/wellbore_network.toml"))
+        .expect("the wellbore study case");
+    let t = edit(&study, "element_size = 0.02\n", "element_size = 0.05\n");
+    let t = edit(&t, "end = 3600.0\n", "end = 2.0\n");
+    let t = edit(&t, "checkpoint_wall = 600.0\n", "");
+    let mut pairs = Vec::new();
+    for n in 1..=2 {
+        let out = d.path().join(format!("out_{n}"));
+        let t = edit(
+            &t,
+            "[output]\n",
+            &format!("[output]\ndirectory = \"{}\"\n", out.display()),
+        );
+        let case = write(d.path(), &format!("wellbore_{n}.toml"), &t);
+        let _one = MPI.lock().unwrap_or_else(|e| e.into_inner());
+        let (o, s) = run_with_summary(n, &case, d.path());
+        let summary = stdout(&o);
+        assert!(contact_stat(&summary, "touching") > 100.0, "{summary}");
+        if n == 2 {
+            assert!(contact_stat(&summary, "contact ghosts") > 0.0, "{summary}");
+        }
+        assert_eq!(json_int(&s, "tangent_pattern_growths"), 0, "{n} ranks: {s}");
+        // built again once the first candidate pairs were found, not at every assembly
+        let rebuilds = json_int(&s, "tangent_pattern_rebuilds");
+        assert!(rebuilds >= 1, "{n} ranks: {s}");
+        assert!(
+            rebuilds < json_int(&s, "tangent_assemblies"),
+            "{n} ranks: {s}"
+        );
+        assert_eq!(json_int(&s, "unconverged"), 0, "{n} ranks: {s}");
+        pairs.push(contact_stat(&summary, "candidate pairs"));
+    }
+    assert_eq!(pairs[0], pairs[1]);
+}

@@ -444,6 +444,29 @@ impl ContactSet {
         self.stats.exchange += t2.elapsed().as_secs_f64();
     }
 
+    /// Per owned triangle (`n_tri` of them), its candidate partners at the last rebuild:
+    /// `[among this rank's triangles, among other ranks']`, counting the pairs other ranks hold
+    /// (their sources). The couplings a tangent's rows of the triangle can get from contact:
+    /// what the Newton system preallocates.
+    pub fn partner_counts(&self, n_tri: usize) -> Vec<[u32; 2]> {
+        let slots = 2 * self.pairs.len();
+        (0..n_tri)
+            .map(|t| {
+                let mut c = [0u32; 2];
+                let sources = match self.src_ptr.get(t + 1) {
+                    Some(&end) => &self.src[self.src_ptr[t] as usize..end as usize],
+                    None => &[],
+                };
+                for &s in sources {
+                    let s = s as usize;
+                    let local = s < slots && (self.pairs[s / 2][1 - s % 2] as usize) < n_tri;
+                    c[usize::from(!local)] += 1;
+                }
+                c
+            })
+            .collect()
+    }
+
     /// The stiffness `-df/dx` of every pair that touched at the last evaluation (quasi-static:
     /// of every candidate pair with a nonzero difference, so pairs at zero gap too), by central
     /// differences of the pair kernel at positions `x`, `y`, not symmetrised (the Newton
@@ -452,7 +475,8 @@ impl ContactSet {
     /// since the last converged equilibrium and move with the positions, so the tangent holds
     /// the elastic stick and, at the Coulomb cap, the slip's dependence on the normal force;
     /// otherwise velocities are zero and friction is held. Parallel over the pairs.
-    /// `n_tri`, `mass`, `size`: the owned triangles (as in `MechanicsView`).
+    /// `n_tri`, `mass`, `size`: the owned triangles (as in `MechanicsView`). Each block comes
+    /// with its pair's index in `pairs`; the pairs left out have a zero tangent.
     #[allow(clippy::too_many_arguments)]
     pub fn pair_tangents(
         &self,
@@ -462,7 +486,7 @@ impl ContactSet {
         x: &[f64],
         y: &[f64],
         v: [&[f64]; 2],
-    ) -> Vec<([u32; 2], [f64; 144])> {
+    ) -> Vec<(usize, [f64; 144])> {
         let (law, dt) = self.law_and_step(0.0);
         let quasi_static = self.quasi_static;
         let bodies = Bodies {
@@ -506,7 +530,7 @@ impl ContactSet {
                         kb[12 * row + col] = -(fp[q][r] - fm[q][r]) / (2.0 * eps);
                     }
                 }
-                kb.iter().any(|&v| v != 0.0).then_some(([a, b], kb))
+                kb.iter().any(|&v| v != 0.0).then_some((k, kb))
             })
             .collect()
     }

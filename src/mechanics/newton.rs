@@ -38,7 +38,12 @@
 //! (the stick stiffness, and at the cap the slip force's dependence on the normal force). Each linear step is a
 //! direct factorisation (MUMPS) or GMRES + GAMG (`crate::solve`; `NewtonSettings::direct`,
 //! chosen by `mechanics.linear_solver`); where GMRES misses its tolerance the rest of the
-//! equilibrium is solved by MUMPS. Rigid-body freedom (a free body, a fragment) is regularised by a relative diagonal
+//! equilibrium is solved by MUMPS. The pattern is preallocated with the triangles, the joints
+//! and every contact candidate pair (`ContactSet::partner_counts`); a candidate rebuild that
+//! brings a pair outside it builds the system again (`follow_contacts`), and every candidate
+//! enters each assembly, a zero block where its tangent is zero, so an assembly never grows
+//! the matrix (which PETSc does by copying all of it). Rigid-body freedom (a free body, a
+//! fragment) is regularised by a relative diagonal
 //! shift of the tangent (`RIGID_SHIFT`, raised by a Levenberg-Marquardt rule where a step does
 //! not lower the residual) and a per-node trust region; the residual stays exact, so a
 //! converged state is a true equilibrium.
@@ -65,6 +70,7 @@ use super::problem::MechanicalProblem;
 use crate::comm::Comm;
 use crate::solve::{LinearResult, LinearSettings, SparseSystem};
 use rayon::prelude::*;
+use std::collections::HashSet;
 use std::time::Instant;
 
 /// Global unknowns up to which `linear_solver = "auto"` solves every Newton step directly
@@ -168,6 +174,11 @@ pub struct EquilibriumStats {
     /// Tangent assemblies (each with its factorisation or multigrid set-up): Newton iterations
     /// minus those that solved with an earlier iterate's tangent.
     pub assemblies: u64,
+    /// Systems built again for contact pairs outside the preallocated pattern.
+    pub pattern_rebuilds: u64,
+    /// Assemblies' growths of the matrix storage beyond the preallocation, summed over the
+    /// ranks (0 where the preallocation holds every coupling).
+    pub pattern_growths: u64,
     pub converged: bool,
     /// Relative residual at the end.
     pub residual: f64,
@@ -196,6 +207,25 @@ pub struct NewtonSolver {
     /// was built with; None before the first assembly. A Newton iteration may solve with it
     /// again (`NewtonSettings::reuse_tangent`).
     tangent: Option<(f64, bool)>,
+    /// The contact couplings the system was preallocated for: this rank's candidate pairs
+    /// (global ids) when it was built (`follow_contacts`).
+    contact_pairs: HashSet<[u64; 2]>,
+    /// The contact set's rebuild count the cached pattern check and `ghost_rows` are for.
+    contact_rebuilds: u64,
+    /// PETSc rows (x, y) of every node the contact halo holds, owned and contact ghosts
+    /// (quasi-static friction without ties), forwarded once per candidate rebuild.
+    ghost_rows: Option<[Vec<f64>; 2]>,
+    /// The matrix's storage growths counted so far (`SparseSystem::pattern_growths`).
+    growths_seen: f64,
+}
+
+/// This rank's candidate pairs (global ids) and the contact set's rebuild count, for
+/// `NewtonSolver::follow_contacts`.
+fn contact_pattern(mech: &MechanicalProblem) -> (HashSet<[u64; 2]>, u64) {
+    match &mech.contact {
+        Some(cs) => (cs.pair_gid.iter().copied().collect(), cs.stats.rebuilds),
+        None => (HashSet::new(), 0),
+    }
 }
 
 impl NewtonSolver {
@@ -241,6 +271,16 @@ impl NewtonSolver {
                 }
             }
         }
+        // contact: a candidate pair couples every node of its two triangles (preallocated, so
+        // that no assembly grows the pattern: PETSc copies the whole matrix to do that)
+        if let Some(cs) = &mech.contact {
+            for (t, [here, there]) in cs.partner_counts(n).into_iter().enumerate() {
+                for r in 6 * t..6 * t + 6 {
+                    d_nnz[r] += 6 * here as i32;
+                    o_nnz[r] += 6 * there as i32;
+                }
+            }
+        }
         let mut system = SparseSystem::new(comm, 2, 6 * n, &d_nnz, &o_nnz)?;
         if mech.contact.is_some() {
             // a contact pair across ranks is held by one of them, which adds both sides' rows
@@ -255,7 +295,9 @@ impl NewtonSolver {
                 "more than 2^31 mechanical unknowns: PETSc is built with 32-bit indices".into(),
             );
         }
-        let len = mech.x.len();
+        // owned and joint-ghost nodes: contact ghosts (appended behind them by a candidate
+        // rebuild) get their rows through the contact halo (`ghost_rows`)
+        let len = mech.base_len();
         let mut gx = vec![-1.0; len];
         let mut gy = vec![-1.0; len];
         for i in 0..3 * n {
@@ -271,6 +313,7 @@ impl NewtonSolver {
         let row = (0..len)
             .flat_map(|i| [gx[i] as i32, gy[i] as i32])
             .collect();
+        let (contact_pairs, contact_rebuilds) = contact_pattern(mech);
         Ok(NewtonSolver {
             system,
             row,
@@ -280,23 +323,41 @@ impl NewtonSolver {
             n_rows: 6 * n,
             tie_version: 0,
             tangent: None,
+            contact_pairs,
+            contact_rebuilds,
+            ghost_rows: None,
+            growths_seen: 0.0,
         })
     }
 
     /// The system of the tie nodes (adaptive joints): two rows per owned tie node, a corner's
     /// rows its tie node's; rows of tie nodes owned elsewhere are sent to their owner by PETSc.
     /// The pattern is estimated from the member count (a tie node couples with about as many
-    /// others as it has corners; activated joints add their far face).
+    /// others as it has corners; activated joints add their far face) and the contact
+    /// partners of its corners' triangles (three tie nodes each, at most).
     fn new_tied(
         comm: &Comm,
         mech: &mut MechanicalProblem,
         settings: NewtonSettings,
     ) -> Result<NewtonSolver, String> {
+        let n = mech.n_tri;
+        // owned and joint-ghost nodes (not the contact ghosts behind them)
+        let len = mech.base_len();
+        let partners: Vec<f64> = match &mech.contact {
+            Some(cs) => cs
+                .partner_counts(n)
+                .iter()
+                .flat_map(|&[a, b]| [f64::from(a + b); 3])
+                .collect(),
+            None => vec![0.0; 3 * n],
+        };
         let ties = mech.ties.as_mut().expect("ties");
+        let mut contact = Vec::new();
+        ties.sum_fields(comm, &[&partners], &mut contact);
         let no = ties.n_owned();
         let nnz: Vec<i32> = (0..no)
             .flat_map(|k| {
-                let z = 2 * (ties.member_count(k) as i32 + 1) + 8;
+                let z = 2 * (ties.member_count(k) as i32 + 1) + 8 + 6 * contact[k] as i32;
                 [z, z]
             })
             .collect();
@@ -320,13 +381,13 @@ impl NewtonSolver {
             })
             .collect();
         let rows = ties.spread(comm, &own);
-        let len = mech.x.len();
         let (mut gx, mut gy) = (vec![-1.0; len], vec![-1.0; len]);
         for c in 0..3 * mech.n_tri {
             let k = ties.node_of(c);
             (gx[c], gy[c]) = (rows[2 * k], rows[2 * k + 1]);
         }
         mech.halo.forward_fields(comm, &mut [&mut gx, &mut gy]);
+        let (contact_pairs, contact_rebuilds) = contact_pattern(mech);
         Ok(NewtonSolver {
             system,
             row: (0..len)
@@ -338,6 +399,10 @@ impl NewtonSolver {
             n_rows: 2 * no,
             tie_version: ties_version(mech),
             tangent: None,
+            contact_pairs,
+            contact_rebuilds,
+            ghost_rows: None,
+            growths_seen: 0.0,
         })
     }
 
@@ -348,15 +413,71 @@ impl NewtonSolver {
         if mech.ties.is_none() || ties_version(mech) == self.tie_version {
             return Ok(());
         }
-        let mut fresh = Self::new_tied(comm, mech, self.settings)?;
+        self.rebuild(comm, mech)
+    }
+
+    /// Builds the system again where the contact candidates were rebuilt with a pair outside
+    /// the pattern it was preallocated for (collective: the rebuilds are), so that no
+    /// assembly inserts a new nonzero (PETSc would copy the whole matrix for each row that
+    /// overflows: quadratic in the mesh where a fracture network comes into contact at once).
+    /// A rebuild within the pattern keeps the system and its factorisation's symbolic part.
+    /// Returns whether it built the system again.
+    fn follow_contacts(
+        &mut self,
+        comm: &Comm,
+        mech: &mut MechanicalProblem,
+    ) -> Result<bool, String> {
+        let Some(cs) = &mech.contact else {
+            return Ok(false);
+        };
+        if cs.stats.rebuilds == self.contact_rebuilds {
+            return Ok(false);
+        }
+        // a new contact halo: the rows forwarded onto it are out of date
+        self.contact_rebuilds = cs.stats.rebuilds;
+        self.ghost_rows = None;
+        let outside = cs.pair_gid.iter().any(|g| !self.contact_pairs.contains(g));
+        if !comm.any(outside) {
+            return Ok(false);
+        }
+        self.rebuild(comm, mech)?;
+        Ok(true)
+    }
+
+    /// A fresh system for the current tie nodes and contact candidates, keeping the settings
+    /// and the state of the equilibrium (collective).
+    fn rebuild(&mut self, comm: &Comm, mech: &mut MechanicalProblem) -> Result<(), String> {
+        let mut fresh = match mech.ties {
+            Some(_) => Self::new_tied(comm, mech, self.settings)?,
+            None => Self::new(comm, mech, self.settings)?,
+        };
         fresh.last_delta_t = self.last_delta_t.take();
         fresh.direct_now = self.direct_now;
         *self = fresh;
         Ok(())
     }
 
-    /// Assembles the tangent `K = -df/dx` at the current positions (collective).
+    /// Assembles the tangent `K = -df/dx` at the current positions (collective), counting in
+    /// `stats` a system built again for new contact pairs and any growth of its storage.
     fn assemble(
+        &mut self,
+        comm: &Comm,
+        mech: &mut MechanicalProblem,
+        shift: f64,
+        stats: &mut EquilibriumStats,
+    ) -> Result<(), String> {
+        if self.follow_contacts(comm, mech)? {
+            stats.pattern_rebuilds += 1;
+        }
+        self.assemble_values(comm, mech, shift)?;
+        let growths = self.system.pattern_growths()?;
+        stats.pattern_growths += comm.sum_u64((growths - self.growths_seen) as u64);
+        self.growths_seen = growths;
+        Ok(())
+    }
+
+    /// The values of the tangent into the system's pattern (collective).
+    fn assemble_values(
         &mut self,
         comm: &Comm,
         mech: &mut MechanicalProblem,
@@ -446,7 +567,7 @@ impl NewtonSolver {
         let v_floor = v.floor;
         if let Some(cs) = mech.contact.as_mut() {
             let both_sides = cs.is_quasi_static() && mech.ties.is_none();
-            let ghost_rows = both_sides.then(|| {
+            if both_sides && self.ghost_rows.is_none() {
                 let len = mech.x.len();
                 let (mut gx, mut gy) = (vec![-1.0; len], vec![-1.0; len]);
                 for i in 0..3 * n {
@@ -454,23 +575,33 @@ impl NewtonSolver {
                     gy[i] = self.row[2 * i + 1] as f64;
                 }
                 cs.forward_node_fields(comm, &mut [&mut gx, &mut gy]);
-                [gx, gy]
-            });
+                self.ghost_rows = Some([gx, gy]);
+            }
+            let ghost_rows = self.ghost_rows.as_ref().filter(|_| both_sides);
             let known = self.row.len() / 2;
             let row_of = |node: usize, c: usize| -> i32 {
-                match &ghost_rows {
+                match ghost_rows {
                     Some(g) if node >= known => g[c][node] as i32,
                     _ => self.row.get(2 * node + c).copied().unwrap_or(-1),
                 }
             };
-            for ([a, b], kb) in cs.pair_tangents(
+            let blocks = cs.pair_tangents(
                 n,
                 &mech.geom.mass,
                 &mech.geom.size,
                 &mech.x,
                 &mech.y,
                 [&mech.vx, &mech.vy],
-            ) {
+            );
+            // every candidate pair goes in, a zero block where its tangent is zero: the
+            // pattern stays the preallocated one however the touching pairs change
+            let mut next = blocks.iter().peekable();
+            let zero = [0.0; 144];
+            for (k, &[a, b]) in cs.pairs.iter().enumerate() {
+                let kb = match next.next_if(|(p, _)| *p == k) {
+                    Some((_, kb)) => kb,
+                    None => &zero,
+                };
                 let nodes: [usize; 6] = std::array::from_fn(|q| {
                     let t = if q < 3 { a } else { b } as usize;
                     3 * t + q % 3
@@ -483,7 +614,7 @@ impl NewtonSolver {
                         -1
                     }
                 });
-                self.system.add(&rows, &cols, &kb)?;
+                self.system.add(&rows, &cols, kb)?;
             }
         }
         let floor_now = v_floor && comm.any(floored);
@@ -898,7 +1029,7 @@ fn newton_direction(
     let key = (shift, solver.direct_now);
     let lagged = lag && solver.tangent == Some(key);
     if !lagged {
-        solver.assemble(comm, mech, shift)?;
+        solver.assemble(comm, mech, shift, stats)?;
         solver.tangent = Some(key);
         stats.assemblies += 1;
     }

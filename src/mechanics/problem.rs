@@ -1294,6 +1294,11 @@ impl MechanicalProblem {
             .collect()
     }
 
+    /// Node entries of owned and joint-ghost triangles; contact ghosts follow them.
+    pub fn base_len(&self) -> usize {
+        self.base_len
+    }
+
     /// The state an equilibrium or a mechanical step changes, to go back to (a heat step
     /// taken again shorter after a burst of breakage). Local: no communication.
     pub fn snapshot(&self) -> MechanicalSnapshot {

@@ -237,6 +237,20 @@ impl SparseSystem {
         }
     }
 
+    /// How many times assemblies had to grow this rank's storage of the matrix since it was
+    /// created (PETSc's `mallocs`: an entry outside the preallocated pattern; each costs a
+    /// copy of the whole local matrix).
+    pub fn pattern_growths(&self) -> Result<f64, String> {
+        let mut info = std::mem::MaybeUninit::<p::MatInfo>::zeroed();
+        unsafe {
+            check(
+                p::MatGetInfo(self.mat, p::MatInfoType_MAT_LOCAL, info.as_mut_ptr()),
+                "MatGetInfo",
+            )?;
+            Ok(info.assume_init().mallocs)
+        }
+    }
+
     /// Zeroes the values (keeps the pattern) before a new assembly.
     pub fn zero(&mut self) -> Result<(), String> {
         unsafe { check(p::MatZeroEntries(self.mat), "MatZeroEntries") }
