@@ -80,7 +80,8 @@ pub struct SparseSystem {
 impl SparseSystem {
     /// A symmetric system with `n_local` rows on this rank (a multiple of `block_size`, the
     /// unknowns per node: 2 for the mechanics, 1 for heat), `d_nnz[i]` / `o_nnz[i]` entries of
-    /// local row i in this rank's / other ranks' columns (collective).
+    /// local row i in this rank's / other ranks' columns, upper bounds (clipped to the
+    /// columns there are; collective).
     pub fn new(
         comm: &Comm,
         block_size: usize,
@@ -128,8 +129,17 @@ impl SparseSystem {
                 p::MatSetBlockSize(s.mat, block_size as p::PetscInt),
                 "MatSetBlockSize",
             )?;
-            let d: Vec<p::PetscInt> = d_nnz.iter().map(|&v| v as p::PetscInt).collect();
-            let o: Vec<p::PetscInt> = o_nnz.iter().map(|&v| v as p::PetscInt).collect();
+            // counts are upper bounds (a contact partner may also be a joint partner): at most
+            // the columns there are, which PETSc insists on
+            let off = comm.sum_u64(n_local as u64) as usize - n_local;
+            let d: Vec<p::PetscInt> = d_nnz
+                .iter()
+                .map(|&v| v.clamp(0, n_local as i32) as p::PetscInt)
+                .collect();
+            let o: Vec<p::PetscInt> = o_nnz
+                .iter()
+                .map(|&v| v.clamp(0, off as i32) as p::PetscInt)
+                .collect();
             check(
                 p::MatSeqAIJSetPreallocation(s.mat, 0, d.as_ptr()),
                 "MatSeqAIJSetPreallocation",
